@@ -1,0 +1,31 @@
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test install clean bench
+
+$(BIN)/python:
+	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH (or run: make PY=python3 ...)"; exit 2; }
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/neuroarm evolve --protocol thesis-multistep --algo cmaes --evals 30000 --seed 0 --out runs/demo --overwrite
+	$(BIN)/neuroarm report runs/demo
+	@echo "report: runs/demo/report.md"
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 src tests
+
+bench: $(STAMP)
+	$(BIN)/neuroarm bench --workload report-reach --workload thesis-multistep-100k
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

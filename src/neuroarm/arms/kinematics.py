@@ -1,0 +1,147 @@
+"""Batched forward kinematics in JAX (standard DH).
+
+Frame i from frame i-1: ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, so
+``p_i = p_{i-1} + R_{i-1} (a_i cos theta_i, a_i sin theta_i, d_i)`` and ``R_i = R_{i-1} Rot(A_i)``.
+
+The chain is unrolled element by element (structure of arrays): every rotation entry is its
+own batch-shaped array or a Python constant, so products with the constant zeros and ones of
+the DH table (alpha = 0 or +-90 deg, a or d = 0, the identity base frame) vanish at trace time
+and XLA sees only large elementwise kernels. This is about 10x faster on CPU than 3x3 matmuls
+over a trailing (3, 3) axis.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.arms.spec import Arm
+
+Scalar = float | jax.Array
+
+
+def _const(v: float) -> float:
+    """Snap cos/sin of right angles to exact 0/1 so the terms drop out."""
+    for exact in (0.0, 1.0, -1.0):
+        if abs(v - exact) < 1e-12:
+            return exact
+    return v
+
+
+def _mul(x: Scalar, y: Scalar) -> Scalar:
+    if isinstance(x, float) and isinstance(y, float):
+        return x * y
+    for u, v in ((x, y), (y, x)):
+        if isinstance(u, float):
+            return 0.0 if u == 0.0 else v if u == 1.0 else -v if u == -1.0 else u * v
+    return x * y
+
+
+def _add(*terms: Scalar) -> Scalar:
+    out: Scalar = 0.0
+    for t in terms:
+        if isinstance(t, float) and t == 0.0:
+            continue
+        out = t if (isinstance(out, float) and out == 0.0) else out + t
+    return out
+
+
+def _chain(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:
+    """Frame origins 0..upto (each a 3-tuple) and the rotation of frame ``upto`` (3x3 nested list).
+
+    ``qs`` is indexable by joint: ``qs[i]`` is the batch of angles of joint i (any shape).
+    """
+    r: list[list[Scalar]] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    p: tuple[Scalar, Scalar, Scalar] = (0.0, 0.0, 0.0)
+    origins = [p]
+    for i in range(upto):
+        theta = qs[i] + arm.theta_offset[i]
+        c, s = jnp.cos(theta), jnp.sin(theta)
+        ca, sa = _const(math.cos(arm.alpha[i])), _const(math.sin(arm.alpha[i]))
+        ac, as_ = _mul(arm.a[i], c), _mul(arm.a[i], s)
+        p = tuple(_add(p[k], _mul(r[k][0], ac), _mul(r[k][1], as_), _mul(r[k][2], float(arm.d[i]))) for k in range(3))
+        new = []
+        for row in r:
+            x0 = _add(_mul(row[0], c), _mul(row[1], s))
+            perp = _add(_mul(row[1], c), _mul(-1.0, _mul(row[0], s)))  # (R Rz)[:, 1]
+            x1 = _add(_mul(perp, ca), _mul(row[2], sa))
+            x2 = _add(_mul(perp, -sa), _mul(row[2], ca))
+            new.append([x0, x1, x2])
+        r = new
+        origins.append(p)
+    return origins, r
+
+
+class _joints_last:
+    """View of a joint-last array (..., J) indexable by joint."""
+
+    def __init__(self, q: jax.Array) -> None:
+        self.q = q
+
+    def __getitem__(self, i: int) -> jax.Array:
+        return self.q[..., i]
+
+
+def _stack3(v: tuple[Scalar, ...], like: jax.Array) -> jax.Array:
+    return jnp.stack([jnp.broadcast_to(jnp.asarray(x, like.dtype), like.shape) for x in v], axis=-1)
+
+
+def frame_positions(arm: Arm, q) -> jax.Array:
+    """Origins of frames 0..J for a batch of configurations.
+
+    Args:
+        arm: the chain (``neuroarm.arms.get_arm(name)``).
+        q: joint angles, shape (N, J), radians (NumPy or JAX).
+
+    Returns:
+        Array of shape (N, J+1, 3), metres; frame 0 is the base.
+
+    >>> import numpy as np
+    >>> from neuroarm.arms import get_arm
+    >>> arm = get_arm("oscar6")
+    >>> frame_positions(arm, np.zeros((2, 6))).shape
+    (2, 7, 3)
+    """
+    q = jnp.asarray(q, dtype=jnp.result_type(float))
+    if q.ndim != 2 or q.shape[1] != arm.n_joints:
+        raise ValueError(f"q must have shape (N, {arm.n_joints}) for arm {arm.name!r}, got {tuple(q.shape)}")
+    return frames(arm, q)
+
+
+def frames(arm: Arm, q: jax.Array, upto: int | None = None) -> jax.Array:
+    """Frame origins 0..upto for ``q`` of any batch shape (..., J); returns (..., upto+1, 3), metres."""
+    origins, _ = _chain(arm, _joints_last(q), arm.n_joints if upto is None else upto)
+    like = q[..., 0]
+    return jnp.stack([_stack3(p, like) for p in origins], axis=-2)
+
+
+def _tool_point(arm: Arm, origins, r) -> tuple[Scalar, Scalar, Scalar]:
+    o = arm.tool_offset
+    return tuple(_add(origins[-1][k], *(_mul(r[k][j], float(o[j])) for j in range(3))) for k in range(3))
+
+
+def tool_position(arm: Arm, q: jax.Array) -> jax.Array:
+    """Tool point for configurations ``q`` (..., J), metres, shape (..., 3)."""
+    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
+    return _stack3(_tool_point(arm, origins, r), q[..., 0])
+
+
+def tool_position_jf(arm: Arm, q: jax.Array) -> jax.Array:
+    """Tool point for joint-first configurations ``q`` (J, ...), metres, shape (3, ...).
+
+    The layout of task states: feature axis first keeps the batch axes contiguous.
+    """
+    origins, r = _chain(arm, q, arm.tool_frame)
+    return jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), q.shape[1:]) for x in _tool_point(arm, origins, r)])
+
+
+def chain_points(arm: Arm, q: jax.Array) -> jax.Array:
+    """Frame origins 0..tool_frame then the tool point, (..., tool_frame+2, 3), metres.
+
+    These are the polyline vertices used for plots and for collision along the whole arm.
+    """
+    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
+    like = q[..., 0]
+    return jnp.stack([_stack3(p, like) for p in origins + [_tool_point(arm, origins, r)]], axis=-2)

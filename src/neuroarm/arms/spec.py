@@ -1,0 +1,165 @@
+"""Serial-chain arm description: standard Denavit-Hartenberg rows, limits and a tool point.
+
+A frame i is reached from frame i-1 by ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with
+``theta_i = q_i + theta_offset_i`` (standard DH, Spong & Vidyasagar). Units are metres and radians.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from neuroarm.errors import UserError
+
+
+@dataclasses.dataclass(frozen=True)
+class Gripper:
+    """Two-finger gripper mounted at the tool (not part of the serial chain).
+
+    Attributes:
+        finger_length: length of each finger, metres.
+        lower, upper: finger joint limits, radians (0 = open, perpendicular to the last link).
+    """
+
+    finger_length: float = 0.06
+    lower: float = 0.0
+    upper: float = math.pi / 2
+
+
+@dataclasses.dataclass(frozen=True)
+class Arm:
+    """A revolute serial chain.
+
+    Attributes:
+        name: registry name.
+        d, a, alpha, theta_offset: DH rows, tuples of length J (metres, radians).
+        lower, upper: joint limits, radians, length J.
+        active: which joints a controller may move; inactive joints stay at ``fixed``.
+        fixed: value of each joint when inactive (and the default start pose), radians.
+        tool_frame: index of the frame (0..J) the tool point is attached to.
+        tool_offset: tool point in that frame, metres.
+        gripper: optional gripper at the tool.
+        source: where the table comes from.
+    """
+
+    name: str
+    d: tuple[float, ...]
+    a: tuple[float, ...]
+    alpha: tuple[float, ...]
+    theta_offset: tuple[float, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    active: tuple[bool, ...]
+    fixed: tuple[float, ...]
+    tool_frame: int
+    tool_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gripper: Gripper | None = None
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        n = len(self.d)
+        for field in ("a", "alpha", "theta_offset", "lower", "upper", "active", "fixed"):
+            if len(getattr(self, field)) != n:
+                raise UserError(f"arm {self.name!r}: field {field!r} has {len(getattr(self, field))} entries, expected {n}")
+        values = self.d + self.a + self.alpha + self.theta_offset + self.lower + self.upper + self.fixed + self.tool_offset
+        if not all(math.isfinite(v) for v in values):
+            raise UserError(f"arm {self.name!r}: non-finite number in the DH table")
+        for i, (lo, hi, fx) in enumerate(zip(self.lower, self.upper, self.fixed)):
+            if not lo <= hi:
+                raise UserError(f"arm {self.name!r}: joint {i + 1} lower limit {lo} > upper limit {hi}")
+            if not lo <= fx <= hi:
+                raise UserError(f"arm {self.name!r}: joint {i + 1} fixed value {fx} outside [{lo}, {hi}]")
+        if not 0 <= self.tool_frame <= n:
+            raise UserError(f"arm {self.name!r}: tool_frame {self.tool_frame} outside 0..{n}")
+
+    @property
+    def n_joints(self) -> int:
+        """Number of chain joints J (the width of ``q``)."""
+        return len(self.d)
+
+    @property
+    def active_indices(self) -> tuple[int, ...]:
+        return tuple(i for i, on in enumerate(self.active) if on)
+
+    @property
+    def n_active(self) -> int:
+        return len(self.active_indices)
+
+    def reach(self) -> float:
+        """Upper bound on the base-to-tool distance, metres (sum of link lengths up to the tool)."""
+        links = sum(math.hypot(d, a) for d, a in zip(self.d[: self.tool_frame], self.a[: self.tool_frame]))
+        return links + float(np.linalg.norm(self.tool_offset))
+
+    def with_active(self, active: tuple[bool, ...]) -> "Arm":
+        return dataclasses.replace(self, active=tuple(active))
+
+
+def _deg_or_rad(row: dict, key: str, default: float, degrees: bool) -> float:
+    value = row.get(key, default)
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise UserError(f"field {key!r}: expected a number, got {value!r}") from None
+    return math.radians(value) if degrees else value
+
+
+def arm_from_dict(data: dict, source: str = "") -> Arm:
+    """Build an arm from a mapping (the YAML/TOML layout documented in docs/arms.md).
+
+    Angles are radians unless ``angles: degrees`` is given; lengths are metres.
+    """
+    where = source or "arm"
+    if not isinstance(data, dict) or "joints" not in data:
+        raise UserError(f"{where}: expected a mapping with a 'joints' list")
+    degrees = str(data.get("angles", "radians")).lower().startswith("deg")
+    rows = data["joints"]
+    if not isinstance(rows, list) or not rows:
+        raise UserError(f"{where}: 'joints' must be a non-empty list")
+    cols: dict[str, list] = {k: [] for k in ("d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed")}
+    for i, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise UserError(f"{where}: joint {i + 1} must be a mapping")
+        try:
+            cols["d"].append(float(row.get("d", 0.0)))
+            cols["a"].append(float(row.get("a", 0.0)))
+        except (TypeError, ValueError):
+            raise UserError(f"{where}: joint {i + 1}: 'd' and 'a' must be numbers") from None
+        cols["alpha"].append(_deg_or_rad(row, "alpha", 0.0, degrees))
+        cols["theta_offset"].append(_deg_or_rad(row, "theta_offset", 0.0, degrees))
+        cols["lower"].append(_deg_or_rad(row, "lower", -math.pi, degrees))
+        cols["upper"].append(_deg_or_rad(row, "upper", math.pi, degrees))
+        cols["active"].append(bool(row.get("active", True)))
+        cols["fixed"].append(_deg_or_rad(row, "fixed", 0.0, degrees))
+    tool = data.get("tool", {}) or {}
+    offset = tuple(float(v) for v in tool.get("offset", (0.0, 0.0, 0.0)))
+    if len(offset) != 3:
+        raise UserError(f"{where}: tool.offset must have 3 numbers")
+    return Arm(
+        name=str(data.get("name", Path(source).stem if source else "custom")),
+        **{k: tuple(v) for k, v in cols.items()},
+        tool_frame=int(tool.get("frame", len(rows))),
+        tool_offset=offset,  # type: ignore[arg-type]
+        source=str(data.get("source", source)),
+    )
+
+
+def load_arm_file(path: str | Path) -> Arm:
+    """Read an arm from a YAML or TOML file."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: no such arm file")
+    text = path.read_text()
+    try:
+        if path.suffix.lower() == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text)
+        else:
+            data = yaml.safe_load(text)
+    except Exception as exc:  # parser errors carry line numbers; keep the first line only
+        raise UserError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from None
+    return arm_from_dict(data, source=str(path))

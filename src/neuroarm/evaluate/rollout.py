@@ -1,0 +1,110 @@
+"""Batched rollout of population x targets x steps: one jitted ``lax.scan`` over time.
+
+Batch axes, in order: population P, episode (target) E, time T. Stopped episodes are frozen by
+the task's own step. The whole population sees the same targets (common random numbers).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.controllers.mlp import MLP
+from neuroarm.tasks.reach import ReachState, ReachTask, distance
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Episodes:
+    """Per-episode outcome, each (P, E)."""
+
+    final_distance: jax.Array  # metres
+    path_length: jax.Array  # metres of tool travel
+    steps: jax.Array  # steps taken
+    stopped: jax.Array  # ended by the stop signal
+    d_start: jax.Array  # metres at reset
+
+
+def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
+    """Map sigmoid outputs (n_active+1, ...) to an action: deltas in [-max, max] rad, stop in (0, 1)."""
+    return jnp.concatenate([(2.0 * y[:-1] - 1.0) * task.max_delta, y[-1:]])
+
+
+def initial_states(task: ReachTask, targets: jax.Array, pop: int) -> ReachState:
+    """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3)."""
+    tgt = jnp.broadcast_to(targets.T[:, None, :], (3, pop, targets.shape[0]))
+    return task.reset(None, tgt)
+
+
+def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState) -> ReachState:
+    action = outputs_to_action(task, mlp.apply(theta, task.observe(state)))
+    return task.step(state, action)
+
+
+def _episodes(state: ReachState) -> Episodes:
+    return Episodes(
+        final_distance=distance(state), path_length=state.path_length, steps=state.t,
+        stopped=state.stopped, d_start=state.d_start,
+    )
+
+
+@partial(jax.jit, static_argnums=(0, 1))
+def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> Episodes:
+    """Run every network in ``theta`` (P, n_params) on every target (E, 3) for ``task.n_steps``.
+
+    Returns:
+        :class:`Episodes` with arrays of shape (P, E).
+    """
+    state = initial_states(task, targets.astype(theta.dtype), theta.shape[0])
+    state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
+    return _episodes(state)
+
+
+@partial(jax.jit, static_argnums=(0, 1))
+def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> tuple[Episodes, jax.Array, jax.Array]:
+    """Like :func:`rollout`, also returning tool paths (T+1, P, E, 3) and joint paths (T+1, P, E, J), joint last."""
+    state = initial_states(task, targets.astype(theta.dtype), theta.shape[0])
+
+    def body(s, _):
+        s = _policy_step(task, mlp, theta, s)
+        return s, (s.tool, s.q)
+
+    final, (tools, qs) = jax.lax.scan(body, state, None, length=task.n_steps)
+    tools = jnp.moveaxis(jnp.concatenate([state.tool[None], tools]), 1, -1)
+    qs = jnp.moveaxis(jnp.concatenate([state.q[None], qs]), 1, -1)
+    return _episodes(final), tools, qs
+
+
+def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array):
+    """``theta (P, n) -> Episodes (P, E)`` on fixed targets, split over the host's devices.
+
+    With several devices (on CPU: ``--xla_force_host_platform_device_count``, set by the CLI
+    to the core count) the population is padded to a multiple of the device count and each
+    device rolls out its share on its own thread; XLA alone keeps a CPU rollout on one core.
+    Usable inside ``jit`` and ``lax.scan``.
+    """
+    devices = jax.devices()
+    targets = jnp.asarray(targets)
+
+    def local(theta: jax.Array) -> Episodes:
+        return rollout(task, mlp, theta, targets.astype(theta.dtype))
+
+    if len(devices) == 1:
+        return local
+    from jax.sharding import Mesh, PartitionSpec
+
+    mesh = Mesh(devices, ("pop",))
+    sharded = jax.shard_map(local, mesh=mesh, in_specs=PartitionSpec("pop"), out_specs=PartitionSpec("pop"))
+
+    def evaluate(theta: jax.Array) -> Episodes:
+        pop = theta.shape[0]
+        pad = -pop % len(devices)
+        if pad:
+            theta = jnp.concatenate([theta, jnp.broadcast_to(theta[-1:], (pad,) + theta.shape[1:])])
+        out = sharded(theta)
+        return jax.tree.map(lambda x: x[:pop], out) if pad else out
+
+    return evaluate

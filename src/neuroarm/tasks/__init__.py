@@ -1,0 +1,6 @@
+"""Tasks (reset/step pairs) and target sets."""
+
+from neuroarm.tasks.reach import ReachState, ReachTask, distance
+from neuroarm.tasks.targets import FloorSector, read_targets_csv, write_targets_csv
+
+__all__ = ["FloorSector", "ReachState", "ReachTask", "distance", "read_targets_csv", "write_targets_csv"]

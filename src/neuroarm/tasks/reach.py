@@ -1,0 +1,149 @@
+"""Multi-step reaching (thesis §3.2.3, report §3.1), one episode = one target.
+
+A pure ``reset(key, target) -> State`` / ``step(state, action) -> State`` pair; the batched
+rollout, the Gymnasium environment and the baselines all call these two functions.
+
+Layout: every state leaf puts its feature axis (joint, xyz) first and any batch axes after it,
+so one episode is ``q`` (J,) and a population x targets batch is ``q`` (J, P, E). The functions
+broadcast over the trailing batch axes; keeping the episode axis contiguous makes the batched
+CPU rollout about 4x faster than ``vmap`` over a joint-last layout.
+
+Action layout: ``n_active`` joint deltas in radians (clipped to +-``max_delta``) followed by a
+stop value; the episode ends when stop > ``stop_threshold`` (that step's deltas are not applied),
+or at ``n_steps``; a finished episode's state is frozen.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.arms import Arm
+from neuroarm.arms.kinematics import tool_position_jf
+
+INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "relative": 3}
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class ReachState:
+    """Episode state; shapes shown for one episode, batch axes follow the feature axis."""
+
+    q: jax.Array  # (J, ...) joint angles, radians
+    tool: jax.Array  # (3, ...) tool point, metres
+    target: jax.Array  # (3, ...) metres
+    t: jax.Array  # (...) steps taken
+    done: jax.Array  # (...) bool
+    stopped: jax.Array  # (...) bool, ended by the stop signal
+    path_length: jax.Array  # (...) tool path travelled, metres
+    d_start: jax.Array  # (...) tool-target distance at reset, metres
+
+
+def _column(values, like: jax.Array) -> jax.Array:
+    """Constants (F,) shaped (F, 1, ..., 1) to broadcast against ``like`` (F, ...)."""
+    return jnp.asarray(values, like.dtype).reshape((-1,) + (1,) * (like.ndim - 1))
+
+
+@dataclasses.dataclass(frozen=True)
+class ReachTask:
+    """Shape-fixing settings of the reach task (hashable: a static argument of jitted code).
+
+    Attributes:
+        arm: the chain; only ``arm.active`` joints move.
+        n_steps: step limit (thesis 20, report 30).
+        max_delta: largest joint change per step, radians (5 degrees in both studies).
+        inputs: observation blocks, in order: ``joints`` (active joint angles, rad),
+            ``target_xy`` / ``target_xyz`` (target, m), ``relative`` (target - tool, m).
+        start: start pose, radians, length J (``None``: the arm's fixed values).
+        stop_threshold: the stop output ends the episode above this value.
+    """
+
+    arm: Arm
+    n_steps: int = 20
+    max_delta: float = math.radians(5.0)
+    inputs: tuple[str, ...] = ("joints", "target_xy", "relative")
+    start: tuple[float, ...] | None = None
+    stop_threshold: float = 0.5
+
+    def __post_init__(self) -> None:
+        unknown = [k for k in self.inputs if k not in INPUT_SIZES]
+        if unknown:
+            raise ValueError(f"unknown input block(s) {unknown}; choose from {sorted(INPUT_SIZES)}")
+        if self.n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
+        if self.start is not None and len(self.start) != self.arm.n_joints:
+            raise ValueError(f"start pose has {len(self.start)} angles, arm has {self.arm.n_joints} joints")
+
+    @property
+    def obs_size(self) -> int:
+        return sum(self.arm.n_active if k == "joints" else INPUT_SIZES[k] for k in self.inputs)
+
+    @property
+    def action_size(self) -> int:
+        return self.arm.n_active + 1
+
+    @property
+    def start_pose(self) -> tuple[float, ...]:
+        return self.arm.fixed if self.start is None else self.start
+
+    def reset(self, key: jax.Array | None, target: jax.Array) -> ReachState:
+        """Start episodes at the start pose; ``target`` (3, ...) metres. ``key`` is unused (deterministic reset)."""
+        del key
+        target = jnp.asarray(target)
+        batch = target.shape[1:]
+        q = jnp.broadcast_to(_column(self.start_pose, target), (self.arm.n_joints,) + batch)
+        tool = tool_position_jf(self.arm, q)
+        zero = jnp.zeros(batch, target.dtype)
+        return ReachState(
+            q=q, tool=tool, target=target, t=jnp.zeros(batch, jnp.int32), done=jnp.zeros(batch, bool),
+            stopped=jnp.zeros(batch, bool), path_length=zero, d_start=_norm(target - tool),
+        )
+
+    def observe(self, state: ReachState) -> jax.Array:
+        """Observation (obs_size, ...) in the order of ``inputs``."""
+        blocks = {
+            "joints": lambda: state.q[jnp.asarray(self.arm.active_indices)] if self.arm.n_active < self.arm.n_joints else state.q,
+            "target_xy": lambda: state.target[:2],
+            "target_xyz": lambda: state.target,
+            "relative": lambda: state.target - state.tool,
+        }
+        return jnp.concatenate([blocks[k]() for k in self.inputs])
+
+    def expand(self, delta: jax.Array) -> jax.Array:
+        """Place active-joint values (n_active, ...) into a full joint array (J, ...), zeros elsewhere."""
+        if self.arm.n_active == self.arm.n_joints:
+            return delta
+        rows, k = [], 0
+        for on in self.arm.active:
+            rows.append(delta[k] if on else jnp.zeros_like(delta[0]))
+            k += int(on)
+        return jnp.stack(rows)
+
+    def step(self, state: ReachState, action: jax.Array) -> ReachState:
+        """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value."""
+        stop = action[-1] > self.stop_threshold
+        delta = jnp.clip(action[:-1], -self.max_delta, self.max_delta)
+        q_new = jnp.clip(state.q + self.expand(delta), _column(self.arm.lower, state.q), _column(self.arm.upper, state.q))
+        move = ~state.done & ~stop
+        q = jnp.where(move, q_new, state.q)
+        tool = tool_position_jf(self.arm, q)
+        t = state.t + jnp.where(state.done, 0, 1)
+        return ReachState(
+            q=q, tool=tool, target=state.target, t=t,
+            done=state.done | stop | (t >= self.n_steps),
+            stopped=state.stopped | (~state.done & stop),
+            path_length=state.path_length + _norm(tool - state.tool),
+            d_start=state.d_start,
+        )
+
+
+def _norm(v: jax.Array) -> jax.Array:
+    return jnp.sqrt((v * v).sum(axis=0))
+
+
+def distance(state: ReachState) -> jax.Array:
+    """Tool-target distance, metres (the thesis cost of one episode), shape (...)."""
+    return _norm(state.tool - state.target)
