@@ -59,4 +59,20 @@ THESIS6 = Arm(
     source="thesis §3.1 (axes and limits); link lengths reconstructed, docs/protocols.md",
 )
 
-PRESETS: dict[str, Arm] = {arm.name: arm for arm in (OSCAR6, OSCAR6_WRIST, THESIS6)}
+# A two-link planar arm (z-axes parallel, so it moves in the base xy plane): the fast toy task
+# of the end-to-end tests.
+PLANAR2 = Arm(
+    name="planar2",
+    d=(0.0, 0.0),
+    a=(0.5, 0.4),
+    alpha=(0.0, 0.0),
+    theta_offset=(0.0, 0.0),
+    lower=_deg(-180, -150),
+    upper=_deg(180, 150),
+    active=(True, True),
+    fixed=(0.0, 0.0),
+    tool_frame=2,
+    source="toy arm for tests and tutorials",
+)
+
+PRESETS: dict[str, Arm] = {arm.name: arm for arm in (OSCAR6, OSCAR6_WRIST, THESIS6, PLANAR2)}

@@ -97,7 +97,8 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array):
     from jax.sharding import Mesh, PartitionSpec
 
     mesh = Mesh(devices, ("pop",))
-    sharded = jax.shard_map(local, mesh=mesh, in_specs=PartitionSpec("pop"), out_specs=PartitionSpec("pop"))
+    sharded = jax.shard_map(local, mesh=mesh, in_specs=PartitionSpec("pop"), out_specs=PartitionSpec("pop"),
+                            check_vma=False)
 
     def evaluate(theta: jax.Array) -> Episodes:
         pop = theta.shape[0]

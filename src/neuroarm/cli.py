@@ -1,0 +1,214 @@
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench.
+
+User errors (bad file, option or value) print one line naming the file, row or field and exit
+with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from neuroarm.errors import UserError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Evolve neural-network controllers for robot arms on a batched kinematic simulator.")
+
+
+def _fail(msg: str, code: int) -> None:
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def handles_errors(fn):
+    """Map UserError to exit 2 and unexpected exceptions to exit 1, one line each."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (typer.Exit, typer.Abort, KeyboardInterrupt):
+            raise
+        except UserError as exc:
+            _fail(str(exc), 2)
+        except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
+            if os.environ.get("NEUROARM_DEBUG"):
+                raise
+            _fail(f"internal error: {type(exc).__name__}: {exc} (NEUROARM_DEBUG=1 shows the traceback)", 1)
+
+    return wrapper
+
+
+@app.command()
+@handles_errors
+def arms() -> None:
+    """List arm presets with joints, limits and reach."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from neuroarm.arms import list_arms
+
+    table = Table(title="arm presets (angles in degrees, lengths in metres)")
+    for col in ("name", "joints", "active", "limits (deg)", "reach (m)", "tool", "source"):
+        table.add_column(col)
+    for arm in list_arms():
+        limits = " ".join(f"[{math.degrees(lo):.0f},{math.degrees(hi):.0f}]" for lo, hi in zip(arm.lower, arm.upper))
+        active = "".join("1" if a else "0" for a in arm.active)
+        grip = " + gripper" if arm.gripper else ""
+        table.add_row(arm.name, f"{arm.n_joints}{grip}", active, limits, f"{arm.reach():.2f}",
+                      f"frame {arm.tool_frame}", arm.source)
+    Console(width=200).print(table)
+
+
+@app.command()
+@handles_errors
+def protocols() -> None:
+    """List protocols (arm, task, network, target sets)."""
+    from neuroarm.experiments.protocols import PROTOCOLS
+
+    for p in PROTOCOLS.values():
+        task = p.make_task()
+        mlp = p.make_mlp(task)
+        sizes = "-".join(map(str, mlp.sizes))
+        typer.echo(f"{p.name:24s} arm={p.arm:13s} net={sizes:9s} ({mlp.n_params} params) steps={p.n_steps:2d} "
+                   f"train={p.n_train} test={p.n_test}  {p.description}")
+
+
+@app.command()
+@handles_errors
+def targets(
+    protocol: str = typer.Option("thesis", help="target family: thesis | report | toy"),
+    n: int = typer.Option(1000, min=1, help="number of targets"),
+    seed: int = typer.Option(0, min=0, help="seed of the sampler"),
+    stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
+    out: Path = typer.Option(..., help="CSV file to write (header x,y,z; metres)"),
+) -> None:
+    """Sample a target set and write it as CSV."""
+    import numpy as np
+
+    from neuroarm.experiments.protocols import TARGET_FAMILIES, THESIS_SECTOR
+    from neuroarm.tasks import write_targets_csv
+
+    family = protocol.split("-")[0]
+    if family not in TARGET_FAMILIES:
+        raise UserError(f"--protocol: unknown target family {protocol!r}; choose from {', '.join(TARGET_FAMILIES)}")
+    rng = np.random.default_rng(seed)
+    if stratified:
+        if family != "thesis" or n != 50:
+            raise UserError("--stratified: only for --protocol thesis with --n 50 (5 rings x 10 sectors)")
+        points = THESIS_SECTOR.stratified(rng)
+    else:
+        points = TARGET_FAMILIES[family](rng, n)
+    write_targets_csv(out, points)
+    typer.echo(f"wrote {len(points)} targets to {out}")
+
+
+@app.command()
+@handles_errors
+def evolve(
+    protocol: Optional[str] = typer.Option(None, help="protocol (neuroarm protocols); default thesis-multistep"),
+    algo: Optional[str] = typer.Option(None, help="optimizer: cmaes"),
+    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000)"),
+    seed: Optional[int] = typer.Option(None, min=0, help="PRNG seed"),
+    popsize: Optional[int] = typer.Option(None, min=2, help="population size (default: thesis value)"),
+    sigma0: Optional[float] = typer.Option(None, help="CMA-ES initial step size (default 0.1)"),
+    hidden: Optional[str] = typer.Option(None, help="hidden layer sizes, comma separated, e.g. 20 or 32,32"),
+    arm: Optional[str] = typer.Option(None, help="arm preset or DH file (.yaml/.toml) replacing the protocol's"),
+    train_targets: Optional[Path] = typer.Option(None, help="training targets CSV (x,y,z)"),
+    test_targets: Optional[Path] = typer.Option(None, help="test targets CSV (x,y,z)"),
+    config: Optional[Path] = typer.Option(None, help="YAML experiment file; options given here override it"),
+    checkpoint_every: Optional[float] = typer.Option(None, min=0, help="seconds between checkpoints (default 5)"),
+    out: Path = typer.Option(..., help="run directory"),
+    resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
+    overwrite: bool = typer.Option(False, help="replace an existing run directory"),
+    report: bool = typer.Option(True, help="write report.md and figures when done"),
+    progress: bool = typer.Option(True, help="show a progress bar"),
+) -> None:
+    """Evolve a controller; writes metrics, checkpoints, the best controller and a summary to --out."""
+    from neuroarm.experiments.config import config_from_yaml, make_config
+
+    layers = None
+    if hidden is not None:
+        try:
+            layers = tuple(int(h) for h in hidden.split(",") if h.strip())
+        except ValueError:
+            raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
+    fields = dict(protocol=protocol, algo=algo, evals=evals, seed=seed, popsize=popsize, sigma0=sigma0,
+                  hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
+                  train_targets=str(train_targets) if train_targets else None,
+                  test_targets=str(test_targets) if test_targets else None)
+    cfg = config_from_yaml(config, **fields) if config else make_config({k: v for k, v in fields.items() if v is not None})
+    from neuroarm.experiments.runner import run_evolution
+
+    summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress)
+    if report:
+        from neuroarm.viz.report import write_report
+
+        write_report(out)
+    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; best train cost "
+               f"{summary['best_train_cost'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
+               f"({summary['test']['n_targets']} targets) -> {out}")
+
+
+@app.command()
+@handles_errors
+def evaluate(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    targets: Optional[Path] = typer.Option(None, help="targets CSV (x,y,z); default: the protocol's test set"),
+    as_json: bool = typer.Option(False, "--json", help="print metrics as JSON"),
+) -> None:
+    """Evaluate a run's controller: final distance (mean, median, p95), success at 1/2/5 cm, path length."""
+    from neuroarm.experiments.evaluation import evaluate_run
+
+    metrics = evaluate_run(run_dir, targets)
+    if as_json:
+        typer.echo(json.dumps(metrics, indent=2))
+        return
+    for k, v in metrics.items():
+        typer.echo(f"{k:22s} {v:.6g}" if isinstance(v, float) else f"{k:22s} {v}")
+
+
+@app.command()
+@handles_errors
+def report(run_dir: Path = typer.Argument(..., help="run directory")) -> None:
+    """Write report.md with convergence, final-distance histogram and 3D tool paths."""
+    from neuroarm.viz.report import write_report
+
+    typer.echo(f"wrote {write_report(run_dir)}")
+
+
+@app.command()
+@handles_errors
+def bench(
+    workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k (repeatable)"),
+    as_json: bool = typer.Option(False, "--json", help="print {'results': [...]} as JSON"),
+    repeats: int = typer.Option(5, min=1, help="timed repetitions (the best is reported)"),
+) -> None:
+    """Measure speed beside a baseline run in the same process; prints ratios."""
+    from neuroarm.bench import run_workloads
+
+    results = run_workloads(workload, repeats=repeats)
+    if as_json:
+        typer.echo(json.dumps({"results": results}, indent=2))
+        return
+    for r in results:
+        typer.echo(f"{r['workload']:22s} {r['metric']:20s} {r['value']:.4g}  vs {r['baseline']}: {r['baseline_value']:.4g}"
+                   f"  ratio {r['ratio']:.2f}  ({r['machine']})")
+
+
+def main() -> None:
+    from neuroarm._platform import configure_host_devices
+
+    configure_host_devices()
+    app()
+
+
+if __name__ == "__main__":
+    main()

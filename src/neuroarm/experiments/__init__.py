@@ -1,0 +1,1 @@
+"""Configuration, protocols, the runner and checkpoints."""

@@ -1,0 +1,60 @@
+"""Typed run configuration: what the CLI and YAML experiment files both produce."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from neuroarm.errors import UserError
+
+
+class EvolveConfig(BaseModel):
+    """One evolution run. Every field is written to the run's ``config.yaml``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    protocol: str = Field("thesis-multistep", description="protocol name (neuroarm protocols)")
+    algo: str = Field("cmaes", description="optimizer name")
+    evals: int = Field(100_000, ge=1, description="budget of network evaluations (each on the whole training set)")
+    seed: int = Field(0, ge=0, description="PRNG seed of the optimizer")
+    popsize: int | None = Field(None, ge=2, description="population size (default: the algorithm's thesis value)")
+    sigma0: float = Field(0.1, gt=0, description="CMA-ES initial step size")
+    hidden: tuple[int, ...] | None = Field(None, description="hidden layer sizes (default: the protocol's)")
+    arm: str | None = Field(None, description="arm preset or DH file replacing the protocol's arm")
+    train_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's training targets")
+    test_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's test targets")
+    chunk_evals: int = Field(2000, ge=1, description="evaluations per jitted chunk (fixes the checkpoint schedule)")
+    checkpoint_every_s: float = Field(5.0, ge=0, description="seconds of work between checkpoints")
+
+    @field_validator("hidden")
+    @classmethod
+    def _positive_layers(cls, v):
+        if v is not None and any(h < 1 for h in v):
+            raise ValueError("every hidden layer size must be >= 1")
+        return v
+
+
+def config_from_yaml(path: str | Path, **overrides) -> EvolveConfig:
+    """Read a YAML experiment file; ``overrides`` (non-None) win over its fields."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such config file") from None
+    except yaml.YAMLError as exc:
+        raise UserError(f"{path}: cannot parse YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: expected a mapping of config fields")
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    return make_config(data, source=str(path))
+
+
+def make_config(data: dict, source: str = "options") -> EvolveConfig:
+    try:
+        return EvolveConfig(**data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "config"
+        raise UserError(f"{source}: field {field!r}: {err['msg']}") from None

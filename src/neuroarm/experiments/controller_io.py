@@ -1,0 +1,67 @@
+"""Controller export: ``controller.npz`` (flat parameters and per-layer weights) and
+``controller.json`` (arm DH table, protocol, network shape, input/output layout and units)."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from neuroarm.arms import Arm
+from neuroarm.controllers import MLP
+from neuroarm.errors import UserError
+from neuroarm.experiments.checkpoint import atomic_write_bytes
+
+FORMAT_VERSION = 1
+INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "relative": "m"}
+
+
+def _arm_dict(arm: Arm) -> dict:
+    keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset")
+    return {k: getattr(arm, k) for k in keys}
+
+
+def save_controller(out: Path, setup, theta: np.ndarray) -> None:
+    mlp: MLP = setup.mlp
+    layers = mlp.unflatten(np.asarray(theta, np.float32))
+    arrays = {"theta": np.asarray(theta, np.float32)}
+    for k, (w, b) in enumerate(layers):
+        arrays[f"W{k}"], arrays[f"b{k}"] = np.asarray(w), np.asarray(b)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write_bytes(out / "controller.npz", buf.getvalue())
+    task = setup.task
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "kind": "mlp",
+        "protocol": setup.protocol.name,
+        "arm": _arm_dict(setup.arm),
+        "network": {"sizes": list(mlp.sizes), "hidden_activation": "relu", "output_activation": "sigmoid",
+                    "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
+        "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
+        "outputs": {"deltas": {"n": task.arm.n_active, "map": "(2*y - 1) * max_delta", "units": "rad"},
+                    "stop": {"threshold": task.stop_threshold}},
+        "max_delta_rad": task.max_delta,
+        "n_steps": task.n_steps,
+        "start_pose_rad": list(task.start_pose),
+        "units": {"length": "m", "angle": "rad"},
+    }
+    atomic_write_bytes(out / "controller.json", (json.dumps(meta, indent=2) + "\n").encode())
+
+
+def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
+    run_dir = Path(run_dir)
+    meta_path, npz_path = run_dir / "controller.json", run_dir / "controller.npz"
+    if not meta_path.is_file() or not npz_path.is_file():
+        raise UserError(f"{run_dir}: no controller.json/controller.npz (is this a finished run directory?)")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{meta_path}: not valid JSON: {exc}") from None
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise UserError(f"{meta_path}: controller format {meta.get('format_version')!r}, expected {FORMAT_VERSION}")
+    with np.load(npz_path) as data:
+        theta = data["theta"]
+    return meta, theta

@@ -1,0 +1,54 @@
+"""Re-evaluate an exported controller on a target set (``neuroarm evaluate``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.arms import Arm
+from neuroarm.controllers import MLP
+from neuroarm.errors import UserError
+from neuroarm.evaluate import distance_metrics, rollout, rollout_paths
+from neuroarm.experiments.controller_io import load_controller
+from neuroarm.experiments.protocols import get_protocol
+from neuroarm.experiments.setup import load_targets
+from neuroarm.tasks import ReachTask
+
+
+def controller_from_run(run_dir: str | Path) -> tuple[dict, ReachTask, MLP, np.ndarray]:
+    """Rebuild task and network from ``controller.json``; returns (meta, task, mlp, theta)."""
+    meta, theta = load_controller(run_dir)
+    a = meta["arm"]
+    arm = Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
+    inputs = tuple(b["block"] for b in meta["inputs"])
+    task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]))
+    sizes = meta["network"]["sizes"]
+    mlp = MLP(sizes[0], tuple(sizes[1:-1]), sizes[-1])
+    if theta.shape != (mlp.n_params,):
+        raise UserError(f"{run_dir}: controller.npz has {theta.shape} parameters, network needs {mlp.n_params}")
+    return meta, task, mlp, theta
+
+
+def run_targets(meta: dict, task: ReachTask, targets: str | Path | None) -> np.ndarray:
+    if targets is None:
+        return get_protocol(meta["protocol"]).test_targets()
+    return load_targets(targets, task.arm)
+
+
+def evaluate_run(run_dir: str | Path, targets: str | Path | None = None) -> dict:
+    meta, task, mlp, theta = controller_from_run(run_dir)
+    points = run_targets(meta, task, targets)
+    ep = rollout(task, mlp, jnp.asarray(theta)[None], jnp.asarray(points, jnp.float32))
+    metrics = distance_metrics(ep.final_distance[0], ep.path_length[0])
+    metrics["mean_steps"] = float(np.asarray(ep.steps[0]).mean())
+    metrics["stopped_fraction"] = float(np.asarray(ep.stopped[0]).mean())
+    return metrics
+
+
+def paths_for(run_dir: str | Path, points: np.ndarray):
+    """Episodes, tool paths (T+1, E, 3) and joint paths (T+1, E, J) of the run's controller."""
+    meta, task, mlp, theta = controller_from_run(run_dir)
+    ep, tools, qs = rollout_paths(task, mlp, jnp.asarray(theta)[None], jnp.asarray(points, jnp.float32))
+    return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])

@@ -1,0 +1,113 @@
+"""Protocols: arm + task + network + target sets of each study (docs/protocols.md says why).
+
+``thesis-multistep`` (thesis §3.2.3): thesis6, inputs 6 joints + target x, y + target relative
+to the tool x, y, z (11), 7 outputs (6 deltas within +-5 deg, stop), 20 steps, 50 stratified
+training targets, 1000 uniform test targets drawn with another seed, cost = mean final distance.
+``thesis-multistep-norel``: the same without the relative position (8 inputs).
+``report-reach`` (report §3.1, used by the benchmark; the report's fitness comes with its own
+issue): oscar6 joints 1-3, tool at the wrist centre, 9 inputs, 30 steps, 168 targets.
+``toy-reach``: a two-link planar arm, tiny and fast, for tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from neuroarm.arms import Arm, frames, get_arm
+from neuroarm.controllers import MLP
+from neuroarm.errors import UserError
+from neuroarm.tasks import FloorSector, ReachTask
+
+DEG = math.pi / 180.0
+THESIS_START = tuple(v * DEG for v in (0, 20, 70, 0, 60, 0))
+THESIS_SECTOR = FloorSector()
+TRAIN_SEED, TEST_SEED = 1000, 2000  # fixed data sets, shared by every run (as in the thesis)
+
+
+def thesis_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Uniform targets on the thesis floor sector, (n, 3) metres."""
+    return THESIS_SECTOR.uniform(rng, n)
+
+
+def report_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Targets uniform in joint space of oscar6 joints 1-3 (joint 1 within a 180 deg sweep), wrist centre, (n, 3) m.
+
+    Joint 2 in [-60, 30] deg and joint 3 in [-150, -30] deg keep the wrist in front of and
+    around shoulder height (docs/protocols.md).
+    """
+    arm = get_arm("oscar6-wrist")
+    q = np.zeros((n, 6))
+    q[:, 0] = rng.uniform(-90, 90, n) * DEG
+    q[:, 1] = rng.uniform(-60, 30, n) * DEG
+    q[:, 2] = rng.uniform(-150, -30, n) * DEG
+    return np.asarray(frames(arm, q.astype(np.float32), upto=4)[:, 4], dtype=np.float64)
+
+
+def toy_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Planar targets at radius 0.3-0.8 m, azimuth -90..90 deg, z = 0."""
+    return FloorSector(0.3, 0.8, -math.pi / 2, math.pi / 2).uniform(rng, n)
+
+
+TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
+    "thesis": thesis_targets, "report": report_targets, "toy": toy_targets,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Protocol:
+    """Everything a run needs besides the optimizer."""
+
+    name: str
+    description: str
+    arm: str
+    n_steps: int
+    inputs: tuple[str, ...]
+    start: tuple[float, ...] | None
+    hidden: tuple[int, ...]
+    targets: str  # target family
+    n_train: int
+    n_test: int
+    stratified_train: bool = False
+
+    def make_task(self, arm: Arm | None = None) -> ReachTask:
+        return ReachTask(arm or get_arm(self.arm), self.n_steps, 5 * DEG, self.inputs, self.start)
+
+    def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
+        return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
+
+    def train_targets(self) -> np.ndarray:
+        rng = np.random.default_rng(TRAIN_SEED)
+        if self.stratified_train:
+            return THESIS_SECTOR.stratified(rng)
+        return TARGET_FAMILIES[self.targets](rng, self.n_train)
+
+    def test_targets(self) -> np.ndarray:
+        return TARGET_FAMILIES[self.targets](np.random.default_rng(TEST_SEED), self.n_test)
+
+
+_THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
+               n_train=50, n_test=1000, stratified_train=True)
+
+PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
+    Protocol("thesis-multistep", "thesis §3.2.3: 11-20-7 net, relative target input, 20 steps",
+             inputs=("joints", "target_xy", "relative"), **_THESIS),
+    Protocol("thesis-multistep-norel", "thesis §5.2: multi-step without the relative target input (8-20-7)",
+             inputs=("joints", "target_xy"), **_THESIS),
+    Protocol("report-reach", "report §3.1 arm and targets: oscar6 joints 1-3, wrist centre, 9-20-4, 30 steps",
+             arm="oscar6-wrist", n_steps=30, inputs=("joints", "target_xyz", "relative"),
+             start=tuple(v * DEG for v in (0, -30, -90, 0, 0, 0)), hidden=(20,), targets="report",
+             n_train=168, n_test=1000),
+    Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps, 5-8-3 net (tests)",
+             arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
+             targets="toy", n_train=10, n_test=100),
+)}
+
+
+def get_protocol(name: str) -> Protocol:
+    if name not in PROTOCOLS:
+        raise UserError(f"unknown protocol {name!r}; available: {', '.join(sorted(PROTOCOLS))}")
+    return PROTOCOLS[name]

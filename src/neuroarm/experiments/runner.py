@@ -1,0 +1,166 @@
+"""The generation loop: jitted chunks of ask -> rollout -> tell, checkpoints, metrics, outputs.
+
+Run directory: ``config.yaml``, ``metrics.jsonl`` (one line per generation), ``checkpoint.pkl``,
+``controller.npz`` + ``controller.json`` (best network), ``evaluation.npz`` (per-target test
+results) and ``summary.json``. The chunk schedule depends on the config only, so a resumed run
+replays exactly the computation of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+from functools import partial
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import yaml
+
+from neuroarm.errors import UserError
+from neuroarm.evaluate import distance_metrics, rollout
+from neuroarm.evaluate.rollout import population_evaluator
+from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
+from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.controller_io import save_controller
+from neuroarm.experiments.progress import RunProgress
+from neuroarm.experiments.setup import Setup, build
+
+CHECKPOINT = "checkpoint.pkl"
+
+
+def _make_chunk(setup: Setup):
+    """Jitted ``(carry, length) -> (carry, per-generation metrics)`` over ``length`` generations."""
+    opt, params = setup.optimizer, setup.opt_params
+    evaluate = population_evaluator(setup.task, setup.mlp, jnp.asarray(setup.train_targets, jnp.float32))
+
+    def generation(carry, _):
+        key, state, best_x, best_cost = carry
+        key, k_ask = jax.random.split(key)
+        x, state = opt.ask(k_ask, state, params)
+        cost = evaluate(x).final_distance.mean(axis=1)  # thesis cost: mean final distance (m)
+        cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
+        state, _ = opt.tell(state, x, cost, params)
+        i = jnp.argmin(cost)
+        better = cost[i] < best_cost
+        best_x = jnp.where(better, x[i], best_x)
+        best_cost = jnp.where(better, cost[i], best_cost)
+        return (key, state, best_x, best_cost), (cost.min(), cost.mean(), best_cost)
+
+    @partial(jax.jit, static_argnums=1)
+    def chunk(carry, length: int):
+        return jax.lax.scan(generation, carry, None, length=length)
+
+    return chunk
+
+
+def _initial_carry(setup: Setup, seed: int):
+    key = jax.random.PRNGKey(seed)
+    key, k_init = jax.random.split(key)
+    state = setup.optimizer.init(k_init, setup.opt_params)
+    x0 = setup.optimizer.mean(state)
+    return (key, state, x0, jnp.asarray(jnp.inf, jnp.float32))
+
+
+def _prepare_dir(out: Path, config: EvolveConfig, resume: bool, overwrite: bool) -> dict | None:
+    """Create/validate the run directory; returns the checkpoint to resume from, if any."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a directory")
+    ckpt_path = out / CHECKPOINT
+    if resume and ckpt_path.exists():
+        ckpt = load_checkpoint(ckpt_path)
+        if ckpt["config"] != config.model_dump(mode="json"):
+            saved = ckpt["config"]
+            diff = [k for k in saved if saved.get(k) != config.model_dump(mode="json").get(k)]
+            raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
+                            f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
+        return ckpt
+    if out.exists() and any(out.iterdir()) and not (resume or overwrite):
+        raise UserError(f"{out}: run directory exists; pass --resume to continue it or --overwrite to replace it")
+    if overwrite and out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
+    (out / "metrics.jsonl").write_text("")
+    return None
+
+
+def _truncate_metrics(path: Path, generations: int) -> None:
+    """Drop metric lines written after the checkpoint we resume from (a killed chunk)."""
+    lines = path.read_text().splitlines()[:generations] if path.exists() else []
+    path.write_text("".join(line + "\n" for line in lines))
+
+
+def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
+                  progress: bool = True) -> dict:
+    """Run (or resume) one evolution; returns the summary written to ``summary.json``."""
+    out = Path(out)
+    setup = build(config)
+    ckpt = _prepare_dir(out, config, resume, overwrite)
+    lam = setup.optimizer.popsize
+    total_gens = math.ceil(config.evals / lam)
+    chunk_gens = max(1, config.chunk_evals // lam)
+    chunk = _make_chunk(setup)
+    if ckpt:
+        treedef = jax.tree.structure(_initial_carry(setup, config.seed))
+        carry = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in jax.tree.leaves(ckpt["carry"])])
+        gen, wall_before = ckpt["generation"], ckpt["wall_s"]
+        _truncate_metrics(out / "metrics.jsonl", gen)
+    else:
+        carry, gen, wall_before = _initial_carry(setup, config.seed), 0, 0.0
+    t0 = time.perf_counter()
+    last_ckpt = t0
+    cfg = config.model_dump(mode="json")
+    with RunProgress(total_gens * lam, gen * lam, enabled=progress, label=f"{config.protocol} {config.algo}") as bar, \
+            (out / "metrics.jsonl").open("a") as metrics_fh:
+        while gen < total_gens:
+            length = min(chunk_gens, total_gens - gen)
+            t_chunk = time.perf_counter()
+            carry, (gbest, gmean, best) = chunk(carry, length)
+            gbest, gmean, best = np.asarray(gbest), np.asarray(gmean), np.asarray(best)
+            now = time.perf_counter()
+            for k in range(length):
+                wall = wall_before + (t_chunk - t0) + (now - t_chunk) * (k + 1) / length
+                metrics_fh.write(json.dumps({"generation": gen + k + 1, "evals": (gen + k + 1) * lam,
+                                             "best": float(gbest[k]), "mean": float(gmean[k]),
+                                             "best_so_far": float(best[k]), "wall_s": round(wall, 4)}) + "\n")
+            metrics_fh.flush()
+            gen += length
+            bar.update(gen * lam, float(best[-1]))
+            if now - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
+                save_checkpoint(out / CHECKPOINT, generation=gen, carry=carry, wall_s=wall_before + now - t0, config=cfg)
+                last_ckpt = now
+    wall_s = wall_before + time.perf_counter() - t0
+    return _finish(setup, config, out, carry, gen * lam, wall_s)
+
+
+def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wall_s: float) -> dict:
+    """Evaluate the best network on the training and test sets; write controller and summary."""
+    best_x, best_cost = np.asarray(carry[2]), float(carry[3])
+    theta = jnp.asarray(best_x)[None]
+    train = rollout(setup.task, setup.mlp, theta, jnp.asarray(setup.train_targets, jnp.float32))
+    test = rollout(setup.task, setup.mlp, theta, jnp.asarray(setup.test_targets, jnp.float32))
+    save_controller(out, setup, best_x)
+    test_d = np.asarray(test.final_distance[0])
+    buf = __import__("io").BytesIO()
+    np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
+             test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
+             train_final_distance=np.asarray(train.final_distance[0]))
+    atomic_write_bytes(out / "evaluation.npz", buf.getvalue())
+    train_m = distance_metrics(train.final_distance[0], train.path_length[0])
+    test_m = distance_metrics(test_d, test.path_length[0])
+    summary = {
+        "protocol": config.protocol, "algo": config.algo, "seed": config.seed,
+        "evals": int(evals), "wall_s": round(wall_s, 3), "generations": int(evals // setup.optimizer.popsize),
+        "popsize": setup.optimizer.popsize, "n_params": setup.mlp.n_params,
+        "best_train_cost": best_cost,
+        "train_mean_distance_m": train_m["mean_distance_m"],
+        "test_mean_distance_m": test_m["mean_distance_m"],
+        "train": train_m, "test": test_m,
+        "device": jax.devices()[0].platform, "n_devices": jax.device_count(),
+    }
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    return summary

@@ -1,0 +1,114 @@
+"""Run report: ``report.md`` with a convergence curve, a final-distance histogram and 3D tool paths."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from neuroarm.arms import chain_points  # noqa: E402
+from neuroarm.errors import UserError  # noqa: E402
+
+
+def _read_metrics(path: Path) -> dict[str, np.ndarray]:
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    if not rows:
+        raise UserError(f"{path}: no metrics yet")
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
+def plot_convergence(metrics: dict[str, np.ndarray], path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(metrics["evals"], metrics["best_so_far"] * 100, label="best so far")
+    ax.plot(metrics["evals"], metrics["best"] * 100, alpha=0.5, lw=0.8, label="best of generation")
+    ax.plot(metrics["evals"], metrics["mean"] * 100, alpha=0.5, lw=0.8, label="mean of generation")
+    ax.set_yscale("log")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("training cost: mean final distance (cm)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_histogram(distances_m: np.ndarray, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    d = distances_m * 100
+    ax.hist(d, bins=40, color="tab:blue", alpha=0.8)
+    ax.axvline(d.mean(), color="k", ls="--", label=f"mean {d.mean():.2f} cm")
+    ax.axvline(np.median(d), color="tab:red", ls=":", label=f"median {np.median(d):.2f} cm")
+    ax.set_xlabel("final tool-target distance on the test set (cm)")
+    ax.set_ylabel("targets")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path: Path) -> None:
+    """Tool paths (T+1, E, 3) with the arm at its start and final poses."""
+    import jax.numpy as jnp
+
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    start = np.asarray(chain_points(task.arm, jnp.asarray(qs[0, 0])))
+    ax.plot(*start.T, "o-", color="0.5", lw=3, label="arm at start")
+    for e in range(tools.shape[1]):
+        (line,) = ax.plot(*tools[:, e].T, lw=1.5)
+        ax.scatter(*targets[e], color=line.get_color(), marker="x", s=40)
+        final = np.asarray(chain_points(task.arm, jnp.asarray(qs[-1, e])))
+        ax.plot(*final.T, "-", color=line.get_color(), alpha=0.35, lw=2)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title("tool paths (x: targets, faint: final arm pose)")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_report(run_dir: str | Path, n_paths: int = 6) -> Path:
+    """Write ``report.md`` and ``figures/*.png`` for a finished run; returns the report path."""
+    from neuroarm.experiments.evaluation import paths_for
+
+    run_dir = Path(run_dir)
+    summary_path = run_dir / "summary.json"
+    if not summary_path.is_file():
+        raise UserError(f"{run_dir}: no summary.json (the run has not finished)")
+    summary = json.loads(summary_path.read_text())
+    figs = run_dir / "figures"
+    figs.mkdir(exist_ok=True)
+    plot_convergence(_read_metrics(run_dir / "metrics.jsonl"), figs / "convergence.png")
+    with np.load(run_dir / "evaluation.npz") as ev:
+        test_d, test_targets = ev["test_final_distance"], ev["test_targets"]
+    plot_histogram(test_d, figs / "distance_hist.png")
+    pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
+    task, _, tools, qs = paths_for(run_dir, test_targets[pick])
+    plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
+    te, tr = summary["test"], summary["train"]
+    lines = [
+        f"# Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}",
+        "",
+        f"{summary['evals']} evaluations ({summary['generations']} generations of {summary['popsize']}) in "
+        f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
+        f"network with {summary['n_params']} parameters.",
+        "",
+        "| set | targets | mean (cm) | median (cm) | p95 (cm) | within 1 cm | within 5 cm | mean path (cm) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, m in (("train", tr), ("test", te)):
+        lines.append(f"| {name} | {m['n_targets']} | {m['mean_distance_m'] * 100:.2f} | {m['median_distance_m'] * 100:.2f} | "
+                     f"{m['p95_distance_m'] * 100:.2f} | {m['success_1cm']:.1%} | {m['success_5cm']:.1%} | "
+                     f"{m['mean_path_length_m'] * 100:.1f} |")
+    lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
+              "![tool paths](figures/paths3d.png)", ""]
+    out = run_dir / "report.md"
+    out.write_text("\n".join(lines))
+    return out
