@@ -1,1 +1,167 @@
-"""Placeholder replaced below."""
+"""``neuroarm bench``: speed of our code beside a baseline measured in the same process.
+
+Workloads:
+- ``report-reach``: oscar6 joints 1-3, tool at the wrist centre, 30 steps, 168 targets,
+  population 200, MLP 9-20-4, float32. Metric ``episode_steps_per_s`` = P x E x T / rollout
+  time (best of ``repeats``). Baseline: a straightforward NumPy float32 loop over time,
+  vectorised over population x targets, with 4x4 DH matrices (and checked to agree).
+- ``thesis-multistep-100k``: the whole 100k-evaluation CMA-ES run of ``thesis-multistep``
+  (seed 0), metric ``wall_s`` (compile included). Baseline: pycma driving the same jitted
+  rollout, same popsize, sigma0 and start.
+
+``ratio`` is always "times faster than the baseline" (higher is better).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import tempfile
+import time
+
+import numpy as np
+
+from neuroarm.errors import UserError
+
+
+def machine() -> str:
+    import jax
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return f"{platform.machine()} {cores} cores, {jax.device_count()} {jax.devices()[0].platform} device(s)"
+
+
+def _numpy_dh_tool(arm, q: np.ndarray) -> np.ndarray:
+    """Tool point by chaining 4x4 DH matrices, q (B, J) -> (B, 3); the baseline's FK."""
+    batch = q.shape[0]
+    T = np.broadcast_to(np.eye(4, dtype=np.float32), (batch, 4, 4)).copy()
+    for i in range(arm.tool_frame):
+        th = q[:, i] + np.float32(arm.theta_offset[i])
+        c, s = np.cos(th), np.sin(th)
+        ca, sa = np.float32(math.cos(arm.alpha[i])), np.float32(math.sin(arm.alpha[i]))
+        A = np.zeros((batch, 4, 4), np.float32)
+        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = c, -s * ca, s * sa, arm.a[i] * c
+        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = s, c * ca, -c * sa, arm.a[i] * s
+        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, arm.d[i]
+        A[:, 3, 3] = 1
+        T = T @ A
+    return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(arm.tool_offset, np.float32)
+
+
+def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Baseline rollout in NumPy float32; returns final distances (P, E)."""
+    P, E = theta.shape[0], targets.shape[0]
+    arm, idx = task.arm, np.asarray(task.arm.active_indices)
+    layers = [(np.asarray(w), np.asarray(b)) for w, b in mlp.unflatten(theta.astype(np.float32))]
+    q = np.broadcast_to(np.asarray(task.start_pose, np.float32), (P * E, arm.n_joints)).copy()
+    tgt = np.broadcast_to(targets.astype(np.float32), (P, E, 3)).reshape(P * E, 3)
+    tool = _numpy_dh_tool(arm, q)
+    done = np.zeros(P * E, bool)
+    lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
+    for _ in range(task.n_steps):
+        blocks = {"joints": q[:, idx], "target_xy": tgt[:, :2], "target_xyz": tgt, "relative": tgt - tool}
+        h = np.concatenate([blocks[k] for k in task.inputs], axis=1).reshape(P, E, -1)
+        for k, (w, b) in enumerate(layers):
+            h = np.matmul(h, w) + b[:, None, :]
+            h = np.maximum(h, 0) if k < len(layers) - 1 else 1 / (1 + np.exp(-h))
+        y = h.reshape(P * E, -1)
+        stop = y[:, -1] > task.stop_threshold
+        move = ~done & ~stop
+        q_new = q.copy()
+        q_new[:, idx] += (2 * y[:, :-1] - 1) * np.float32(task.max_delta)
+        q = np.where(move[:, None], np.clip(q_new, lo, hi), q)
+        tool = _numpy_dh_tool(arm, q)
+        done |= stop
+    return np.linalg.norm(tool - tgt, axis=1).reshape(P, E)
+
+
+def _best_time(fn, repeats: int) -> float:
+    fn()  # warm-up / compile
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bench_report_reach(repeats: int = 5) -> dict:
+    import jax
+    import jax.numpy as jnp
+
+    from neuroarm.evaluate.rollout import population_evaluator
+    from neuroarm.experiments.protocols import get_protocol
+
+    proto = get_protocol("report-reach")
+    task = proto.make_task()
+    mlp = proto.make_mlp(task)
+    assert mlp.sizes == (9, 20, 4), mlp.sizes
+    P = 200
+    targets = proto.train_targets()
+    theta = np.asarray(jax.random.normal(jax.random.PRNGKey(0), (P, mlp.n_params)) * 0.5, np.float32)
+    evaluate = jax.jit(lambda th: population_evaluator(task, mlp, jnp.asarray(targets, jnp.float32), P)(th).final_distance)
+    theta_j = jnp.asarray(theta)
+    ours = np.asarray(evaluate(theta_j))
+    base = numpy_rollout(task, mlp, theta, targets)
+    err = float(np.abs(ours - base).max())
+    if err > 1e-3:
+        raise RuntimeError(f"report-reach: JAX and NumPy rollouts disagree by {err:.2e} m")
+    steps = P * targets.shape[0] * task.n_steps
+    t_ours = _best_time(lambda: evaluate(theta_j).block_until_ready(), repeats)
+    t_base = _best_time(lambda: numpy_rollout(task, mlp, theta, targets), max(1, repeats // 2))
+    return {"workload": "report-reach", "metric": "episode_steps_per_s", "value": steps / t_ours,
+            "baseline": "numpy-float32-loop", "baseline_value": steps / t_base, "ratio": t_base / t_ours,
+            "max_abs_diff_m": err, "machine": machine()}
+
+
+def pycma_run(evals: int, seed: int = 0) -> tuple[float, float]:
+    """pycma on the thesis-multistep rollout; returns (wall_s, best train cost)."""
+    import cma
+    import jax
+    import jax.numpy as jnp
+
+    from neuroarm.evaluate.rollout import rollout
+    from neuroarm.experiments.config import EvolveConfig
+    from neuroarm.experiments.setup import build
+
+    setup = build(EvolveConfig(protocol="thesis-multistep", evals=evals, seed=seed))
+    targets = jnp.asarray(setup.train_targets, jnp.float32)
+    cost_fn = jax.jit(lambda th: rollout(setup.task, setup.mlp, th, targets).final_distance.mean(axis=1))
+    t0 = time.perf_counter()
+    es = cma.CMAEvolutionStrategy(np.zeros(setup.mlp.n_params), 0.1,
+                                  {"popsize": 19, "seed": seed + 1, "verbose": -9, "maxfevals": evals,
+                                   "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolstagnation": 10**9})
+    best = math.inf
+    while es.countevals < evals:
+        X = es.ask()
+        f = np.asarray(cost_fn(jnp.asarray(np.asarray(X), jnp.float32)), np.float64)
+        best = min(best, float(f.min()))
+        es.tell(X, f.tolist())
+    return time.perf_counter() - t0, best
+
+
+def bench_thesis_100k(repeats: int = 1) -> dict:
+    from neuroarm.experiments.config import EvolveConfig
+    from neuroarm.experiments.runner import run_evolution
+
+    del repeats  # one run each: the workload is a whole experiment
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        summary = run_evolution(EvolveConfig(protocol="thesis-multistep", evals=100_000, seed=0), tmp, progress=False)
+        ours = time.perf_counter() - t0
+    base, base_best = pycma_run(100_000)
+    return {"workload": "thesis-multistep-100k", "metric": "wall_s", "value": ours,
+            "baseline": "pycma-loop-same-simulator", "baseline_value": base, "ratio": base / ours,
+            "best_train_cost_m": summary["best_train_cost"], "test_mean_distance_m": summary["test_mean_distance_m"],
+            "baseline_best_train_cost_m": base_best, "machine": machine()}
+
+
+WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_thesis_100k}
+
+
+def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:
+    unknown = [n for n in names if n not in WORKLOADS]
+    if unknown:
+        raise UserError(f"--workload: unknown {unknown[0]!r}; choose from {', '.join(WORKLOADS)}")
+    return [WORKLOADS[n](repeats) for n in names]

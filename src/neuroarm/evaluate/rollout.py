@@ -78,12 +78,16 @@ def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Arra
     return _episodes(final), tools, qs
 
 
-def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array):
+def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize: int,
+                         min_episodes_per_device: int = 8192):
     """``theta (P, n) -> Episodes (P, E)`` on fixed targets, split over the host's devices.
 
     With several devices (on CPU: ``--xla_force_host_platform_device_count``, set by the CLI
     to the core count) the population is padded to a multiple of the device count and each
     device rolls out its share on its own thread; XLA alone keeps a CPU rollout on one core.
+    Splitting pays only for large batches: below ``min_episodes_per_device`` episodes per
+    device the synchronisation costs more than it saves (measured: a 19 x 50 CMA-ES generation
+    runs faster on one device), so small batches stay on one device.
     Usable inside ``jit`` and ``lax.scan``.
     """
     devices = jax.devices()
@@ -92,7 +96,7 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array):
     def local(theta: jax.Array) -> Episodes:
         return rollout(task, mlp, theta, targets.astype(theta.dtype))
 
-    if len(devices) == 1:
+    if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local
     from jax.sharding import Mesh, PartitionSpec
 

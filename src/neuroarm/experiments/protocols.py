@@ -72,9 +72,10 @@ class Protocol:
     n_train: int
     n_test: int
     stratified_train: bool = False
+    max_delta_deg: float = 5.0
 
     def make_task(self, arm: Arm | None = None) -> ReachTask:
-        return ReachTask(arm or get_arm(self.arm), self.n_steps, 5 * DEG, self.inputs, self.start)
+        return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start)
 
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
@@ -101,9 +102,9 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              arm="oscar6-wrist", n_steps=30, inputs=("joints", "target_xyz", "relative"),
              start=tuple(v * DEG for v in (0, -30, -90, 0, 0, 0)), hidden=(20,), targets="report",
              n_train=168, n_test=1000),
-    Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps, 5-8-3 net (tests)",
+    Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
-             targets="toy", n_train=10, n_test=100),
+             targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
 )}
 
 

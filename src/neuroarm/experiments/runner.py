@@ -32,12 +32,16 @@ from neuroarm.experiments.setup import Setup, build
 CHECKPOINT = "checkpoint.pkl"
 
 
-def _make_chunk(setup: Setup):
-    """Jitted ``(carry, length) -> (carry, per-generation metrics)`` over ``length`` generations."""
-    opt, params = setup.optimizer, setup.opt_params
-    evaluate = population_evaluator(setup.task, setup.mlp, jnp.asarray(setup.train_targets, jnp.float32))
+def _make_chunk(setup: Setup, total_gens: int):
+    """Jitted ``(carry, first_gen, length) -> (carry, per-generation metrics)``.
 
-    def generation(carry, _):
+    Generations at or past ``total_gens`` are skipped, so every chunk has the same length and
+    compiles once (the last, partial chunk included).
+    """
+    opt, params = setup.optimizer, setup.opt_params
+    evaluate = population_evaluator(setup.task, setup.mlp, jnp.asarray(setup.train_targets, jnp.float32), opt.popsize)
+
+    def generation(carry):
         key, state, best_x, best_cost = carry
         key, k_ask = jax.random.split(key)
         x, state = opt.ask(k_ask, state, params)
@@ -48,11 +52,16 @@ def _make_chunk(setup: Setup):
         better = cost[i] < best_cost
         best_x = jnp.where(better, x[i], best_x)
         best_cost = jnp.where(better, cost[i], best_cost)
-        return (key, state, best_x, best_cost), (cost.min(), cost.mean(), best_cost)
+        return (key, state, best_x, best_cost), (cost.min(), cost.mean())
 
-    @partial(jax.jit, static_argnums=1)
-    def chunk(carry, length: int):
-        return jax.lax.scan(generation, carry, None, length=length)
+    def maybe_generation(carry, g):
+        carry, (gbest, gmean) = jax.lax.cond(g < total_gens, generation,
+                                             lambda c: (c, (jnp.float32(jnp.inf), jnp.float32(jnp.inf))), carry)
+        return carry, (gbest, gmean, carry[3])
+
+    @partial(jax.jit, static_argnums=2)
+    def chunk(carry, first_gen, length: int):
+        return jax.lax.scan(maybe_generation, carry, first_gen + jnp.arange(length))
 
     return chunk
 
@@ -103,7 +112,7 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
     lam = setup.optimizer.popsize
     total_gens = math.ceil(config.evals / lam)
     chunk_gens = max(1, config.chunk_evals // lam)
-    chunk = _make_chunk(setup)
+    chunk = _make_chunk(setup, total_gens)
     if ckpt:
         treedef = jax.tree.structure(_initial_carry(setup, config.seed))
         carry = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in jax.tree.leaves(ckpt["carry"])])
@@ -119,7 +128,7 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
         while gen < total_gens:
             length = min(chunk_gens, total_gens - gen)
             t_chunk = time.perf_counter()
-            carry, (gbest, gmean, best) = chunk(carry, length)
+            carry, (gbest, gmean, best) = chunk(carry, jnp.int32(gen), chunk_gens)
             gbest, gmean, best = np.asarray(gbest), np.asarray(gmean), np.asarray(best)
             now = time.perf_counter()
             for k in range(length):

@@ -1,9 +1,14 @@
-"""CMA-ES with a lazy eigendecomposition, all inside ``jit`` (Hansen 2016, "The CMA Evolution
-Strategy: A Tutorial"; names follow the paper and pycma).
+"""CMA-ES with a lazily refreshed Cholesky factor, all inside ``jit`` (Hansen 2016, "The CMA
+Evolution Strategy: A Tutorial"; names follow the paper and pycma).
 
-The only O(n^3) step, ``C = B D^2 B^T``, runs when ``lazy_gap_evals = 0.5 n lambda /
-((c1 + c_mu) n^2)`` evaluations have passed since the last one (pycma's rule): about every 14
-generations at n = 387, lambda = 19, instead of every generation as in evosax's CMA_ES.
+The only O(n^3) step is the factorisation ``C = A A^T``. It runs when ``lazy_gap_evals = 0.5 n
+lambda / ((c1 + c_mu) n^2)`` evaluations have passed since the last one (pycma's rule for its
+eigendecomposition): about every 20 generations at n = 387, lambda = 19, instead of every
+generation as in evosax's CMA_ES. Sampling ``y = A z`` has exactly the distribution N(0, C) of
+``y = B D z``; the conjugate path uses ``A^{-1} y_w`` in place of ``C^{-1/2} y_w``, which is
+N(0, I) under random selection just the same (Cholesky-CMA-ES, Krause, Arbones & Igel 2016,
+"CMA-ES with Optimal Covariance Update and Storage Complexity"). A Cholesky factorisation costs
+about a seventh of an eigendecomposition here (2 ms against 14 ms at n = 387 on this CPU).
 Recombination weights are positive only (no active CMA); defaults follow the thesis: sigma0 0.1,
 mean 0, lambda 19.
 """
@@ -19,6 +24,7 @@ import jax.numpy as jnp
 from neuroarm.optimizers.base import Optimizer
 
 
+@jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class CMAParams:
     """Tunable numbers. ``sigma0``: initial step size; ``init_mean``: every coordinate of m0."""
@@ -33,8 +39,7 @@ class CMAState:
     mean: jax.Array  # (n,) xmean
     sigma: jax.Array  # () step size
     C: jax.Array  # (n, n) covariance
-    B: jax.Array  # (n, n) eigenvectors of C (columns), from the last decomposition
-    D: jax.Array  # (n,) sqrt of eigenvalues, from the last decomposition
+    A: jax.Array  # (n, n) lower Cholesky factor of C from the last factorisation
     ps: jax.Array  # (n,) conjugate evolution path
     pc: jax.Array  # (n,) evolution path of C
     gen: jax.Array  # () generations told
@@ -73,12 +78,12 @@ class CMAES(Optimizer):
         zeros = jnp.zeros((n,), jnp.float32)
         eye = jnp.eye(n, dtype=jnp.float32)
         i0 = jnp.zeros((), jnp.int32)
-        return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, B=eye,
-                        D=jnp.ones((n,), jnp.float32), ps=zeros, pc=zeros, gen=i0, evals=i0, eigen_evals=i0)
+        return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, A=eye,
+                        ps=zeros, pc=zeros, gen=i0, evals=i0, eigen_evals=i0)
 
     def ask(self, key: jax.Array, state: CMAState, params: CMAParams) -> tuple[jax.Array, CMAState]:
         z = jax.random.normal(key, (self.popsize, self.n_params), state.mean.dtype)
-        y = (z * state.D) @ state.B.T  # y ~ N(0, C)
+        y = z @ state.A.T  # y = A z ~ N(0, C)
         return state.mean + state.sigma * y, state
 
     def tell(self, state: CMAState, x: jax.Array, cost: jax.Array, params: CMAParams) -> tuple[CMAState, dict]:
@@ -87,8 +92,8 @@ class CMAES(Optimizer):
         y = (x[order] - state.mean) / state.sigma  # (mu, n) selected steps
         yw = self.weights @ y
         mean = state.mean + state.sigma * yw  # c_m = 1
-        # ps = (1 - cs) ps + sqrt(cs (2 - cs) mueff) C^{-1/2} yw
-        c_inv_sqrt_yw = state.B @ ((state.B.T @ yw) / state.D)
+        # ps = (1 - cs) ps + sqrt(cs (2 - cs) mueff) A^{-1} yw
+        c_inv_sqrt_yw = jax.scipy.linalg.solve_triangular(state.A, yw, lower=True)
         ps = (1 - self.cs) * state.ps + math.sqrt(self.cs * (2 - self.cs) * self.mueff) * c_inv_sqrt_yw
         gen = state.gen + 1
         ps_norm = jnp.linalg.norm(ps)
@@ -102,12 +107,13 @@ class CMAES(Optimizer):
         evals = state.evals + x.shape[0]
         state = dataclasses.replace(state, mean=mean, sigma=sigma, C=C, ps=ps, pc=pc, gen=gen, evals=evals)
         state = jax.lax.cond(evals - state.eigen_evals >= self.lazy_gap_evals, self._decompose, lambda s: s, state)
-        return state, {"sigma": sigma, "axis_ratio": state.D.max() / state.D.min()}
+        return state, {"sigma": sigma}
 
     @staticmethod
     def _decompose(state: CMAState) -> CMAState:
-        """C = B diag(D^2) B^T, refreshed lazily; symmetrised against round-off."""
+        """C = A A^T, refreshed lazily; C is symmetrised against round-off, and a factorisation
+        that fails in float32 (C numerically indefinite) keeps the previous factor."""
         C = (state.C + state.C.T) / 2
-        eigvals, B = jnp.linalg.eigh(C)
-        D = jnp.sqrt(jnp.maximum(eigvals, 1e-20))
-        return dataclasses.replace(state, C=C, B=B, D=D, eigen_evals=state.evals)
+        A = jnp.linalg.cholesky(C)
+        A = jnp.where(jnp.all(jnp.isfinite(A)), A, state.A)
+        return dataclasses.replace(state, C=C, A=A, eigen_evals=state.evals)

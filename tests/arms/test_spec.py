@@ -1,0 +1,47 @@
+import math
+
+import numpy as np
+import pytest
+
+from neuroarm.arms import frame_positions, get_arm, load_arm_file
+from neuroarm.errors import UserError
+
+YAML = """
+name: two-link
+angles: degrees
+joints:
+  - {d: 0.0, a: 0.5, alpha: 0, lower: -90, upper: 90}
+  - {d: 0.0, a: 0.4, alpha: 0, lower: -120, upper: 120}
+"""
+
+
+def test_yaml_and_toml_arm_files(tmp_path):
+    y = tmp_path / "arm.yaml"
+    y.write_text(YAML)
+    arm = get_arm(str(y))
+    assert arm.name == "two-link" and arm.n_joints == 2
+    assert math.isclose(arm.upper[1], math.radians(120))
+    t = tmp_path / "arm.toml"
+    t.write_text('name = "t"\n[[joints]]\na = 0.3\n[[joints]]\na = 0.2\n[tool]\noffset = [0.0, 0.0, 0.1]\n')
+    arm2 = load_arm_file(t)
+    p = np.asarray(frame_positions(arm2, np.zeros((1, 2))))[0]
+    np.testing.assert_allclose(p[-1], [0.5, 0, 0], atol=1e-6)
+
+
+@pytest.mark.parametrize("text, match", [
+    ("joints: []", "non-empty"),
+    ("joints:\n  - {a: x}", "must be numbers"),
+    ("joints:\n  - {a: 0.1, lower: 1, upper: 0}", "lower limit"),
+    ("joints:\n  - {a: .nan}", "non-finite"),
+    ("joints: [", "cannot parse"),
+])
+def test_bad_arm_files_name_the_problem(tmp_path, text, match):
+    f = tmp_path / "bad.yaml"
+    f.write_text(text)
+    with pytest.raises(UserError, match=match):
+        load_arm_file(f)
+
+
+def test_unknown_arm():
+    with pytest.raises(UserError, match="unknown arm"):
+        get_arm("nope")

@@ -1,0 +1,41 @@
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neuroarm.bench import numpy_rollout
+from neuroarm.evaluate import distance_metrics, rollout, rollout_paths
+from neuroarm.experiments.protocols import get_protocol
+
+
+@pytest.mark.parametrize("name", ["thesis-multistep", "report-reach", "toy-reach"])
+def test_rollout_matches_independent_numpy_simulation(name):
+    proto = get_protocol(name)
+    task = proto.make_task()
+    mlp = proto.make_mlp(task)
+    targets = proto.train_targets()[:12]
+    theta = np.asarray(jax.random.normal(jax.random.PRNGKey(1), (4, mlp.n_params)) * 0.5, np.float32)
+    ep = rollout(task, mlp, jnp.asarray(theta), jnp.asarray(targets, jnp.float32))
+    assert ep.final_distance.shape == (4, len(targets))
+    np.testing.assert_allclose(np.asarray(ep.final_distance), numpy_rollout(task, mlp, theta, targets), atol=2e-5)
+    assert np.all(np.asarray(ep.steps) <= task.n_steps)
+
+
+def test_paths_start_at_start_pose_and_end_at_final_state():
+    proto = get_protocol("toy-reach")
+    task, targets = proto.make_task(), jnp.asarray(proto.train_targets(), jnp.float32)
+    mlp = proto.make_mlp(task)
+    theta = jnp.ones((2, mlp.n_params)) * 0.1
+    ep, tools, qs = rollout_paths(task, mlp, theta, targets)
+    assert tools.shape == (task.n_steps + 1, 2, 10, 3) and qs.shape == (task.n_steps + 1, 2, 10, 2)
+    np.testing.assert_allclose(np.asarray(qs[0, 0, 0]), task.start_pose, atol=1e-6)
+    final = np.linalg.norm(np.asarray(tools[-1]) - np.asarray(targets)[None], axis=-1)
+    np.testing.assert_allclose(final, np.asarray(ep.final_distance), atol=1e-6)
+    seg = np.linalg.norm(np.diff(np.asarray(tools), axis=0), axis=-1).sum(0)
+    np.testing.assert_allclose(seg, np.asarray(ep.path_length), rtol=1e-4, atol=1e-6)
+
+
+def test_metrics():
+    m = distance_metrics(np.array([0.004, 0.012, 0.03, 0.3]), np.array([0.1, 0.2, 0.3, 0.4]))
+    assert m["n_targets"] == 4 and m["success_1cm"] == 0.25 and m["success_2cm"] == 0.5 and m["success_5cm"] == 0.75
+    assert abs(m["mean_path_length_m"] - 0.25) < 1e-12 and abs(m["median_distance_m"] - 0.021) < 1e-12

@@ -1,0 +1,85 @@
+"""End to end on the toy task: threshold, files on disk, exact resume after SIGKILL."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from neuroarm.errors import UserError
+from neuroarm.experiments.checkpoint import load_checkpoint
+from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.runner import run_evolution
+
+TOY = dict(protocol="toy-reach", evals=3000, seed=0, popsize=10, sigma0=0.5, chunk_evals=200)
+
+
+def test_toy_run_learns_and_writes_run_directory(tmp_path):
+    summary = run_evolution(EvolveConfig(**TOY), tmp_path / "run", progress=False)
+    run = tmp_path / "run"
+    for name in ("config.yaml", "metrics.jsonl", "checkpoint.pkl", "controller.npz", "controller.json",
+                 "summary.json", "evaluation.npz"):
+        assert (run / name).is_file(), name
+    assert summary["evals"] == 3000 and summary["generations"] == 300
+    lines = [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines()]
+    # measured: first generation's mean ~0.4 m, best after 3000 evals ~0.09 m
+    assert summary["best_train_cost"] < 0.12
+    assert summary["best_train_cost"] < 0.4 * lines[0]["mean"]
+    assert summary["test_mean_distance_m"] < 0.25
+    assert [l["generation"] for l in lines] == list(range(1, 301))
+    assert {"generation", "evals", "best", "mean", "wall_s"} <= set(lines[0])
+    assert lines[-1]["best_so_far"] == pytest.approx(summary["best_train_cost"])
+    assert yaml.safe_load((run / "config.yaml").read_text())["protocol"] == "toy-reach"
+    meta = json.loads((run / "controller.json").read_text())
+    assert meta["network"]["sizes"] == [5, 8, 3] and meta["arm"]["name"] == "planar2"
+    assert load_checkpoint(run / "checkpoint.pkl")["generation"] == 300
+
+
+def test_existing_directory_needs_resume_or_overwrite(tmp_path):
+    run_evolution(EvolveConfig(**{**TOY, "evals": 200}), tmp_path, progress=False)
+    with pytest.raises(UserError, match="--resume"):
+        run_evolution(EvolveConfig(**{**TOY, "evals": 200}), tmp_path, progress=False)
+    with pytest.raises(UserError, match="field 'seed'"):
+        run_evolution(EvolveConfig(**{**TOY, "evals": 200, "seed": 1}), tmp_path, resume=True, progress=False)
+
+
+def _evolve_cmd(out: Path, evals: int) -> list[str]:
+    return [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--evals", str(evals),
+            "--seed", "3", "--popsize", "10", "--sigma0", "0.5", "--checkpoint-every", "0", "--out", str(out),
+            "--no-progress", "--no-report"]
+
+
+def test_resume_after_sigkill_gives_identical_result(tmp_path):
+    evals = 40000
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    subprocess.run(_evolve_cmd(tmp_path / "full", evals), check=True, env=env, capture_output=True)
+    proc = subprocess.Popen(_evolve_cmd(tmp_path / "killed", evals), env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    ckpt = tmp_path / "killed" / "checkpoint.pkl"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if ckpt.exists() and load_checkpoint(ckpt)["generation"] >= 400:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "run finished before it could be killed; raise evals"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    gen_at_kill = load_checkpoint(ckpt)["generation"]
+    assert 0 < gen_at_kill < evals // 10
+    assert not (tmp_path / "killed" / "summary.json").exists()
+    subprocess.run(_evolve_cmd(tmp_path / "killed", evals) + ["--resume"], check=True, env=env, capture_output=True)
+    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    resumed = json.loads((tmp_path / "killed" / "summary.json").read_text())
+    for key in ("best_train_cost", "train_mean_distance_m", "test_mean_distance_m", "evals"):
+        assert full[key] == resumed[key], key
+    a, b = np.load(tmp_path / "full" / "controller.npz"), np.load(tmp_path / "killed" / "controller.npz")
+    np.testing.assert_array_equal(a["theta"], b["theta"])
+    m_full = [json.loads(l)["best"] for l in (tmp_path / "full" / "metrics.jsonl").read_text().splitlines()]
+    m_res = [json.loads(l)["best"] for l in (tmp_path / "killed" / "metrics.jsonl").read_text().splitlines()]
+    assert m_full == m_res

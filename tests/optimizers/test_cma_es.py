@@ -1,0 +1,97 @@
+"""Our CMA-ES against pycma (the reference implementation) on standard test functions."""
+
+import cma
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neuroarm.optimizers import CMAES, CMAParams, OPTIMIZERS
+
+N, LAM = 10, 10
+
+
+def sphere(x):
+    return (x**2).sum(-1)
+
+
+def ellipsoid(x):
+    return ((1e3 ** (np.arange(N) / (N - 1))) * x**2).sum(-1)
+
+
+def rosenbrock(x):
+    return (100 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1 - x[..., :-1]) ** 2).sum(-1)
+
+
+def ours_evals_to(f, target, seed, x0, sigma0, max_gens=3000):
+    opt = CMAES(N, LAM)
+    params = CMAParams(sigma0=sigma0)
+
+    @jax.jit
+    def chunk(carry):
+        def body(c, _):
+            key, s = c
+            key, k = jax.random.split(key)
+            x, s = opt.ask(k, s, params)
+            fx = f(x)
+            s, _ = opt.tell(s, x, fx, params)
+            return (key, s), fx.min()
+        return jax.lax.scan(body, carry, None, length=50)
+
+    carry = (jax.random.PRNGKey(seed), opt.init(None, params, jnp.full(N, x0, jnp.float32)))
+    for g in range(0, max_gens, 50):
+        carry, best = chunk(carry)
+        hit = np.nonzero(np.asarray(best) < target)[0]
+        if hit.size:
+            return (g + hit[0] + 1) * LAM
+    return np.inf
+
+
+def pycma_evals_to(f, target, seed, x0, sigma0):
+    es = cma.CMAEvolutionStrategy(np.full(N, x0), sigma0, {"popsize": LAM, "CMA_active": False, "seed": seed + 1,
+                                                           "verbose": -9, "ftarget": target, "maxfevals": 30000})
+    while not es.stop():
+        X = es.ask()
+        es.tell(X, [float(f(np.asarray(x))) for x in X])
+    return es.countevals if es.result.fbest < target else np.inf
+
+
+@pytest.mark.parametrize("f, target, x0", [(sphere, 1e-8, 1.0), (ellipsoid, 1e-6, 1.0), (rosenbrock, 1e-6, 0.0)])
+def test_same_convergence_as_pycma(f, target, x0):
+    seeds = range(5)
+    ours = np.median([ours_evals_to(f, target, s, x0, 0.5) for s in seeds])
+    ref = np.median([pycma_evals_to(f, target, s, x0, 0.5) for s in seeds])
+    assert np.isfinite(ours) and np.isfinite(ref)
+    assert 0.7 < ours / ref < 1.4, (ours, ref)
+
+
+def test_thesis_defaults_and_lazy_gap():
+    opt = CMAES(387)
+    assert opt.popsize == 19 and opt.default_params().sigma0 == 0.1 and opt.default_params().init_mean == 0.0
+    gens_between = opt.lazy_gap_evals / opt.popsize
+    assert 10 < gens_between < 30  # pycma's rule: a factorisation every ~20 generations here
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_registry_conformance(name):
+    """Every optimizer: ask shape, tell jittable, progress on a sphere, deterministic per key."""
+    cls = OPTIMIZERS[name]
+    opt = cls(6, 8)
+    params = opt.default_params()
+
+    def run(seed):
+        state = opt.init(jax.random.PRNGKey(seed), params)
+        key = jax.random.PRNGKey(seed)
+        first = None
+        for _ in range(60):
+            key, k = jax.random.split(key)
+            x, state = opt.ask(k, state, params)
+            assert x.shape == (8, 6)
+            fx = sphere(x - 0.3)
+            first = float(fx.mean()) if first is None else first
+            state, _ = jax.jit(opt.tell)(state, x, fx, params)
+        return first, float(sphere(opt.mean(state) - 0.3)), np.asarray(opt.mean(state))
+
+    first, last, m1 = run(0)
+    assert last < first * 0.1
+    np.testing.assert_array_equal(m1, run(0)[2])

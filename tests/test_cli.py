@@ -1,0 +1,74 @@
+"""CLI smoke tests on tiny budgets: outputs, files, exit codes and one-line errors."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from neuroarm.experiments.protocols import TARGET_FAMILIES
+
+
+def cli(*args, check_code=0):
+    proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", *map(str, args)], capture_output=True, text=True)
+    assert proc.returncode == check_code, (proc.returncode, proc.stdout, proc.stderr)
+    return proc
+
+
+@pytest.fixture(scope="module")
+def toy_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "run"
+    proc = cli("evolve", "--protocol", "toy-reach", "--evals", "1500", "--popsize", "10", "--sigma0", "0.5",
+               "--out", out, "--no-progress")
+    assert "test mean distance" in proc.stdout
+    return out
+
+
+def test_arms_lists_presets():
+    out = cli("arms").stdout
+    for name in ("oscar6", "thesis6", "planar2"):
+        assert name in out
+
+
+def test_targets_writes_csv(tmp_path):
+    f = tmp_path / "test.csv"
+    cli("targets", "--protocol", "thesis", "--n", "1000", "--seed", "7", "--out", f)
+    lines = f.read_text().splitlines()
+    assert lines[0] == "x,y,z" and len(lines) == 1001
+    assert set(TARGET_FAMILIES) >= {"thesis", "report"}
+
+
+def test_evolve_report_and_evaluate_json(toy_run, tmp_path):
+    assert (toy_run / "report.md").is_file()
+    for fig in ("convergence.png", "distance_hist.png", "paths3d.png"):
+        assert (toy_run / "figures" / fig).stat().st_size > 1000
+    targets = tmp_path / "t.csv"
+    targets.write_text("x,y,z\n0.5,0.2,0\n0.4,-0.3,0\n")
+    m = json.loads(cli("evaluate", toy_run, "--targets", targets, "--json").stdout)
+    for key in ("n_targets", "mean_distance_m", "median_distance_m", "p95_distance_m", "success_1cm",
+                "success_5cm", "mean_path_length_m"):
+        assert key in m
+    assert m["n_targets"] == 2
+
+
+@pytest.mark.parametrize("args, match", [
+    (["evolve", "--protocol", "nope", "--out", "{tmp}/r"], "unknown protocol 'nope'"),
+    (["evolve", "--algo", "nope", "--out", "{tmp}/r"], "unknown algorithm 'nope'"),
+    (["evolve", "--config", "{tmp}/bad.yaml", "--out", "{tmp}/r"], "field 'evals'"),
+    (["evaluate", "{run}", "--targets", "{tmp}/cols.csv"], "row 3: expected 3 columns"),
+    (["evaluate", "{run}", "--targets", "{tmp}/nan.csv"], "row 2: non-finite"),
+    (["evaluate", "{run}", "--targets", "{tmp}/far.csv"], "row 2: target .* outside the reach"),
+    (["evaluate", "{tmp}"], "no controller.json"),
+    (["bench", "--workload", "nope"], "unknown 'nope'"),
+])
+def test_user_errors_exit_2_with_one_line(toy_run, tmp_path, args, match):
+    (tmp_path / "bad.yaml").write_text("protocol: toy-reach\nevals: -5\n")
+    (tmp_path / "cols.csv").write_text("x,y,z\n0.1,0.2,0\n0.1,0.2\n")
+    (tmp_path / "nan.csv").write_text("x,y,z\n0.1,nan,0\n")
+    (tmp_path / "far.csv").write_text("x,y,z\n5,0,0\n")
+    args = [a.format(tmp=tmp_path, run=toy_run) for a in args]
+    proc = cli(*args, check_code=2)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    import re
+    assert re.search(match, lines[0]), lines[0]
