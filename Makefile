@@ -17,8 +17,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/neuroarm evolve --protocol thesis-multistep --algo cmaes --evals 30000 --seed 0 --out runs/demo --overwrite
-	$(BIN)/neuroarm report runs/demo
+	$(BIN)/neuroarm evolve --protocol thesis-multistep --algo cmaes --evals 100000 --seed 0 --out runs/demo --overwrite
 	@echo "report: runs/demo/report.md"
 
 test: $(STAMP)
