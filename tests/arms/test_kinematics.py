@@ -58,3 +58,12 @@ def test_thesis6_zero_pose_points_up_80_cm_and_pitch_moves_forward():
     q[1] = math.radians(90)  # shoulder pitched forward: arm horizontal along +x
     np.testing.assert_allclose(np.asarray(tool_position(arm, jnp.asarray(q))), [0.60, 0, 0.20], atol=1e-6)
     assert arm.gripper is not None and math.isclose(arm.gripper.upper, math.pi / 2)
+
+
+def test_sincos_matches_numpy_float64():
+    from neuroarm.arms.kinematics import sincos
+
+    x = np.linspace(-20, 20, 200001, dtype=np.float32)
+    s, c = sincos(jnp.asarray(x))
+    np.testing.assert_allclose(np.asarray(s), np.sin(x.astype(np.float64)), atol=2e-7)
+    np.testing.assert_allclose(np.asarray(c), np.cos(x.astype(np.float64)), atol=2e-7)

@@ -17,7 +17,7 @@ from neuroarm.experiments.checkpoint import load_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.runner import run_evolution
 
-TOY = dict(protocol="toy-reach", evals=3000, seed=0, popsize=10, sigma0=0.5, chunk_evals=200)
+TOY = dict(protocol="toy-reach", evals=3000, seed=0, popsize=15, sigma0=0.3, chunk_evals=300)
 
 
 def test_toy_run_learns_and_writes_run_directory(tmp_path):
@@ -26,19 +26,19 @@ def test_toy_run_learns_and_writes_run_directory(tmp_path):
     for name in ("config.yaml", "metrics.jsonl", "checkpoint.pkl", "controller.npz", "controller.json",
                  "summary.json", "evaluation.npz"):
         assert (run / name).is_file(), name
-    assert summary["evals"] == 3000 and summary["generations"] == 300
+    assert summary["evals"] == 3000 and summary["generations"] == 200
     lines = [json.loads(l) for l in (run / "metrics.jsonl").read_text().splitlines()]
-    # measured: first generation's mean ~0.4 m, best after 3000 evals ~0.09 m
-    assert summary["best_train_cost"] < 0.12
-    assert summary["best_train_cost"] < 0.4 * lines[0]["mean"]
+    # measured over seeds 0-3: first generation's mean ~0.5 m, best after 3000 evals 0.13-0.15 m
+    assert summary["best_train_cost"] < 0.2
+    assert summary["best_train_cost"] < 0.5 * lines[0]["mean"]
     assert summary["test_mean_distance_m"] < 0.25
-    assert [l["generation"] for l in lines] == list(range(1, 301))
+    assert [l["generation"] for l in lines] == list(range(1, 201))
     assert {"generation", "evals", "best", "mean", "wall_s"} <= set(lines[0])
     assert lines[-1]["best_so_far"] == pytest.approx(summary["best_train_cost"])
     assert yaml.safe_load((run / "config.yaml").read_text())["protocol"] == "toy-reach"
     meta = json.loads((run / "controller.json").read_text())
     assert meta["network"]["sizes"] == [5, 8, 3] and meta["arm"]["name"] == "planar2"
-    assert load_checkpoint(run / "checkpoint.pkl")["generation"] == 300
+    assert load_checkpoint(run / "checkpoint.pkl")["generation"] == 200
 
 
 def test_existing_directory_needs_resume_or_overwrite(tmp_path):

@@ -48,7 +48,7 @@ def ours_evals_to(f, target, seed, x0, sigma0, max_gens=3000):
 
 
 def pycma_evals_to(f, target, seed, x0, sigma0):
-    es = cma.CMAEvolutionStrategy(np.full(N, x0), sigma0, {"popsize": LAM, "CMA_active": False, "seed": seed + 1,
+    es = cma.CMAEvolutionStrategy(np.full(N, x0), sigma0, {"popsize": LAM, "seed": seed + 1,  # pycma default: active CMA
                                                            "verbose": -9, "ftarget": target, "maxfevals": 30000})
     while not es.stop():
         X = es.ask()
@@ -65,6 +65,33 @@ def test_same_convergence_as_pycma(f, target, x0):
     assert 0.7 < ours / ref < 1.4, (ours, ref)
 
 
+def test_deferred_covariance_update_equals_explicit_update():
+    """The buffered update reproduces C <- decay C + c1 pc pc^T + cmu sum w_i° y_i y_i^T step by step."""
+    n, lam = 8, 12
+    opt = CMAES(n, lam)
+    opt.lazy_gap_evals = 1e9  # no factorisation: A = I, so |C^{-1/2} y|^2 = |y|^2 in the active weights
+    opt.buffer_gens = 50
+    params = CMAParams(sigma0=0.3)
+    state = opt.init(None, params, jnp.zeros(n))
+    tell = jax.jit(opt.tell)
+    rng = np.random.default_rng(0)
+    C = np.eye(n)
+    for g in range(1, 8):
+        x = jnp.asarray(rng.normal(size=(lam, n)), jnp.float32)
+        cost = jnp.asarray(rng.normal(size=lam), jnp.float32)
+        mean, sigma = np.asarray(state.mean), float(state.sigma)
+        state, _ = tell(state, x, cost, params)
+        y = (np.asarray(x)[np.argsort(np.asarray(cost))] - mean) / sigma
+        ps_norm = np.linalg.norm(np.asarray(state.ps))
+        hsig = ps_norm / np.sqrt(1 - (1 - opt.cs) ** (2 * g)) / opt.chi_n < 1.4 + 2 / (n + 1)
+        w = np.asarray(opt.weights, np.float64)
+        w = np.where(w < 0, w * n / (y**2).sum(1), w)
+        decay = 1 + opt.c1 * (1 - hsig) * opt.cc * (2 - opt.cc) - opt.c1 - opt.cmu * np.asarray(opt.weights).sum()
+        pc = np.asarray(state.pc, np.float64)
+        C = decay * C + opt.c1 * np.outer(pc, pc) + opt.cmu * (y.T * w) @ y
+        np.testing.assert_allclose(np.asarray(opt.covariance(state)), C, rtol=2e-4, atol=2e-5)
+
+
 def test_thesis_defaults_and_lazy_gap():
     opt = CMAES(387)
     assert opt.popsize == 19 and opt.default_params().sigma0 == 0.1 and opt.default_params().init_mean == 0.0
@@ -79,17 +106,19 @@ def test_registry_conformance(name):
     opt = cls(6, 8)
     params = opt.default_params()
 
+    ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
+
     def run(seed):
         state = opt.init(jax.random.PRNGKey(seed), params)
         key = jax.random.PRNGKey(seed)
         first = None
         for _ in range(60):
             key, k = jax.random.split(key)
-            x, state = opt.ask(k, state, params)
+            x, state = ask(k, state, params)
             assert x.shape == (8, 6)
             fx = sphere(x - 0.3)
             first = float(fx.mean()) if first is None else first
-            state, _ = jax.jit(opt.tell)(state, x, fx, params)
+            state, _ = tell(state, x, fx, params)
         return first, float(sphere(opt.mean(state) - 0.3)), np.asarray(opt.mean(state))
 
     first, last, m1 = run(0)

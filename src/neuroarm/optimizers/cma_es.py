@@ -1,16 +1,22 @@
-"""CMA-ES with a lazily refreshed Cholesky factor, all inside ``jit`` (Hansen 2016, "The CMA
-Evolution Strategy: A Tutorial"; names follow the paper and pycma).
+"""CMA-ES with active covariance update and a lazily refreshed Cholesky factor, all inside
+``jit`` (Hansen 2016, "The CMA Evolution Strategy: A Tutorial", eqs. 49-53 for the weights and
+the active update; names follow the paper and pycma).
 
-The only O(n^3) step is the factorisation ``C = A A^T``. It runs when ``lazy_gap_evals = 0.5 n
-lambda / ((c1 + c_mu) n^2)`` evaluations have passed since the last one (pycma's rule for its
-eigendecomposition): about every 20 generations at n = 387, lambda = 19, instead of every
-generation as in evosax's CMA_ES. Sampling ``y = A z`` has exactly the distribution N(0, C) of
-``y = B D z``; the conjugate path uses ``A^{-1} y_w`` in place of ``C^{-1/2} y_w``, which is
-N(0, I) under random selection just the same (Cholesky-CMA-ES, Krause, Arbones & Igel 2016,
-"CMA-ES with Optimal Covariance Update and Storage Complexity"). A Cholesky factorisation costs
-about a seventh of an eigendecomposition here (2 ms against 14 ms at n = 387 on this CPU).
-Recombination weights are positive only (no active CMA); defaults follow the thesis: sigma0 0.1,
-mean 0, lambda 19.
+Cheap generations. The only O(n^3) step is the factorisation ``C = A A^T``; it runs when
+``lazy_gap_evals = 0.5 n lambda / ((c1 + c_mu) n^2)`` evaluations have passed since the last one
+(pycma's rule for its eigendecomposition): about every 20 generations at n = 387, lambda = 19,
+instead of every generation as in evosax's CMA_ES. In between, C itself is not needed, so each
+generation only appends its rank-one and rank-mu terms to a buffer and the n x n update is done
+once, as one matrix product, at factorisation time:
+
+    C_T = S_T (C_0 + sum_t sum_k (c_tk / S_{t+1}) v_tk v_tk^T),   S_t = prod_{s<t} decay_s,
+
+which is the usual ``C <- decay C + c1 pc pc^T + c_mu sum_i w_i y_i y_i^T`` unrolled. Sampling
+``y = A z`` has exactly the distribution N(0, C) of ``y = B D z``; the conjugate path uses
+``A^{-1} y_w`` in place of ``C^{-1/2} y_w``, which is N(0, I) under random selection just the
+same (Cholesky-CMA-ES, Krause, Arbones & Igel 2016). A Cholesky factorisation and its inverse
+cost about a fifth of an eigendecomposition here (n = 387). Defaults follow the thesis: sigma0
+0.1, mean 0, lambda 19; active CMA is on, as in pycma.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from neuroarm.optimizers.base import Optimizer
 
@@ -38,48 +45,66 @@ class CMAParams:
 class CMAState:
     mean: jax.Array  # (n,) xmean
     sigma: jax.Array  # () step size
-    C: jax.Array  # (n, n) covariance
-    A: jax.Array  # (n, n) lower Cholesky factor of C from the last factorisation
+    C: jax.Array  # (n, n) covariance at the last factorisation (C_0); see CMAES.covariance
+    A: jax.Array  # (n, n) lower Cholesky factor of C_0
+    A_inv: jax.Array  # (n, n) its inverse (a matvec per generation instead of a triangular solve)
     ps: jax.Array  # (n,) conjugate evolution path
     pc: jax.Array  # (n,) evolution path of C
+    scale: jax.Array  # () S: product of the decays since the last factorisation
+    vecs: jax.Array  # (G, lambda+1, n) pending update vectors [pc, y_1:lambda .. y_lambda:lambda] per generation
+    coefs: jax.Array  # (G, lambda+1) their coefficients, already divided by S_{t+1}
+    since: jax.Array  # () generations since the last factorisation (next buffer slot)
     gen: jax.Array  # () generations told
     evals: jax.Array  # () evaluations told
-    eigen_evals: jax.Array  # () evals at the last decomposition
+    eigen_evals: jax.Array  # () evals at the last factorisation
 
 
 class CMAES(Optimizer):
-    """(mu/mu_w, lambda)-CMA-ES; strategy constants depend on ``n_params`` and ``popsize`` only."""
+    """(mu/mu_w, lambda)-CMA-ES; strategy constants depend on ``n_params``, ``popsize`` and ``active``."""
 
     name = "cmaes"
 
-    def __init__(self, n_params: int, popsize: int | None = 19) -> None:
+    def __init__(self, n_params: int, popsize: int | None = 19, active: bool = True) -> None:
         super().__init__(n_params, popsize)
         n, lam = n_params, self.popsize
         self.mu = lam // 2
-        w = jnp.log((lam + 1) / 2) - jnp.log(jnp.arange(1, self.mu + 1))
-        self.weights = w / w.sum()
-        mueff = float(1.0 / (self.weights**2).sum())
-        self.mueff = mueff
+        self.active = active
+        raw = np.log((lam + 1) / 2) - np.log(np.arange(1, lam + 1))  # w'_i, eq. 49
+        pos, neg = raw[: self.mu], raw[self.mu:]
+        self.mueff = float(pos.sum() ** 2 / (pos**2).sum())
+        mueff = self.mueff
         self.cc = (4 + mueff / n) / (n + 4 + 2 * mueff / n)
         self.cs = (mueff + 2) / (n + mueff + 5)
         self.c1 = 2 / ((n + 1.3) ** 2 + mueff)
         self.cmu = min(1 - self.c1, 2 * (mueff - 2 + 1 / mueff) / ((n + 2) ** 2 + mueff))
         self.damps = 1 + 2 * max(0.0, math.sqrt((mueff - 1) / (n + 1)) - 1) + self.cs
         self.chi_n = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n**2))
+        weights = np.zeros(lam)
+        weights[: self.mu] = pos / pos.sum()
+        if active and neg.size and neg.sum() < 0:
+            mueff_neg = neg.sum() ** 2 / (neg**2).sum()
+            alpha = min(1 + self.c1 / self.cmu, 1 + 2 * mueff_neg / (mueff + 2), (1 - self.c1 - self.cmu) / (n * self.cmu))
+            weights[self.mu:] = np.where(neg < 0, neg * alpha / np.abs(neg[neg < 0]).sum(), 0.0)  # eq. 53
+        self.weights = jnp.asarray(weights, jnp.float32)  # (lambda,), sorted best first
+        self.weights_sum = float(weights.sum())
         self.lazy_gap_evals = 0.5 * n * lam / ((self.c1 + self.cmu) * n**2)
+        self.buffer_gens = max(1, math.ceil(self.lazy_gap_evals / lam))
 
     def default_params(self) -> CMAParams:
         return CMAParams()
 
     def init(self, key: jax.Array, params: CMAParams, x0: jax.Array | None = None) -> CMAState:
         del key
-        n = self.n_params
+        n, lam = self.n_params, self.popsize
         mean = jnp.full((n,), params.init_mean, jnp.float32) if x0 is None else jnp.asarray(x0, jnp.float32)
         zeros = jnp.zeros((n,), jnp.float32)
         eye = jnp.eye(n, dtype=jnp.float32)
         i0 = jnp.zeros((), jnp.int32)
-        return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, A=eye,
-                        ps=zeros, pc=zeros, gen=i0, evals=i0, eigen_evals=i0)
+        return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, A=eye, A_inv=eye,
+                        ps=zeros, pc=zeros, scale=jnp.ones((), jnp.float32),
+                        vecs=jnp.zeros((self.buffer_gens, lam + 1, n), jnp.float32),
+                        coefs=jnp.zeros((self.buffer_gens, lam + 1), jnp.float32),
+                        since=i0, gen=i0, evals=i0, eigen_evals=i0)
 
     def ask(self, key: jax.Array, state: CMAState, params: CMAParams) -> tuple[jax.Array, CMAState]:
         z = jax.random.normal(key, (self.popsize, self.n_params), state.mean.dtype)
@@ -88,32 +113,49 @@ class CMAES(Optimizer):
 
     def tell(self, state: CMAState, x: jax.Array, cost: jax.Array, params: CMAParams) -> tuple[CMAState, dict]:
         n = self.n_params
-        order = jnp.argsort(cost)[: self.mu]
-        y = (x[order] - state.mean) / state.sigma  # (mu, n) selected steps
-        yw = self.weights @ y
+        y = (x[jnp.argsort(cost)] - state.mean) / state.sigma  # (lambda, n) steps, best first
+        yw = self.weights[: self.mu] @ y[: self.mu]
         mean = state.mean + state.sigma * yw  # c_m = 1
         # ps = (1 - cs) ps + sqrt(cs (2 - cs) mueff) A^{-1} yw
-        c_inv_sqrt_yw = jax.scipy.linalg.solve_triangular(state.A, yw, lower=True)
-        ps = (1 - self.cs) * state.ps + math.sqrt(self.cs * (2 - self.cs) * self.mueff) * c_inv_sqrt_yw
+        ps = (1 - self.cs) * state.ps + math.sqrt(self.cs * (2 - self.cs) * self.mueff) * (state.A_inv @ yw)
         gen = state.gen + 1
         ps_norm = jnp.linalg.norm(ps)
         hsig = ps_norm / jnp.sqrt(1 - (1 - self.cs) ** (2 * gen)) / self.chi_n < 1.4 + 2 / (n + 1)
         pc = (1 - self.cc) * state.pc + hsig * math.sqrt(self.cc * (2 - self.cc) * self.mueff) * yw
-        # C = (1 - c1 - cmu + (1 - hsig) c1 cc (2 - cc)) C + c1 pc pc^T + cmu sum_i w_i y_i y_i^T
-        decay = 1 - self.c1 - self.cmu + (1 - hsig) * self.c1 * self.cc * (2 - self.cc)
-        rank_mu = (y * self.weights[:, None]).T @ y
-        C = decay * state.C + self.c1 * jnp.outer(pc, pc) + self.cmu * rank_mu
-        sigma = state.sigma * jnp.exp((self.cs / self.damps) * (ps_norm / self.chi_n - 1))
-        evals = state.evals + x.shape[0]
-        state = dataclasses.replace(state, mean=mean, sigma=sigma, C=C, ps=ps, pc=pc, gen=gen, evals=evals)
-        state = jax.lax.cond(evals - state.eigen_evals >= self.lazy_gap_evals, self._decompose, lambda s: s, state)
-        return state, {"sigma": sigma}
+        # active weights: w_i° = w_i n / |C^{-1/2} y_i|^2 where w_i < 0 (eq. 46)
+        w = self.weights
+        if self.active:
+            norms2 = jnp.sum((y @ state.A_inv.T) ** 2, axis=1)
+            w = jnp.where(w < 0, w * n / jnp.maximum(norms2, 1e-20), w)
+        # C <- decay C + c1 pc pc^T + cmu sum_i w_i° y_i y_i^T, deferred into the buffer
+        decay = 1 + self.c1 * (1 - hsig) * self.cc * (2 - self.cc) - self.c1 - self.cmu * self.weights_sum
+        scale = state.scale * decay
+        coefs = jnp.concatenate([jnp.asarray([self.c1], jnp.float32), self.cmu * w]) / scale
+        state = dataclasses.replace(
+            state, mean=mean, sigma=state.sigma * jnp.exp((self.cs / self.damps) * (ps_norm / self.chi_n - 1)),
+            ps=ps, pc=pc, scale=scale, gen=gen, evals=state.evals + x.shape[0], since=state.since + 1,
+            vecs=jax.lax.dynamic_update_index_in_dim(state.vecs, jnp.concatenate([pc[None], y]), state.since, 0),
+            coefs=jax.lax.dynamic_update_index_in_dim(state.coefs, coefs, state.since, 0),
+        )
+        due = (state.evals - state.eigen_evals >= self.lazy_gap_evals) | (state.since >= self.buffer_gens)
+        state = jax.lax.cond(due, self._factorise, lambda s: s, state)
+        return state, {"sigma": state.sigma}
 
-    @staticmethod
-    def _decompose(state: CMAState) -> CMAState:
-        """C = A A^T, refreshed lazily; C is symmetrised against round-off, and a factorisation
-        that fails in float32 (C numerically indefinite) keeps the previous factor."""
-        C = (state.C + state.C.T) / 2
+    def covariance(self, state: CMAState) -> jax.Array:
+        """The current C (n, n): C_0 with the pending updates applied."""
+        v = state.vecs.reshape(-1, self.n_params)
+        return state.scale * (state.C + (v * state.coefs.reshape(-1, 1)).T @ v)
+
+    def _factorise(self, state: CMAState) -> CMAState:
+        """C = A A^T, refreshed lazily; C is symmetrised against round-off, and a factorisation that
+        fails in float32 (C numerically indefinite) keeps the previous factor."""
+        C = self.covariance(state)
+        C = (C + C.T) / 2
         A = jnp.linalg.cholesky(C)
-        A = jnp.where(jnp.all(jnp.isfinite(A)), A, state.A)
-        return dataclasses.replace(state, C=C, A=A, eigen_evals=state.evals)
+        A_inv = jax.scipy.linalg.solve_triangular(A, jnp.eye(A.shape[0], dtype=A.dtype), lower=True)
+        ok = jnp.all(jnp.isfinite(A)) & jnp.all(jnp.isfinite(A_inv))
+        return dataclasses.replace(
+            state, C=C, A=jnp.where(ok, A, state.A), A_inv=jnp.where(ok, A_inv, state.A_inv),
+            scale=jnp.ones_like(state.scale), coefs=jnp.zeros_like(state.coefs), since=jnp.zeros_like(state.since),
+            eigen_evals=state.evals,
+        )
