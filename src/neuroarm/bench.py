@@ -161,7 +161,30 @@ WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_
 
 
 def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:
+    """Run each workload; with several, each in a fresh process so one cannot slow the next
+    (measured: the 100k run took 19.6 s after report-reach in the same process, 16 s alone)."""
     unknown = [n for n in names if n not in WORKLOADS]
     if unknown:
         raise UserError(f"--workload: unknown {unknown[0]!r}; choose from {', '.join(WORKLOADS)}")
-    return [WORKLOADS[n](repeats) for n in names]
+    if len(names) == 1:
+        return [WORKLOADS[names[0]](repeats)]
+    import json
+    import subprocess
+    import sys
+
+    results = []
+    for name in names:
+        proc = subprocess.run([sys.executable, "-m", "neuroarm.bench", name, str(repeats)],
+                              capture_output=True, text=True, check=True)
+        results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return results
+
+
+if __name__ == "__main__":
+    import json
+    import sys
+
+    from neuroarm._platform import configure_host_devices
+
+    configure_host_devices()
+    print(json.dumps(WORKLOADS[sys.argv[1]](int(sys.argv[2]))))

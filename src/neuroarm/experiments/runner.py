@@ -106,6 +106,7 @@ def _truncate_metrics(path: Path, generations: int) -> None:
 def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
                   progress: bool = True) -> dict:
     """Run (or resume) one evolution; returns the summary written to ``summary.json``."""
+    t0 = time.perf_counter()  # wall_s covers everything: setup, compilation, loop, final evaluation
     out = Path(out)
     setup = build(config)
     ckpt = _prepare_dir(out, config, resume, overwrite)
@@ -120,8 +121,7 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
         _truncate_metrics(out / "metrics.jsonl", gen)
     else:
         carry, gen, wall_before = _initial_carry(setup, config.seed), 0, 0.0
-    t0 = time.perf_counter()
-    last_ckpt = t0
+    last_ckpt = time.perf_counter()
     cfg = config.model_dump(mode="json")
     with RunProgress(total_gens * lam, gen * lam, enabled=progress, label=f"{config.protocol} {config.algo}") as bar, \
             (out / "metrics.jsonl").open("a") as metrics_fh:
@@ -142,11 +142,10 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
             if now - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
                 save_checkpoint(out / CHECKPOINT, generation=gen, carry=carry, wall_s=wall_before + now - t0, config=cfg)
                 last_ckpt = now
-    wall_s = wall_before + time.perf_counter() - t0
-    return _finish(setup, config, out, carry, gen * lam, wall_s)
+    return _finish(setup, config, out, carry, gen * lam, lambda: wall_before + time.perf_counter() - t0)
 
 
-def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wall_s: float) -> dict:
+def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wall) -> dict:
     """Evaluate the best network on the training and test sets; write controller and summary."""
     best_x, best_cost = np.asarray(carry[2]), float(carry[3])
     theta = jnp.asarray(best_x)[None]
@@ -163,7 +162,7 @@ def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wa
     test_m = distance_metrics(test_d, test.path_length[0])
     summary = {
         "protocol": config.protocol, "algo": config.algo, "seed": config.seed,
-        "evals": int(evals), "wall_s": round(wall_s, 3), "generations": int(evals // setup.optimizer.popsize),
+        "evals": int(evals), "wall_s": round(wall(), 3), "generations": int(evals // setup.optimizer.popsize),
         "popsize": setup.optimizer.popsize, "n_params": setup.mlp.n_params,
         "best_train_cost": best_cost,
         "train_mean_distance_m": train_m["mean_distance_m"],
