@@ -23,8 +23,8 @@ def rosenbrock(x):
     return (100 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1 - x[..., :-1]) ** 2).sum(-1)
 
 
-def ours_evals_to(f, target, seed, x0, sigma0, max_gens=3000):
-    opt = CMAES(N, LAM)
+def ours_evals_to(f, target, seed, x0, sigma0, step_size, max_gens=3000):
+    opt = CMAES(N, LAM, step_size=step_size)
     params = CMAParams(sigma0=sigma0)
 
     @jax.jit
@@ -47,20 +47,22 @@ def ours_evals_to(f, target, seed, x0, sigma0, max_gens=3000):
     return np.inf
 
 
-def pycma_evals_to(f, target, seed, x0, sigma0):
-    es = cma.CMAEvolutionStrategy(np.full(N, x0), sigma0, {"popsize": LAM, "seed": seed + 1,  # pycma default: active CMA
-                                                           "verbose": -9, "ftarget": target, "maxfevals": 30000})
+def pycma_evals_to(f, target, seed, x0, sigma0, step_size):
+    opts = {"popsize": LAM, "seed": seed + 1, "verbose": -9, "ftarget": target, "maxfevals": 30000}  # active CMA: default
+    opts["AdaptSigma"] = cma.sigma_adaptation.CMAAdaptSigmaTPA if step_size == "tpa" else cma.sigma_adaptation.CMAAdaptSigmaCSA
+    es = cma.CMAEvolutionStrategy(np.full(N, x0), sigma0, opts)
     while not es.stop():
         X = es.ask()
         es.tell(X, [float(f(np.asarray(x))) for x in X])
     return es.countevals if es.result.fbest < target else np.inf
 
 
+@pytest.mark.parametrize("step_size", ["csa", "tpa"])
 @pytest.mark.parametrize("f, target, x0", [(sphere, 1e-8, 1.0), (ellipsoid, 1e-6, 1.0), (rosenbrock, 1e-6, 0.0)])
-def test_same_convergence_as_pycma(f, target, x0):
+def test_same_convergence_as_pycma(f, target, x0, step_size):
     seeds = range(5)
-    ours = np.median([ours_evals_to(f, target, s, x0, 0.5) for s in seeds])
-    ref = np.median([pycma_evals_to(f, target, s, x0, 0.5) for s in seeds])
+    ours = np.median([ours_evals_to(f, target, s, x0, 0.5, step_size) for s in seeds])
+    ref = np.median([pycma_evals_to(f, target, s, x0, 0.5, step_size) for s in seeds])
     assert np.isfinite(ours) and np.isfinite(ref)
     assert 0.7 < ours / ref < 1.4, (ours, ref)
 
@@ -68,7 +70,7 @@ def test_same_convergence_as_pycma(f, target, x0):
 def test_deferred_covariance_update_equals_explicit_update():
     """The buffered update reproduces C <- decay C + c1 pc pc^T + cmu sum w_i° y_i y_i^T step by step."""
     n, lam = 8, 12
-    opt = CMAES(n, lam)
+    opt = CMAES(n, lam, step_size="csa")
     opt.lazy_gap_evals = 1e9  # no factorisation: A = I, so |C^{-1/2} y|^2 = |y|^2 in the active weights
     opt.buffer_gens = 50
     params = CMAParams(sigma0=0.3)
@@ -94,6 +96,7 @@ def test_deferred_covariance_update_equals_explicit_update():
 
 def test_thesis_defaults_and_lazy_gap():
     opt = CMAES(387)
+    assert opt.step_size == "tpa" and CMAES(100).step_size == "csa"  # pycma's switch at n = 300
     assert opt.popsize == 19 and opt.default_params().sigma0 == 0.1 and opt.default_params().init_mean == 0.0
     gens_between = opt.lazy_gap_evals / opt.popsize
     assert 10 < gens_between < 30  # pycma's rule: a factorisation every ~20 generations here

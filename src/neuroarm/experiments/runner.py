@@ -47,17 +47,21 @@ def _make_chunk(setup: Setup, total_gens: int):
         x, state = opt.ask(k_ask, state, params)
         cost = evaluate(x).final_distance.mean(axis=1)  # thesis cost: mean final distance (m)
         cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
-        state, _ = opt.tell(state, x, cost, params)
+        state, opt_metrics = opt.tell(state, x, cost, params)
         i = jnp.argmin(cost)
         better = cost[i] < best_cost
         best_x = jnp.where(better, x[i], best_x)
         best_cost = jnp.where(better, cost[i], best_cost)
-        return (key, state, best_x, best_cost), (cost.min(), cost.mean())
+        stats = {"best": cost.min(), "mean": cost.mean(), **opt_metrics}
+        return (key, state, best_x, best_cost), {k: jnp.asarray(v, jnp.float32) for k, v in stats.items()}
+
+    def skip(carry):
+        _, shapes = jax.eval_shape(generation, carry)
+        return carry, jax.tree.map(lambda s: jnp.full(s.shape, jnp.nan, s.dtype), shapes)
 
     def maybe_generation(carry, g):
-        carry, (gbest, gmean) = jax.lax.cond(g < total_gens, generation,
-                                             lambda c: (c, (jnp.float32(jnp.inf), jnp.float32(jnp.inf))), carry)
-        return carry, (gbest, gmean, carry[3])
+        carry, stats = jax.lax.cond(g < total_gens, generation, skip, carry)
+        return carry, {**stats, "best_so_far": carry[3]}
 
     @partial(jax.jit, static_argnums=2)
     def chunk(carry, first_gen, length: int):
@@ -128,17 +132,17 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
         while gen < total_gens:
             length = min(chunk_gens, total_gens - gen)
             t_chunk = time.perf_counter()
-            carry, (gbest, gmean, best) = chunk(carry, jnp.int32(gen), chunk_gens)
-            gbest, gmean, best = np.asarray(gbest), np.asarray(gmean), np.asarray(best)
+            carry, stats = chunk(carry, jnp.int32(gen), chunk_gens)
+            stats = {k: np.asarray(v) for k, v in stats.items()}
             now = time.perf_counter()
             for k in range(length):
                 wall = wall_before + (t_chunk - t0) + (now - t_chunk) * (k + 1) / length
-                metrics_fh.write(json.dumps({"generation": gen + k + 1, "evals": (gen + k + 1) * lam,
-                                             "best": float(gbest[k]), "mean": float(gmean[k]),
-                                             "best_so_far": float(best[k]), "wall_s": round(wall, 4)}) + "\n")
+                line = {"generation": gen + k + 1, "evals": (gen + k + 1) * lam,
+                        **{name: float(v[k]) for name, v in stats.items()}, "wall_s": round(wall, 4)}
+                metrics_fh.write(json.dumps(line) + "\n")
             metrics_fh.flush()
             gen += length
-            bar.update(gen * lam, float(best[-1]))
+            bar.update(gen * lam, float(stats["best_so_far"][length - 1]))
             if now - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
                 save_checkpoint(out / CHECKPOINT, generation=gen, carry=carry, wall_s=wall_before + now - t0, config=cfg)
                 last_ckpt = now

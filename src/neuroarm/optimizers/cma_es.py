@@ -15,8 +15,15 @@ which is the usual ``C <- decay C + c1 pc pc^T + c_mu sum_i w_i y_i y_i^T`` unro
 ``y = A z`` has exactly the distribution N(0, C) of ``y = B D z``; the conjugate path uses
 ``A^{-1} y_w`` in place of ``C^{-1/2} y_w``, which is N(0, I) under random selection just the
 same (Cholesky-CMA-ES, Krause, Arbones & Igel 2016). A Cholesky factorisation and its inverse
-cost about a fifth of an eigendecomposition here (n = 387). Defaults follow the thesis: sigma0
-0.1, mean 0, lambda 19; active CMA is on, as in pycma.
+cost about a fifth of an eigendecomposition here (n = 387).
+
+Step size: cumulative step-size adaptation (CSA) or two-point adaptation (TPA; Hansen 2008,
+"CMA-ES with Two-Point Step-Size Adaptation", as implemented in pycma): the first two
+candidates are ``m +- sigma y_0`` along the last mean shift, ``y_0`` scaled to the Mahalanobis
+length of a random N(0, I) sample, and sigma follows their rank difference. Like pycma, TPA is
+the default from dimension 300 on, where CSA's slow path (c_sigma ~ 0.02 at n = 387) lags: on
+thesis-multistep it roughly halves the final cost at 100k evaluations (docs/results.md).
+Defaults follow the thesis: sigma0 0.1, mean 0, lambda 19; active CMA is on, as in pycma.
 """
 
 from __future__ import annotations
@@ -48,8 +55,10 @@ class CMAState:
     C: jax.Array  # (n, n) covariance at the last factorisation (C_0); see CMAES.covariance
     A: jax.Array  # (n, n) lower Cholesky factor of C_0
     A_inv: jax.Array  # (n, n) its inverse (a matvec per generation instead of a triangular solve)
-    ps: jax.Array  # (n,) conjugate evolution path
+    ps: jax.Array  # (n,) conjugate evolution path (CSA's step size; hsig in both modes)
     pc: jax.Array  # (n,) evolution path of C
+    mean_shift: jax.Array  # (n,) m - m_old of the last generation (TPA's line direction)
+    tpa_s: jax.Array  # () TPA's smoothed rank difference
     scale: jax.Array  # () S: product of the decays since the last factorisation
     vecs: jax.Array  # (G, lambda+1, n) pending update vectors [pc, y_1:lambda .. y_lambda:lambda] per generation
     coefs: jax.Array  # (G, lambda+1) their coefficients, already divided by S_{t+1}
@@ -64,11 +73,19 @@ class CMAES(Optimizer):
 
     name = "cmaes"
 
-    def __init__(self, n_params: int, popsize: int | None = 19, active: bool = True) -> None:
+    TPA_DIMENSION = 300  # pycma's switch from CSA to TPA
+
+    def __init__(self, n_params: int, popsize: int | None = 19, active: bool = True, step_size: str | None = None) -> None:
         super().__init__(n_params, popsize)
         n, lam = n_params, self.popsize
         self.mu = lam // 2
         self.active = active
+        self.step_size = step_size or ("tpa" if n >= self.TPA_DIMENSION else "csa")
+        if self.step_size not in ("csa", "tpa"):
+            raise ValueError(f"step_size must be 'csa' or 'tpa', got {step_size!r}")
+        # TPA constants (pycma): smoothing c, damping 0.7 + 2 ln n (+ 2 ln(lambda - n) if lambda > n)
+        self.tpa_c = 0.3
+        self.tpa_damp = 0.7 + 2 * math.log(n) + 2 * math.log(max(1, lam - n))
         raw = np.log((lam + 1) / 2) - np.log(np.arange(1, lam + 1))  # w'_i, eq. 49
         pos, neg = raw[: self.mu], raw[self.mu:]
         self.mueff = float(pos.sum() ** 2 / (pos**2).sum())
@@ -101,7 +118,8 @@ class CMAES(Optimizer):
         eye = jnp.eye(n, dtype=jnp.float32)
         i0 = jnp.zeros((), jnp.int32)
         return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, A=eye, A_inv=eye,
-                        ps=zeros, pc=zeros, scale=jnp.ones((), jnp.float32),
+                        ps=zeros, pc=zeros, mean_shift=zeros, tpa_s=jnp.zeros((), jnp.float32),
+                        scale=jnp.ones((), jnp.float32),
                         vecs=jnp.zeros((self.buffer_gens, lam + 1, n), jnp.float32),
                         coefs=jnp.zeros((self.buffer_gens, lam + 1), jnp.float32),
                         since=i0, gen=i0, evals=i0, eigen_evals=i0)
@@ -109,6 +127,12 @@ class CMAES(Optimizer):
     def ask(self, key: jax.Array, state: CMAState, params: CMAParams) -> tuple[jax.Array, CMAState]:
         z = jax.random.normal(key, (self.popsize, self.n_params), state.mean.dtype)
         y = z @ state.A.T  # y = A z ~ N(0, C)
+        if self.step_size == "tpa":
+            # y_0 = dm |xi| / |C^{-1/2} dm|, y_1 = -y_0 (from the second generation on)
+            dm = state.mean_shift
+            y0 = dm * jnp.linalg.norm(z[0]) / jnp.maximum(jnp.linalg.norm(state.A_inv @ dm), 1e-30)
+            line = jnp.stack([y0, -y0])
+            y = jnp.where(state.gen > 0, y.at[:2].set(line), y)
         return state.mean + state.sigma * y, state
 
     def tell(self, state: CMAState, x: jax.Array, cost: jax.Array, params: CMAParams) -> tuple[CMAState, dict]:
@@ -131,8 +155,17 @@ class CMAES(Optimizer):
         decay = 1 + self.c1 * (1 - hsig) * self.cc * (2 - self.cc) - self.c1 - self.cmu * self.weights_sum
         scale = state.scale * decay
         coefs = jnp.concatenate([jnp.asarray([self.c1], jnp.float32), self.cmu * w]) / scale
+        if self.step_size == "tpa":
+            # z = (#{f < f_1} - #{f < f_0}) / (lambda - 1); s <- (1 - c) s + c sign(z) |z|^(1/2)
+            z_rank = (jnp.sum(cost < cost[1]) - jnp.sum(cost < cost[0])) / (self.popsize - 1)
+            tpa_s = (1 - self.tpa_c) * state.tpa_s + self.tpa_c * jnp.sign(z_rank) * jnp.sqrt(jnp.abs(z_rank))
+            tpa_s = jnp.where(state.gen > 0, tpa_s, state.tpa_s)  # no line samples in the first generation
+            sigma = state.sigma * jnp.exp(tpa_s / self.tpa_damp)
+        else:
+            tpa_s = state.tpa_s
+            sigma = state.sigma * jnp.exp((self.cs / self.damps) * (ps_norm / self.chi_n - 1))
         state = dataclasses.replace(
-            state, mean=mean, sigma=state.sigma * jnp.exp((self.cs / self.damps) * (ps_norm / self.chi_n - 1)),
+            state, mean=mean, sigma=sigma, mean_shift=mean - state.mean, tpa_s=tpa_s,
             ps=ps, pc=pc, scale=scale, gen=gen, evals=state.evals + x.shape[0], since=state.since + 1,
             vecs=jax.lax.dynamic_update_index_in_dim(state.vecs, jnp.concatenate([pc[None], y]), state.since, 0),
             coefs=jax.lax.dynamic_update_index_in_dim(state.coefs, coefs, state.since, 0),

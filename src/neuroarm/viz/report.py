@@ -64,6 +64,9 @@ def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, pat
         ax.scatter(*targets[e], color=line.get_color(), marker="x", s=40)
         final = np.asarray(chain_points(task.arm, jnp.asarray(qs[-1, e])))
         ax.plot(*final.T, "-", color=line.get_color(), alpha=0.35, lw=2)
+    pts = np.concatenate([start, tools.reshape(-1, 3), targets])
+    lo, hi = pts.min(0), pts.max(0)
+    ax.set_box_aspect(np.maximum(hi - lo, 1e-3))  # equal scale on all axes: the arm keeps its shape
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
