@@ -34,8 +34,10 @@ def handles_errors(fn):
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except (typer.Exit, typer.Abort, KeyboardInterrupt):
+        except (typer.Exit, typer.Abort):
             raise
+        except KeyboardInterrupt as exc:
+            _fail(str(exc) or "interrupted", 130)
         except UserError as exc:
             _fail(str(exc), 2)
         except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
@@ -203,10 +205,17 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
+def _sigterm_to_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main() -> None:
+    import signal
+
     from neuroarm._platform import configure_host_devices
 
     configure_host_devices()
+    signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
     app()
 
 

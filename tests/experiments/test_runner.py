@@ -83,3 +83,23 @@ def test_resume_after_sigkill_gives_identical_result(tmp_path):
     m_full = [json.loads(l)["best"] for l in (tmp_path / "full" / "metrics.jsonl").read_text().splitlines()]
     m_res = [json.loads(l)["best"] for l in (tmp_path / "killed" / "metrics.jsonl").read_text().splitlines()]
     assert m_full == m_res
+
+
+def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+    cmd = _evolve_cmd(tmp_path / "run", 60000)
+    cmd[cmd.index("--checkpoint-every") + 1] = "1000"  # only the SIGTERM handler may write one
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    metrics = tmp_path / "run" / "metrics.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (metrics.exists() and len(metrics.read_text().splitlines()) > 300):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "--resume" in err
+    gen = load_checkpoint(tmp_path / "run" / "checkpoint.pkl")["generation"]
+    assert 300 <= gen < 6000
+    subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 6000
+    assert len(metrics.read_text().splitlines()) == 6000

@@ -47,6 +47,7 @@ def config_from_yaml(path: str | Path, **overrides) -> EvolveConfig:
         raise UserError(f"{path}: cannot parse YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, dict):
         raise UserError(f"{path}: expected a mapping of config fields")
+    data.pop("resolved", None)  # written by runs for readers; always recomputed
     data.update({k: v for k, v in overrides.items() if v is not None})
     return make_config(data, source=str(path))
 

@@ -62,6 +62,9 @@ def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
         raise UserError(f"{meta_path}: not valid JSON: {exc}") from None
     if meta.get("format_version") != FORMAT_VERSION:
         raise UserError(f"{meta_path}: controller format {meta.get('format_version')!r}, expected {FORMAT_VERSION}")
-    with np.load(npz_path) as data:
-        theta = data["theta"]
+    try:
+        with np.load(npz_path) as data:
+            theta = data["theta"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise UserError(f"{npz_path}: not a controller archive ({exc})") from None
     return meta, theta

@@ -78,7 +78,14 @@ def _initial_carry(setup: Setup, seed: int):
     return (key, state, x0, jnp.asarray(jnp.inf, jnp.float32))
 
 
-def _prepare_dir(out: Path, config: EvolveConfig, resume: bool, overwrite: bool) -> dict | None:
+def _resolved(setup: Setup) -> dict:
+    """What the protocol defaults resolved to, recorded beside the config for readers."""
+    return {"arm": setup.arm.name, "network_sizes": list(setup.mlp.sizes), "n_params": setup.mlp.n_params,
+            "popsize": setup.optimizer.popsize, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
+            "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
+
+
+def _prepare_dir(out: Path, config: EvolveConfig, setup: Setup, resume: bool, overwrite: bool) -> dict | None:
     """Create/validate the run directory; returns the checkpoint to resume from, if any."""
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a directory")
@@ -96,7 +103,8 @@ def _prepare_dir(out: Path, config: EvolveConfig, resume: bool, overwrite: bool)
     if overwrite and out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
+    (out / "config.yaml").write_text(yaml.safe_dump({**config.model_dump(mode="json"), "resolved": _resolved(setup)},
+                                                    sort_keys=False))
     (out / "metrics.jsonl").write_text("")
     return None
 
@@ -113,40 +121,65 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
     t0 = time.perf_counter()  # wall_s covers everything: setup, compilation, loop, final evaluation
     out = Path(out)
     setup = build(config)
-    ckpt = _prepare_dir(out, config, resume, overwrite)
-    lam = setup.optimizer.popsize
-    total_gens = math.ceil(config.evals / lam)
-    chunk_gens = max(1, config.chunk_evals // lam)
-    chunk = _make_chunk(setup, total_gens)
+    ckpt = _prepare_dir(out, config, setup, resume, overwrite)
+    total_gens = math.ceil(config.evals / setup.optimizer.popsize)
     if ckpt:
         treedef = jax.tree.structure(_initial_carry(setup, config.seed))
         carry = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in jax.tree.leaves(ckpt["carry"])])
-        gen, wall_before = ckpt["generation"], ckpt["wall_s"]
-        _truncate_metrics(out / "metrics.jsonl", gen)
+        state = (ckpt["generation"], carry)
+        wall_before = ckpt["wall_s"]
+        _truncate_metrics(out / "metrics.jsonl", ckpt["generation"])
     else:
-        carry, gen, wall_before = _initial_carry(setup, config.seed), 0, 0.0
-    last_ckpt = time.perf_counter()
+        state, wall_before = (0, _initial_carry(setup, config.seed)), 0.0
+    gen, carry = _loop(setup, config, out, state, total_gens, progress, lambda: wall_before + time.perf_counter() - t0)
+    return _finish(setup, config, out, carry, gen * setup.optimizer.popsize, lambda: wall_before + time.perf_counter() - t0)
+
+
+def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int, progress: bool, wall):
+    """Run chunks from ``state = (generation, carry)`` to ``total_gens``; checkpoint every few
+    seconds, at the end, and on KeyboardInterrupt (SIGTERM is mapped to it by the CLI)."""
+    lam = setup.optimizer.popsize
+    chunk_gens = max(1, config.chunk_evals // lam)
+    chunk = _make_chunk(setup, total_gens)
     cfg = config.model_dump(mode="json")
-    with RunProgress(total_gens * lam, gen * lam, enabled=progress, label=f"{config.protocol} {config.algo}") as bar, \
+
+    def checkpoint(committed):
+        save_checkpoint(out / CHECKPOINT, generation=committed[0], carry=committed[1], wall_s=wall(), config=cfg)
+
+    last_ckpt = time.perf_counter()
+    with RunProgress(total_gens * lam, state[0] * lam, enabled=progress, label=f"{config.protocol} {config.algo}") as bar, \
             (out / "metrics.jsonl").open("a") as metrics_fh:
-        while gen < total_gens:
-            length = min(chunk_gens, total_gens - gen)
-            t_chunk = time.perf_counter()
-            carry, stats = chunk(carry, jnp.int32(gen), chunk_gens)
-            stats = {k: np.asarray(v) for k, v in stats.items()}
-            now = time.perf_counter()
-            for k in range(length):
-                wall = wall_before + (t_chunk - t0) + (now - t_chunk) * (k + 1) / length
-                line = {"generation": gen + k + 1, "evals": (gen + k + 1) * lam,
-                        **{name: float(v[k]) for name, v in stats.items()}, "wall_s": round(wall, 4)}
-                metrics_fh.write(json.dumps(line) + "\n")
+        try:
+            while state[0] < total_gens:
+                gen = state[0]
+                length = min(chunk_gens, total_gens - gen)
+                wall_start = wall()
+                new_carry, stats = chunk(state[1], jnp.int32(gen), chunk_gens)
+                stats = {k: np.asarray(v) for k, v in stats.items()}
+                wall_end = wall()
+                for k in range(length):
+                    line = {"generation": gen + k + 1, "evals": (gen + k + 1) * lam,
+                            **{name: float(v[k]) for name, v in stats.items()},
+                            "wall_s": round(wall_start + (wall_end - wall_start) * (k + 1) / length, 4)}
+                    metrics_fh.write(json.dumps(line) + "\n")
+                metrics_fh.flush()
+                state = (gen + length, new_carry)  # one store: generation and carry stay consistent
+                bar.update(state[0] * lam, float(stats["best_so_far"][length - 1]))
+                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or state[0] == total_gens:
+                    checkpoint(state)
+                    last_ckpt = time.perf_counter()
+        except KeyboardInterrupt:
             metrics_fh.flush()
-            gen += length
-            bar.update(gen * lam, float(stats["best_so_far"][length - 1]))
-            if now - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
-                save_checkpoint(out / CHECKPOINT, generation=gen, carry=carry, wall_s=wall_before + now - t0, config=cfg)
-                last_ckpt = now
-    return _finish(setup, config, out, carry, gen * lam, lambda: wall_before + time.perf_counter() - t0)
+            checkpoint(state)
+            raise RunInterrupted(out, state[0]) from None
+    return state
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was stopped; its checkpoint holds every finished generation."""
+
+    def __init__(self, out: Path, generation: int) -> None:
+        super().__init__(f"interrupted at generation {generation}; continue with --resume --out {out}")
 
 
 def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wall) -> dict:
