@@ -72,3 +72,36 @@ def test_user_errors_exit_2_with_one_line(toy_run, tmp_path, args, match):
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     import re
     assert re.search(match, lines[0]), lines[0]
+
+
+def test_algos_lists_thesis_defaults():
+    out = cli("algos").stdout
+    assert "de " in out and "popsize=200" in out and "crossover_rate=0.9" in out
+    assert "pso " in out and "inertia_coeff=0.4" in out and "sep_cma_es" in out
+
+
+def test_de_with_set_and_seed_from(toy_run, tmp_path):
+    out = tmp_path / "de"
+    cli("evolve", "--protocol", "toy-reach", "--algo", "de", "--evals", "400", "--popsize", "20",
+        "--set", "de.crossover_rate=0.5", "--out", out, "--no-progress", "--no-report")
+    import yaml
+    assert yaml.safe_load((out / "config.yaml").read_text())["algo_params"] == {"crossover_rate": 0.5}
+    seeded = tmp_path / "seeded"
+    cli("evolve", "--protocol", "toy-reach", "--evals", "300", "--seed-from", toy_run, "--out", seeded,
+        "--no-progress", "--no-report")
+    first = json.loads((seeded / "metrics.jsonl").read_text().splitlines()[0])
+    base = json.loads((toy_run / "summary.json").read_text())["best_train_cost"]
+    assert first["injecting"] == 1.0 and first["best"] <= base + 1e-6  # the seed is in generation 1
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--algo", "de", "--set", "de.crossover_rate=2"], "outside the allowed range"),
+    (["--algo", "de", "--set", "pso.inertia_coeff=1"], "the run uses --algo de"),
+    (["--algo", "de", "--set", "de.nope=1"], "unknown parameter"),
+    (["--algo", "de", "--popsize", "3"], "popsize must be >= 4"),
+    (["--protocol", "thesis-multistep", "--seed-from", "{run}"], "its network is 5-8-3"),
+])
+def test_optimizer_option_errors_exit_2(toy_run, tmp_path, args, match):
+    args = [a.format(run=toy_run) for a in args]
+    proc = cli("evolve", *args, "--out", tmp_path / "r", "--evals", "100", check_code=2)
+    assert match in proc.stderr and len(proc.stderr.strip().splitlines()) == 1

@@ -116,7 +116,7 @@ def targets(
 @handles_errors
 def evolve(
     protocol: Optional[str] = typer.Option(None, help="protocol (neuroarm protocols); default thesis-multistep"),
-    algo: Optional[str] = typer.Option(None, help="optimizer: cmaes"),
+    algo: Optional[str] = typer.Option(None, help="optimizer: cmaes, de, pso or any name from `neuroarm algos`"),
     evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000)"),
     seed: Optional[int] = typer.Option(None, min=0, help="PRNG seed"),
     popsize: Optional[int] = typer.Option(None, min=2, help="population size (default: thesis value)"),
@@ -126,6 +126,8 @@ def evolve(
     train_targets: Optional[Path] = typer.Option(None, help="training targets CSV (x,y,z)"),
     test_targets: Optional[Path] = typer.Option(None, help="test targets CSV (x,y,z)"),
     config: Optional[Path] = typer.Option(None, help="YAML experiment file; options given here override it"),
+    set_: list[str] = typer.Option([], "--set", help="optimizer parameter, e.g. --set de.crossover_rate=0.5 (repeatable)"),
+    seed_from: Optional[Path] = typer.Option(None, help="run directory whose controller seeds this run (same network)"),
     checkpoint_every: Optional[float] = typer.Option(None, min=0, help="seconds between checkpoints (default 5)"),
     out: Path = typer.Option(..., help="run directory"),
     resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
@@ -144,9 +146,12 @@ def evolve(
             raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
     fields = dict(protocol=protocol, algo=algo, evals=evals, seed=seed, popsize=popsize, sigma0=sigma0,
                   hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
+                  seed_from=str(seed_from) if seed_from else None,
                   train_targets=str(train_targets) if train_targets else None,
                   test_targets=str(test_targets) if test_targets else None)
     cfg = config_from_yaml(config, **fields) if config else make_config({k: v for k, v in fields.items() if v is not None})
+    if set_:
+        cfg = make_config({**cfg.model_dump(), "algo_params": {**cfg.algo_params, **_parse_sets(set_, cfg.algo)}})
     from neuroarm.experiments.runner import run_evolution
 
     summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress)
@@ -157,6 +162,48 @@ def evolve(
     typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; best train cost "
                f"{summary['best_train_cost'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
+
+
+def _parse_sets(items: list[str], algo: str) -> dict:
+    """``algo.name=value`` items -> {name: value}; the prefix must name the run's algorithm."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        prefix, dot, name = key.strip().partition(".")
+        if not sep or not dot or not name:
+            raise UserError(f"--set {item!r}: expected ALGO.PARAM=VALUE, e.g. de.crossover_rate=0.5")
+        if prefix != algo:
+            raise UserError(f"--set {item!r}: parameter of {prefix!r}, but the run uses --algo {algo}")
+        value = yaml.safe_load(raw)
+        if isinstance(value, str):
+            raise UserError(f"--set {item!r}: value must be a number or true/false")
+        out[name] = value
+    return out
+
+
+@app.command()
+@handles_errors
+def algos(n_params: int = typer.Option(387, min=1, help="problem size used to show default population sizes")) -> None:
+    """List the optimizers with their default population size and parameters."""
+    import dataclasses as dc
+
+    from neuroarm.optimizers import all_optimizers
+
+    for name, cls in sorted(all_optimizers().items()):
+        try:
+            opt = cls(n_params)
+            params = opt.default_params()
+        except Exception as exc:  # noqa: BLE001 - a strategy that cannot be built at this size
+            typer.echo(f"{name:22s} (unavailable at n={n_params}: {exc})")
+            continue
+        flat = {f.name: getattr(params, f.name) for f in dc.fields(params) if f.name != "es"}
+        if hasattr(params, "es"):
+            flat.update({f.name: getattr(params.es, f.name) for f in dc.fields(params.es) if f.name != "std_init"})
+        shown = {k: v for k, v in flat.items() if isinstance(v, (bool, int, float))}
+        text = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in shown.items())
+        typer.echo(f"{name:22s} popsize={opt.popsize:<4d} {text}")
 
 
 @app.command()

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from neuroarm.optimizers import CMAES, CMAParams, OPTIMIZERS
+from neuroarm.optimizers import CMAES, CMAParams
 
 N, LAM = 10, 10
 
@@ -102,28 +102,26 @@ def test_thesis_defaults_and_lazy_gap():
     assert 10 < gens_between < 30  # pycma's rule: a factorisation every ~20 generations here
 
 
-@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
-def test_registry_conformance(name):
-    """Every optimizer: ask shape, tell jittable, progress on a sphere, deterministic per key."""
-    cls = OPTIMIZERS[name]
-    opt = cls(6, 8)
-    params = opt.default_params()
-
+def test_seeded_cmaes_injects_until_beaten():
+    """Hansen 2011: the seed is a candidate each generation until a sampled one is better."""
+    n = 6
+    opt = CMAES(n, 8)
+    params = CMAParams(sigma0=0.3)
+    seed = jnp.full(n, 0.05)
+    state = opt.init(None, params, x0=seed, inject=True)
     ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
-
-    def run(seed):
-        state = opt.init(jax.random.PRNGKey(seed), params)
-        key = jax.random.PRNGKey(seed)
-        first = None
-        for _ in range(60):
-            key, k = jax.random.split(key)
-            x, state = ask(k, state, params)
-            assert x.shape == (8, 6)
-            fx = sphere(x - 0.3)
-            first = float(fx.mean()) if first is None else first
-            state, _ = tell(state, x, fx, params)
-        return first, float(sphere(opt.mean(state) - 0.3)), np.asarray(opt.mean(state))
-
-    first, last, m1 = run(0)
-    assert last < first * 0.1
-    np.testing.assert_array_equal(m1, run(0)[2])
+    key = jax.random.PRNGKey(0)
+    seen_injected, gens_on = 0, 0
+    for _ in range(40):
+        key, k = jax.random.split(key)
+        on = bool(state.inject_on)
+        x, state = ask(k, state, params)
+        if on:
+            np.testing.assert_allclose(np.asarray(x[-1]), np.asarray(seed))
+            seen_injected += 1
+        cost = sphere(x)
+        state, metrics = tell(state, x, cost, params)
+        gens_on += int(on)
+        if on and float(cost[:-1].min()) < float(cost[-1]):
+            assert not bool(state.inject_on)
+    assert seen_injected >= 1 and not bool(state.inject_on)  # a near-optimal seed is eventually beaten

@@ -25,6 +25,9 @@ class EvolveConfig(BaseModel):
     arm: str | None = Field(None, description="arm preset or DH file replacing the protocol's arm")
     train_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's training targets")
     test_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's test targets")
+    algo_params: dict[str, bool | int | float] = Field(
+        default_factory=dict, description="optimizer parameters by name (CLI: --set algo.name=value)")
+    seed_from: str | None = Field(None, description="run directory whose controller seeds the search (mean + injection)")
     chunk_evals: int = Field(2000, ge=1, description="evaluations per jitted chunk (fixes the checkpoint schedule)")
     checkpoint_every_s: float = Field(5.0, ge=0, description="seconds of work between checkpoints")
 

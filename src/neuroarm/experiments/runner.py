@@ -8,6 +8,7 @@ replays exactly the computation of an uninterrupted one.
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import shutil
@@ -73,8 +74,14 @@ def _make_chunk(setup: Setup, total_gens: int):
 def _initial_carry(setup: Setup, seed: int):
     key = jax.random.PRNGKey(seed)
     key, k_init = jax.random.split(key)
-    state = setup.optimizer.init(k_init, setup.opt_params)
-    x0 = setup.optimizer.mean(state)
+    opt = setup.optimizer
+    if setup.x0 is None:
+        state = opt.init(k_init, setup.opt_params)
+    elif "inject" in inspect.signature(opt.init).parameters:  # seeded CMA-ES: mean + injection
+        state = opt.init(k_init, setup.opt_params, x0=jnp.asarray(setup.x0), inject=True)
+    else:
+        state = opt.init(k_init, setup.opt_params, x0=jnp.asarray(setup.x0))
+    x0 = opt.mean(state)
     return (key, state, x0, jnp.asarray(jnp.inf, jnp.float32))
 
 

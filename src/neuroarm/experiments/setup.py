@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +16,6 @@ from neuroarm.experiments.protocols import Protocol, get_protocol
 from neuroarm.optimizers import Optimizer, get_optimizer
 from neuroarm.tasks import ReachTask, read_targets_csv
 
-THESIS_POPSIZE = {"cmaes": 19}
-
-
 @dataclasses.dataclass(frozen=True)
 class Setup:
     protocol: Protocol
@@ -28,6 +26,7 @@ class Setup:
     test_targets: np.ndarray
     optimizer: Optimizer
     opt_params: object
+    x0: np.ndarray | None = None  # seed network (--seed-from), or None
 
 
 def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
@@ -58,8 +57,50 @@ def build(config: EvolveConfig) -> Setup:
     train = load_targets(config.train_targets, arm) if config.train_targets else protocol.train_targets()
     test = load_targets(config.test_targets, arm) if config.test_targets else protocol.test_targets()
     cls = get_optimizer(config.algo)
-    optimizer = cls(mlp.n_params, config.popsize or THESIS_POPSIZE.get(config.algo))
-    params = optimizer.default_params()
-    if hasattr(params, "sigma0"):
-        params = dataclasses.replace(params, sigma0=config.sigma0)
-    return Setup(protocol, arm, task, mlp, train, test, optimizer, params)
+    try:
+        optimizer = cls(mlp.n_params, config.popsize)
+    except ValueError as exc:
+        raise UserError(f"field 'popsize': {exc}") from None
+    params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
+                             config.algo_params)
+    x0 = seed_parameters(config.seed_from, mlp) if config.seed_from else None
+    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0)
+
+
+def seed_parameters(run_dir: str, mlp: MLP) -> np.ndarray:
+    """The controller of another run, which must have this run's network shape."""
+    from neuroarm.experiments.controller_io import load_controller
+
+    meta, theta = load_controller(run_dir)
+    sizes = tuple(meta["network"]["sizes"])
+    if sizes != mlp.sizes:
+        raise UserError(f"--seed-from {run_dir}: its network is {'-'.join(map(str, sizes))}, "
+                        f"this run needs {'-'.join(map(str, mlp.sizes))}")
+    return np.asarray(theta, np.float32)
+
+
+def param_names(optimizer: Optimizer) -> list[str]:
+    if hasattr(optimizer, "param_names"):
+        return optimizer.param_names()
+    return [f.name for f in dataclasses.fields(optimizer.default_params())]
+
+
+def apply_overrides(optimizer: Optimizer, params, overrides: dict) -> object:
+    """``--set algo.field=value`` overrides: known field, finite number (or bool), documented range."""
+    from neuroarm.optimizers.evosax_adapter import RANGES
+
+    allowed = param_names(optimizer)
+    top, nested = {}, {}
+    for key, value in overrides.items():
+        if key not in allowed:
+            raise UserError(f"--set {optimizer.name}.{key}: unknown parameter; {optimizer.name} has: {', '.join(allowed)}")
+        if not isinstance(value, (bool, int, float)) or (not isinstance(value, bool) and not math.isfinite(value)):
+            raise UserError(f"--set {optimizer.name}.{key}={value!r}: expected a finite number or true/false")
+        lo, hi = RANGES.get(key, (-math.inf, math.inf))
+        if not isinstance(value, bool) and not lo <= value <= hi:
+            raise UserError(f"--set {optimizer.name}.{key}={value}: outside the allowed range [{lo}, {hi}]")
+        (top if key in {f.name for f in dataclasses.fields(params)} else nested)[key] = value
+    params = dataclasses.replace(params, **top)
+    if nested:
+        params = dataclasses.replace(params, es=params.es.replace(**nested))
+    return params

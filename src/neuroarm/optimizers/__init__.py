@@ -2,6 +2,6 @@
 
 from neuroarm.optimizers.base import Optimizer
 from neuroarm.optimizers.cma_es import CMAES, CMAParams, CMAState
-from neuroarm.optimizers.registry import OPTIMIZERS, get_optimizer
+from neuroarm.optimizers.registry import NATIVE, all_optimizers, get_optimizer
 
-__all__ = ["CMAES", "CMAParams", "CMAState", "OPTIMIZERS", "Optimizer", "get_optimizer"]
+__all__ = ["CMAES", "CMAParams", "CMAState", "NATIVE", "Optimizer", "all_optimizers", "get_optimizer"]

@@ -58,6 +58,8 @@ class CMAState:
     ps: jax.Array  # (n,) conjugate evolution path (CSA's step size; hsig in both modes)
     pc: jax.Array  # (n,) evolution path of C
     mean_shift: jax.Array  # (n,) m - m_old of the last generation (TPA's line direction)
+    inject_x: jax.Array  # (n,) external solution injected as the last candidate while inject_on
+    inject_on: jax.Array  # () bool: until a sampled candidate beats the injected one
     tpa_s: jax.Array  # () TPA's smoothed rank difference
     scale: jax.Array  # () S: product of the decays since the last factorisation
     vecs: jax.Array  # (G, lambda+1, n) pending update vectors [pc, y_1:lambda .. y_lambda:lambda] per generation
@@ -76,7 +78,7 @@ class CMAES(Optimizer):
     TPA_DIMENSION = 300  # pycma's switch from CSA to TPA
 
     def __init__(self, n_params: int, popsize: int | None = 19, active: bool = True, step_size: str | None = None) -> None:
-        super().__init__(n_params, popsize)
+        super().__init__(n_params, popsize or 19)
         n, lam = n_params, self.popsize
         self.mu = lam // 2
         self.active = active
@@ -110,7 +112,9 @@ class CMAES(Optimizer):
     def default_params(self) -> CMAParams:
         return CMAParams()
 
-    def init(self, key: jax.Array, params: CMAParams, x0: jax.Array | None = None) -> CMAState:
+    def init(self, key: jax.Array, params: CMAParams, x0: jax.Array | None = None, inject: bool = False) -> CMAState:
+        """``x0``: initial mean (default ``init_mean`` everywhere); ``inject``: also inject ``x0`` as a
+        candidate every generation until a sampled candidate beats it (seeded CMA-ES, thesis §3.2.4)."""
         del key
         n, lam = self.n_params, self.popsize
         mean = jnp.full((n,), params.init_mean, jnp.float32) if x0 is None else jnp.asarray(x0, jnp.float32)
@@ -119,6 +123,7 @@ class CMAES(Optimizer):
         i0 = jnp.zeros((), jnp.int32)
         return CMAState(mean=mean, sigma=jnp.asarray(params.sigma0, jnp.float32), C=eye, A=eye, A_inv=eye,
                         ps=zeros, pc=zeros, mean_shift=zeros, tpa_s=jnp.zeros((), jnp.float32),
+                        inject_x=mean, inject_on=jnp.asarray(bool(inject)),
                         scale=jnp.ones((), jnp.float32),
                         vecs=jnp.zeros((self.buffer_gens, lam + 1, n), jnp.float32),
                         coefs=jnp.zeros((self.buffer_gens, lam + 1), jnp.float32),
@@ -133,11 +138,18 @@ class CMAES(Optimizer):
             y0 = dm * jnp.linalg.norm(z[0]) / jnp.maximum(jnp.linalg.norm(state.A_inv @ dm), 1e-30)
             line = jnp.stack([y0, -y0])
             y = jnp.where(state.gen > 0, y.at[:2].set(line), y)
-        return state.mean + state.sigma * y, state
+        x = state.mean + state.sigma * y
+        return jnp.where(state.inject_on, x.at[-1].set(state.inject_x), x), state
 
     def tell(self, state: CMAState, x: jax.Array, cost: jax.Array, params: CMAParams) -> tuple[CMAState, dict]:
         n = self.n_params
-        y = (x[jnp.argsort(cost)] - state.mean) / state.sigma  # (lambda, n) steps, best first
+        y = (x - state.mean) / state.sigma  # (lambda, n) steps
+        # injected solution (Hansen 2011): its step is limited to Mahalanobis length c_y
+        c_y = math.sqrt(n) + 2 * n / (n + 2)
+        y_inj = y[-1] * jnp.minimum(1.0, c_y / jnp.maximum(jnp.linalg.norm(state.A_inv @ y[-1]), 1e-30))
+        y = jnp.where(state.inject_on, y.at[-1].set(y_inj), y)
+        inject_on = state.inject_on & ~(jnp.min(cost[:-1]) < cost[-1])  # until a sampled one beats it
+        y = y[jnp.argsort(cost)]  # best first
         yw = self.weights[: self.mu] @ y[: self.mu]
         mean = state.mean + state.sigma * yw  # c_m = 1
         # ps = (1 - cs) ps + sqrt(cs (2 - cs) mueff) A^{-1} yw
@@ -165,14 +177,14 @@ class CMAES(Optimizer):
             tpa_s = state.tpa_s
             sigma = state.sigma * jnp.exp((self.cs / self.damps) * (ps_norm / self.chi_n - 1))
         state = dataclasses.replace(
-            state, mean=mean, sigma=sigma, mean_shift=mean - state.mean, tpa_s=tpa_s,
+            state, mean=mean, sigma=sigma, mean_shift=mean - state.mean, tpa_s=tpa_s, inject_on=inject_on,
             ps=ps, pc=pc, scale=scale, gen=gen, evals=state.evals + x.shape[0], since=state.since + 1,
             vecs=jax.lax.dynamic_update_index_in_dim(state.vecs, jnp.concatenate([pc[None], y]), state.since, 0),
             coefs=jax.lax.dynamic_update_index_in_dim(state.coefs, coefs, state.since, 0),
         )
         due = (state.evals - state.eigen_evals >= self.lazy_gap_evals) | (state.since >= self.buffer_gens)
         state = jax.lax.cond(due, self._factorise, lambda s: s, state)
-        return state, {"sigma": state.sigma}
+        return state, {"sigma": state.sigma, "injecting": inject_on}
 
     def covariance(self, state: CMAState) -> jax.Array:
         """The current C (n, n): C_0 with the pending updates applied."""
