@@ -157,7 +157,91 @@ def bench_thesis_100k(repeats: int = 1) -> dict:
             "baseline_best_train_cost_m": base_best, "machine": machine()}
 
 
-WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_thesis_100k}
+def neat_genomes(n: int, n_in: int, n_out: int, mutations: int = 15, seed: int = 0):
+    """``n`` neat-python genomes grown by ``mutations`` random mutations each (hidden nodes included)."""
+    import random
+
+    from neuroarm.controllers.neat_net import neat_config
+
+    config = neat_config(n_in, n_out, pop_size=n, weight_init_stdev=1.0, conn_add_prob=0.6, node_add_prob=0.4)
+    random.seed(seed)  # neat-python draws from the global random module
+    genomes = []
+    for key in range(n):
+        g = config.genome_type(key)
+        g.configure_new(config.genome_config)
+        for _ in range(mutations):
+            g.mutate(config.genome_config)
+        genomes.append(g)
+    return config, genomes
+
+
+def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarray:
+    """Baseline: neat-python's FeedForwardNetwork.activate per genome, target and step, on the
+    NumPy simulator; returns final distances (P, E)."""
+    import neat
+
+    arm, idx = task.arm, np.asarray(task.arm.active_indices)
+    lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
+    out = np.zeros((len(genomes), len(targets)))
+    for p, g in enumerate(genomes):
+        net = neat.nn.FeedForwardNetwork.create(g, config)
+        q = np.broadcast_to(np.asarray(task.start_pose, np.float32), (len(targets), arm.n_joints)).copy()
+        tool = _numpy_dh_tool(arm, q)
+        done = np.zeros(len(targets), bool)
+        for _ in range(task.n_steps):
+            blocks = {"joints": q[:, idx], "target_xy": targets[:, :2], "target_xyz": targets, "relative": targets - tool}
+            obs = np.concatenate([blocks[k] for k in task.inputs], axis=1)
+            y = np.asarray([net.activate(list(map(float, o))) for o in obs], np.float32)
+            stop = y[:, -1] > task.stop_threshold
+            move = ~done & ~stop
+            q_new = q.copy()
+            q_new[:, idx] += np.clip((2 * y[:, :-1] - 1) * np.float32(task.max_delta), -task.max_delta, task.max_delta)
+            q = np.where(move[:, None], np.clip(q_new, lo, hi), q)
+            tool = _numpy_dh_tool(arm, q)
+            done |= stop
+        out[p] = np.linalg.norm(tool - targets, axis=1)
+    return out
+
+
+def bench_neat_report(repeats: int = 3) -> dict:
+    """Population 150 of grown NEAT genomes on the report reach task (168 targets, 30 steps):
+    compile + batched rollout against neat-python's activate loop on the same genomes."""
+    import jax
+    import jax.numpy as jnp
+
+    from neuroarm.controllers.neat_net import compile_genomes
+    from neuroarm.evaluate.rollout import population_evaluator
+    from neuroarm.experiments.protocols import get_protocol
+
+    proto = get_protocol("report-reach")
+    task = proto.make_task()
+    targets = proto.train_targets().astype(np.float32)
+    config, genomes = neat_genomes(150, task.obs_size, task.action_size)
+    evaluators = {}
+
+    def ours():  # genome compilation (Python) + batched rollout, as one NEAT generation needs
+        net, params = compile_genomes(genomes, config)
+        if net not in evaluators:
+            ev = population_evaluator(task, net, jnp.asarray(targets), len(genomes))
+            evaluators[net] = jax.jit(lambda p: ev(p).final_distance)
+        return np.asarray(evaluators[net]({k: jnp.asarray(v) for k, v in params.items()}))
+
+    d_ours = ours()
+    t_ours = _best_time(ours, repeats)
+    t0 = time.perf_counter()
+    d_base = neat_python_rollout(task, genomes, config, targets)
+    t_base = time.perf_counter() - t0
+    err = float(np.abs(d_ours - d_base).max())
+    if err > 1e-3:
+        raise RuntimeError(f"neat-report: batched and neat-python rollouts disagree by {err:.2e} m")
+    steps = len(genomes) * len(targets) * task.n_steps
+    return {"workload": "neat-report", "metric": "episode_steps_per_s", "value": steps / t_ours,
+            "baseline": "neat-python-activate-loop", "baseline_value": steps / t_base, "ratio": t_base / t_ours,
+            "max_abs_diff_m": err, "machine": machine()}
+
+
+WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_thesis_100k,
+             "neat-report": bench_neat_report}
 
 
 def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:

@@ -51,14 +51,22 @@ def _episodes(state: ReachState) -> Episodes:
     )
 
 
+def _pop_size(theta) -> int:
+    return jax.tree.leaves(theta)[0].shape[0]
+
+
 @partial(jax.jit, static_argnums=(0, 1))
 def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> Episodes:
-    """Run every network in ``theta`` (P, n_params) on every target (E, 3) for ``task.n_steps``.
+    """Run every network in ``theta`` on every target (E, 3) for ``task.n_steps``.
+
+    ``mlp`` is any controller with ``apply(theta, x (n_in, P, E)) -> (n_out, P, E)``: an
+    :class:`MLP` with ``theta`` (P, n_params), or a compiled NEAT population (a pytree of
+    padded arrays with leading axis P).
 
     Returns:
         :class:`Episodes` with arrays of shape (P, E).
     """
-    state = initial_states(task, targets.astype(theta.dtype), theta.shape[0])
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta))
     state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
     return _episodes(state)
 
@@ -66,7 +74,7 @@ def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> 
 @partial(jax.jit, static_argnums=(0, 1))
 def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> tuple[Episodes, jax.Array, jax.Array]:
     """Like :func:`rollout`, also returning tool paths (T+1, P, E, 3) and joint paths (T+1, P, E, J), joint last."""
-    state = initial_states(task, targets.astype(theta.dtype), theta.shape[0])
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta))
 
     def body(s, _):
         s = _policy_step(task, mlp, theta, s)
@@ -94,7 +102,7 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
     targets = jnp.asarray(targets)
 
     def local(theta: jax.Array) -> Episodes:
-        return rollout(task, mlp, theta, targets.astype(theta.dtype))
+        return rollout(task, mlp, theta, targets)
 
     if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local
@@ -104,11 +112,11 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
     sharded = jax.shard_map(local, mesh=mesh, in_specs=PartitionSpec("pop"), out_specs=PartitionSpec("pop"),
                             check_vma=False)
 
-    def evaluate(theta: jax.Array) -> Episodes:
-        pop = theta.shape[0]
+    def evaluate(theta) -> Episodes:
+        pop = _pop_size(theta)
         pad = -pop % len(devices)
         if pad:
-            theta = jnp.concatenate([theta, jnp.broadcast_to(theta[-1:], (pad,) + theta.shape[1:])])
+            theta = jax.tree.map(lambda a: jnp.concatenate([a, jnp.broadcast_to(a[-1:], (pad,) + a.shape[1:])]), theta)
         out = sharded(theta)
         return jax.tree.map(lambda x: x[:pop], out) if pad else out
 
