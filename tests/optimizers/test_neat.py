@@ -1,0 +1,52 @@
+"""NEAT with batched phenotypes: the classic XOR check and exact resume from a dump."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+pytest.importorskip("neat")
+
+from neuroarm.controllers.neat_net import compile_genomes  # noqa: E402
+from neuroarm.optimizers.neat import NeatSearch, genome_to_dict  # noqa: E402
+
+XOR_IN = np.array([[0, 0], [0, 1], [1, 0], [1, 1]], np.float32).T  # (2, 4)
+XOR_OUT = np.array([0, 1, 1, 0], np.float32)
+
+
+def xor_costs(search):
+    def costs(genomes):
+        net, params = compile_genomes(genomes, search.config, max_nodes=16)
+        x = jnp.broadcast_to(jnp.asarray(XOR_IN)[:, None, :], (2, len(genomes), 4))
+        y = np.asarray(net.apply({k: jnp.asarray(v) for k, v in params.items()}, x))[0]  # (P, 4)
+        return ((y - XOR_OUT) ** 2).sum(axis=1)
+    return costs
+
+
+def solve_xor(seed, generations=100):
+    search = NeatSearch(2, 1, pop_size=150, seed=seed, weight_init_stdev=1.0)
+    costs = xor_costs(search)
+    for g in range(generations):
+        stats = search.generation(costs)
+        if stats["best"] < 0.1:  # all four outputs within ~0.16 of their targets
+            return g + 1
+    return None
+
+
+def test_neat_solves_xor_for_most_seeds():
+    solved = [solve_xor(seed) for seed in range(5)]
+    assert sum(s is not None for s in solved) >= 3, solved
+
+
+def test_dump_and_load_resume_exactly():
+    a = NeatSearch(2, 1, pop_size=50, seed=3, weight_init_stdev=1.0)
+    costs = xor_costs(a)
+    for _ in range(5):
+        a.generation(costs)
+    blob = a.dumps()
+    straight = [a.generation(costs)["best"] for _ in range(5)]
+    b = NeatSearch(2, 1, pop_size=50, seed=99)
+    b.loads(blob)
+    resumed = [b.generation(xor_costs(b))["best"] for _ in range(5)]
+    assert straight == resumed
+    d = genome_to_dict(b.best_genome, b.config)
+    assert d["input_keys"] == [-1, -2] and d["connections"]
