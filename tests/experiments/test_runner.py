@@ -103,3 +103,31 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 6000
     assert len(metrics.read_text().splitlines()) == 6000
+
+
+def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
+
+    def cmd(out):
+        return [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--algo", "neat",
+                "--evals", "2400", "--popsize", "30", "--seed", "2", "--checkpoint-every", "1000", "--out", str(out),
+                "--no-progress", "--no-report"]
+
+    subprocess.run(cmd(tmp_path / "full"), check=True, env=env, capture_output=True)
+    proc = subprocess.Popen(cmd(tmp_path / "cut"), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    metrics = tmp_path / "cut" / "metrics.jsonl"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (metrics.exists() and len(metrics.read_text().splitlines()) >= 10):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert 10 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 80
+    subprocess.run(cmd(tmp_path / "cut") + ["--resume"], check=True, env=env, capture_output=True)
+    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert full["best_train_cost"] == cut["best_train_cost"] and full["generations"] == cut["generations"] == 80
+    best = [[json.loads(l)["best"] for l in (tmp_path / d / "metrics.jsonl").read_text().splitlines()] for d in ("full", "cut")]
+    assert best[0] == best[1]
+    meta = json.loads((tmp_path / "full" / "controller.json").read_text())
+    assert meta["kind"] == "neat" and meta["genome"]["connections"]

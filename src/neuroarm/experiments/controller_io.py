@@ -64,7 +64,7 @@ def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
         raise UserError(f"{meta_path}: controller format {meta.get('format_version')!r}, expected {FORMAT_VERSION}")
     try:
         with np.load(npz_path) as data:
-            theta = data["theta"]
+            theta = data["theta"] if meta.get("kind", "mlp") == "mlp" else {k: data[k] for k in data.files}
     except (OSError, ValueError, KeyError) as exc:
         raise UserError(f"{npz_path}: not a controller archive ({exc})") from None
     return meta, theta

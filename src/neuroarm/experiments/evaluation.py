@@ -17,18 +17,25 @@ from neuroarm.experiments.setup import load_targets
 from neuroarm.tasks import ReachTask
 
 
-def controller_from_run(run_dir: str | Path) -> tuple[dict, ReachTask, MLP, np.ndarray]:
-    """Rebuild task and network from ``controller.json``; returns (meta, task, mlp, theta)."""
+def controller_from_run(run_dir: str | Path):
+    """Rebuild task and controller from ``controller.json``; returns (meta, task, controller,
+    params) with ``params`` batched over a population axis of 1 (MLP weights or a compiled NEAT net)."""
     meta, theta = load_controller(run_dir)
     a = meta["arm"]
     arm = Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
     inputs = tuple(b["block"] for b in meta["inputs"])
     task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]))
+    if meta.get("kind") == "neat":
+        from neuroarm.controllers.neat_net import NeatNet
+
+        n = meta["network"]
+        return meta, task, NeatNet(n["n_in"], n["n_out"], n["max_nodes"], tuple(n["activations"])), \
+            {k: jnp.asarray(v) for k, v in theta.items()}
     sizes = meta["network"]["sizes"]
     mlp = MLP(sizes[0], tuple(sizes[1:-1]), sizes[-1])
     if theta.shape != (mlp.n_params,):
         raise UserError(f"{run_dir}: controller.npz has {theta.shape} parameters, network needs {mlp.n_params}")
-    return meta, task, mlp, theta
+    return meta, task, mlp, jnp.asarray(theta)[None]
 
 
 def run_targets(meta: dict, task: ReachTask, targets: str | Path | None) -> np.ndarray:
@@ -38,9 +45,9 @@ def run_targets(meta: dict, task: ReachTask, targets: str | Path | None) -> np.n
 
 
 def evaluate_run(run_dir: str | Path, targets: str | Path | None = None) -> dict:
-    meta, task, mlp, theta = controller_from_run(run_dir)
+    meta, task, controller, params = controller_from_run(run_dir)
     points = run_targets(meta, task, targets)
-    ep = rollout(task, mlp, jnp.asarray(theta)[None], jnp.asarray(points, jnp.float32))
+    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32))
     metrics = distance_metrics(ep.final_distance[0], ep.path_length[0])
     metrics["mean_steps"] = float(np.asarray(ep.steps[0]).mean())
     metrics["stopped_fraction"] = float(np.asarray(ep.stopped[0]).mean())
@@ -49,6 +56,6 @@ def evaluate_run(run_dir: str | Path, targets: str | Path | None = None) -> dict
 
 def paths_for(run_dir: str | Path, points: np.ndarray):
     """Episodes, tool paths (T+1, E, 3) and joint paths (T+1, E, J) of the run's controller."""
-    meta, task, mlp, theta = controller_from_run(run_dir)
-    ep, tools, qs = rollout_paths(task, mlp, jnp.asarray(theta)[None], jnp.asarray(points, jnp.float32))
+    meta, task, controller, params = controller_from_run(run_dir)
+    ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32))
     return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])

@@ -9,6 +9,7 @@ replays exactly the computation of an uninterrupted one.
 from __future__ import annotations
 
 import inspect
+import io
 import json
 import math
 import shutil
@@ -87,8 +88,11 @@ def _initial_carry(setup: Setup, seed: int):
 
 def _resolved(setup: Setup) -> dict:
     """What the protocol defaults resolved to, recorded beside the config for readers."""
-    return {"arm": setup.arm.name, "network_sizes": list(setup.mlp.sizes), "n_params": setup.mlp.n_params,
-            "popsize": setup.optimizer.popsize, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
+    if setup.optimizer is None:  # NEAT: topology evolves
+        net = {"network": "neat", "n_inputs": setup.task.obs_size, "n_outputs": setup.task.action_size}
+    else:
+        net = {"network_sizes": list(setup.mlp.sizes), "n_params": setup.mlp.n_params, "popsize": setup.optimizer.popsize}
+    return {"arm": setup.arm.name, **net, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
             "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
 
 
@@ -125,6 +129,10 @@ def _truncate_metrics(path: Path, generations: int) -> None:
 def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
                   progress: bool = True) -> dict:
     """Run (or resume) one evolution; returns the summary written to ``summary.json``."""
+    if config.algo == "neat":
+        from neuroarm.experiments.neat_runner import run_neat
+
+        return run_neat(config, out, resume=resume, overwrite=overwrite, progress=progress)
     t0 = time.perf_counter()  # wall_s covers everything: setup, compilation, loop, final evaluation
     out = Path(out)
     setup = build(config)
@@ -192,12 +200,21 @@ class RunInterrupted(KeyboardInterrupt):
 def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wall) -> dict:
     """Evaluate the best network on the training and test sets; write controller and summary."""
     best_x, best_cost = np.asarray(carry[2]), float(carry[3])
-    theta = jnp.asarray(best_x)[None]
-    train = rollout(setup.task, setup.mlp, theta, jnp.asarray(setup.train_targets, jnp.float32))
-    test = rollout(setup.task, setup.mlp, theta, jnp.asarray(setup.test_targets, jnp.float32))
     save_controller(out, setup, best_x)
+    lam = setup.optimizer.popsize
+    return write_summary(setup, config, out, setup.mlp, jnp.asarray(best_x)[None], best_cost, wall,
+                         {"evals": int(evals), "generations": int(evals // lam), "popsize": lam,
+                          "n_params": setup.mlp.n_params})
+
+
+def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float, wall,
+                  extra: dict) -> dict:
+    """Roll the best controller (``params`` with a population axis of 1) out on the training and
+    test sets; write ``evaluation.npz`` and ``summary.json``."""
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32))
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32))
     test_d = np.asarray(test.final_distance[0])
-    buf = __import__("io").BytesIO()
+    buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
              test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
              train_final_distance=np.asarray(train.final_distance[0]))
@@ -205,14 +222,13 @@ def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wa
     train_m = distance_metrics(train.final_distance[0], train.path_length[0])
     test_m = distance_metrics(test_d, test.path_length[0])
     summary = {
-        "protocol": config.protocol, "algo": config.algo, "seed": config.seed,
-        "evals": int(evals), "wall_s": round(wall(), 3), "generations": int(evals // setup.optimizer.popsize),
-        "popsize": setup.optimizer.popsize, "n_params": setup.mlp.n_params,
+        "protocol": config.protocol, "algo": config.algo, "seed": config.seed, **extra,
         "best_train_cost": best_cost,
         "train_mean_distance_m": train_m["mean_distance_m"],
         "test_mean_distance_m": test_m["mean_distance_m"],
         "train": train_m, "test": test_m,
         "device": jax.devices()[0].platform, "n_devices": jax.device_count(),
     }
+    summary["wall_s"] = round(wall(), 3)
     atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     return summary

@@ -56,6 +56,9 @@ def build(config: EvolveConfig) -> Setup:
     mlp = protocol.make_mlp(task, config.hidden)
     train = load_targets(config.train_targets, arm) if config.train_targets else protocol.train_targets()
     test = load_targets(config.test_targets, arm) if config.test_targets else protocol.test_targets()
+    x0 = seed_parameters(config.seed_from, mlp) if config.seed_from else None
+    if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
+        return Setup(protocol, arm, task, mlp, train, test, None, None, None)
     cls = get_optimizer(config.algo)
     try:
         optimizer = cls(mlp.n_params, config.popsize)
@@ -63,7 +66,6 @@ def build(config: EvolveConfig) -> Setup:
         raise UserError(f"field 'popsize': {exc}") from None
     params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
                              config.algo_params)
-    x0 = seed_parameters(config.seed_from, mlp) if config.seed_from else None
     return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0)
 
 

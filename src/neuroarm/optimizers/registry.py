@@ -24,5 +24,5 @@ def get_optimizer(name: str) -> type[Optimizer]:
         return NATIVE[name]
     found = all_optimizers()
     if name not in found:
-        raise UserError(f"unknown algorithm {name!r}; available: {', '.join(sorted(found))} (neuroarm algos)")
+        raise UserError(f"unknown algorithm {name!r}; available: neat, {', '.join(sorted(found))} (neuroarm algos)")
     return found[name]

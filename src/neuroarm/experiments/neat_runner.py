@@ -1,0 +1,121 @@
+"""NEAT through the same run directory as the other optimizers: progress, metrics.jsonl,
+atomic checkpoints (population + RNG state), exact ``--resume``, controller export (genome
+JSON + compiled network) and summary.json.
+
+Breeding is neat-python's (Python); each generation's genomes are compiled to padded arrays and
+evaluated in the batched rollout. ``max_nodes`` grows in steps of 8 so the rollout recompiles
+only when the largest genome outgrows it.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.controllers.neat_net import compile_genomes
+from neuroarm.evaluate.rollout import population_evaluator
+from neuroarm.experiments.checkpoint import atomic_write_bytes, save_checkpoint
+from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.progress import RunProgress
+from neuroarm.experiments.runner import CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, write_summary
+from neuroarm.experiments.setup import Setup, build
+from neuroarm.optimizers.neat import NeatSearch, genome_to_dict
+
+DEFAULT_POPSIZE = 150
+
+
+class GenomeEvaluator:
+    """``genomes -> (P,) mean final distance`` on the training targets, one jitted evaluator per
+    compiled shape."""
+
+    def __init__(self, setup: Setup, config) -> None:
+        self.setup, self.config, self.max_nodes, self.cache = setup, config, 8, {}
+
+    def __call__(self, genomes: list) -> np.ndarray:
+        net, params = compile_genomes(genomes, self.config, max_nodes=self.max_nodes)
+        self.max_nodes = net.max_nodes
+        if net not in self.cache:
+            ev = population_evaluator(self.setup.task, net, jnp.asarray(self.setup.train_targets, jnp.float32), len(genomes))
+            self.cache[net] = jax.jit(lambda p: ev(p).final_distance.mean(axis=1))
+        return np.asarray(self.cache[net]({k: jnp.asarray(v) for k, v in params.items()}))
+
+
+def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
+             progress: bool = True) -> dict:
+    t0 = time.perf_counter()
+    out = Path(out)
+    setup = build(config)
+    ckpt = _prepare_dir(out, config, setup, resume, overwrite)
+    pop_size = config.popsize or DEFAULT_POPSIZE
+    search = NeatSearch(setup.task.obs_size, setup.task.action_size, pop_size, seed=config.seed)
+    total_gens = math.ceil(config.evals / pop_size)
+    gen, wall_before = 0, 0.0
+    if ckpt:
+        search.loads(bytes(ckpt["carry"]["neat"]))
+        gen, wall_before = ckpt["generation"], ckpt["wall_s"]
+        _truncate_metrics(out / "metrics.jsonl", gen)
+
+    def wall():
+        return wall_before + time.perf_counter() - t0
+
+    evaluate = GenomeEvaluator(setup, search.config)
+    cfg = config.model_dump(mode="json")
+    last_ckpt = time.perf_counter()
+
+    def checkpoint(generation):
+        save_checkpoint(out / CHECKPOINT, generation=generation, carry={"neat": np.frombuffer(search.dumps(), np.uint8)},
+                        wall_s=wall(), config=cfg)
+
+    with RunProgress(total_gens * pop_size, gen * pop_size, enabled=progress, label=f"{config.protocol} neat") as bar, \
+            (out / "metrics.jsonl").open("a") as fh:
+        try:
+            while gen < total_gens:
+                stats = search.generation(evaluate)
+                best_so_far = -search.best_genome.fitness
+                fh.write(json.dumps({"generation": gen + 1, "evals": (gen + 1) * pop_size, **stats,
+                                     "best_so_far": best_so_far, "max_nodes": evaluate.max_nodes,
+                                     "wall_s": round(wall(), 4)}) + "\n")
+                fh.flush()
+                gen += 1
+                bar.update(gen * pop_size, best_so_far)
+                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
+                    checkpoint(gen)
+                    last_ckpt = time.perf_counter()
+        except KeyboardInterrupt:
+            checkpoint(gen)
+            raise RunInterrupted(out, gen) from None
+    return _finish_neat(setup, config, out, search, gen * pop_size, pop_size, wall)
+
+
+def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSearch, evals: int, pop_size: int, wall):
+    best = search.best_genome
+    net, params = compile_genomes([best], search.config)
+    buf = io.BytesIO()
+    np.savez(buf, **params)
+    atomic_write_bytes(out / "controller.npz", buf.getvalue())
+    task = setup.task
+    meta = {
+        "format_version": 1, "kind": "neat", "protocol": setup.protocol.name,
+        "arm": {k: getattr(setup.arm, k) for k in ("name", "d", "a", "alpha", "theta_offset", "lower", "upper",
+                                                   "active", "fixed", "tool_frame", "tool_offset")},
+        "network": {"n_in": net.n_in, "n_out": net.n_out, "max_nodes": net.max_nodes,
+                    "activations": list(net.activations),
+                    "layout": "controller.npz: W (1, nodes, slots) incoming weights per node in topological order, "
+                              "bias, response, act, out_onehot (1, outputs, slots)"},
+        "genome": genome_to_dict(best, search.config),
+        "inputs": [{"block": k} for k in task.inputs],
+        "max_delta_rad": task.max_delta, "n_steps": task.n_steps, "start_pose_rad": list(task.start_pose),
+        "units": {"length": "m", "angle": "rad"},
+    }
+    atomic_write_bytes(out / "controller.json", (json.dumps(meta, indent=2) + "\n").encode())
+    n_conn = sum(1 for c in best.connections.values() if c.enabled)
+    return write_summary(setup, config, out, net, {k: jnp.asarray(v) for k, v in params.items()}, -best.fitness, wall,
+                         {"evals": int(evals), "generations": int(evals // pop_size), "popsize": pop_size,
+                          "n_params": n_conn + len(best.nodes), "n_hidden": len(best.nodes) - net.n_out})
