@@ -189,8 +189,10 @@ def algos(n_params: int = typer.Option(387, min=1, help="problem size used to sh
     """List the optimizers with their default population size and parameters."""
     import dataclasses as dc
 
+    from neuroarm.experiments.neat_runner import DEFAULT_POPSIZE
     from neuroarm.optimizers import all_optimizers
 
+    typer.echo(f"{'neat':22s} popsize={DEFAULT_POPSIZE:<4d} topology and weights (neat-python operators, docs/protocols.md)")
     for name, cls in sorted(all_optimizers().items()):
         try:
             opt = cls(n_params)
@@ -263,6 +265,8 @@ def main() -> None:
 
     configure_host_devices()
     signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `neuroarm algos | head` ends quietly
     app()
 
 

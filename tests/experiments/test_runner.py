@@ -56,7 +56,7 @@ def _evolve_cmd(out: Path, evals: int) -> list[str]:
 
 
 def test_resume_after_sigkill_gives_identical_result(tmp_path):
-    evals = 40000
+    evals = 150000  # ~15000 toy generations: seconds of work, so the kill lands mid-run
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
     subprocess.run(_evolve_cmd(tmp_path / "full", evals), check=True, env=env, capture_output=True)
     proc = subprocess.Popen(_evolve_cmd(tmp_path / "killed", evals), env=env, stdout=subprocess.DEVNULL,
@@ -87,7 +87,7 @@ def test_resume_after_sigkill_gives_identical_result(tmp_path):
 
 def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
-    cmd = _evolve_cmd(tmp_path / "run", 60000)
+    cmd = _evolve_cmd(tmp_path / "run", 100000)
     cmd[cmd.index("--checkpoint-every") + 1] = "1000"  # only the SIGTERM handler may write one
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     metrics = tmp_path / "run" / "metrics.jsonl"
@@ -99,10 +99,10 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     assert proc.returncode == 130, err
     assert "--resume" in err
     gen = load_checkpoint(tmp_path / "run" / "checkpoint.pkl")["generation"]
-    assert 300 <= gen < 6000
+    assert 300 <= gen < 10000
     subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
-    assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 6000
-    assert len(metrics.read_text().splitlines()) == 6000
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 10000
+    assert len(metrics.read_text().splitlines()) == 10000
 
 
 def test_neat_run_resumes_exactly_after_sigterm(tmp_path):

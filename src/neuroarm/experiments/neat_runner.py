@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from neuroarm.controllers.neat_net import compile_genomes
+from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.experiments.checkpoint import atomic_write_bytes, save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
@@ -54,7 +55,10 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
     setup = build(config)
     ckpt = _prepare_dir(out, config, setup, resume, overwrite)
     pop_size = config.popsize or DEFAULT_POPSIZE
-    search = NeatSearch(setup.task.obs_size, setup.task.action_size, pop_size, seed=config.seed)
+    try:
+        search = NeatSearch(setup.task.obs_size, setup.task.action_size, pop_size, seed=config.seed)
+    except ValueError as exc:
+        raise UserError(f"field 'popsize': {exc}") from None
     total_gens = math.ceil(config.evals / pop_size)
     gen, wall_before = 0, 0.0
     if ckpt:
