@@ -159,20 +159,10 @@ def bench_thesis_100k(repeats: int = 1) -> dict:
 
 def neat_genomes(n: int, n_in: int, n_out: int, mutations: int = 15, seed: int = 0):
     """``n`` neat-python genomes grown by ``mutations`` random mutations each (hidden nodes included)."""
-    import random
-
-    from neuroarm.controllers.neat_net import neat_config
+    from neuroarm.controllers.neat_net import neat_config, random_genomes
 
     config = neat_config(n_in, n_out, pop_size=n, weight_init_stdev=1.0, conn_add_prob=0.6, node_add_prob=0.4)
-    random.seed(seed)  # neat-python draws from the global random module
-    genomes = []
-    for key in range(n):
-        g = config.genome_type(key)
-        g.configure_new(config.genome_config)
-        for _ in range(mutations):
-            g.mutate(config.genome_config)
-        genomes.append(g)
-    return config, genomes
+    return config, random_genomes(config, n, mutations, seed)
 
 
 def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarray:

@@ -1,26 +1,12 @@
 """Compiled, batched NEAT phenotypes against neat-python's own FeedForwardNetwork."""
 
-import random
-
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 neat = pytest.importorskip("neat")
 
-from neuroarm.controllers.neat_net import compile_genomes, neat_config  # noqa: E402
-
-
-def random_genomes(config, n, mutations, seed):
-    random.seed(seed)  # neat-python draws from the global random module
-    genomes = []
-    for key in range(n):
-        g = config.genome_type(key)
-        g.configure_new(config.genome_config)
-        for _ in range(mutations):
-            g.mutate(config.genome_config)
-        genomes.append(g)
-    return genomes
+from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes  # noqa: E402
 
 
 @pytest.mark.parametrize("mutations", [0, 5, 25])

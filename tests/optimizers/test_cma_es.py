@@ -5,38 +5,22 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from opt_functions import rosenbrock, scan_runner, sphere
 
 from neuroarm.optimizers import CMAES, CMAParams
 
 N, LAM = 10, 10
 
 
-def sphere(x):
-    return (x**2).sum(-1)
-
-
 def ellipsoid(x):
     return ((1e3 ** (np.arange(N) / (N - 1))) * x**2).sum(-1)
-
-
-def rosenbrock(x):
-    return (100 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1 - x[..., :-1]) ** 2).sum(-1)
 
 
 def ours_evals_to(f, target, seed, x0, sigma0, step_size, max_gens=3000):
     opt = CMAES(N, LAM, step_size=step_size)
     params = CMAParams(sigma0=sigma0)
 
-    @jax.jit
-    def chunk(carry):
-        def body(c, _):
-            key, s = c
-            key, k = jax.random.split(key)
-            x, s = opt.ask(k, s, params)
-            fx = f(x)
-            s, _ = opt.tell(s, x, fx, params)
-            return (key, s), fx.min()
-        return jax.lax.scan(body, carry, None, length=50)
+    chunk = scan_runner(opt, params, f, 50)
 
     carry = (jax.random.PRNGKey(seed), opt.init(None, params, jnp.full(N, x0, jnp.float32)))
     for g in range(0, max_gens, 50):

@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from opt_functions import rosenbrock, scan_runner, sphere
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import load_checkpoint, save_checkpoint
@@ -16,36 +17,16 @@ from neuroarm.optimizers import all_optimizers, get_optimizer
 CONFORMANCE = ["cmaes", "de", "pso", "sep_cma_es", "snes", "pgpe", "xnes"]
 
 
-def sphere(x):
-    return (x**2).sum(-1)
-
-
-def rosenbrock(x):
-    return (100 * (x[..., 1:] - x[..., :-1] ** 2) ** 2 + (1 - x[..., :-1]) ** 2).sum(-1)
-
-
 def make(name, n, popsize=20):
     opt = get_optimizer(name)(n, popsize)
     return opt, dataclasses.replace(opt.default_params(), sigma0=0.5)
-
-
-def runner(opt, params, f, gens):
-    def body(carry, _):
-        key, state = carry
-        key, k = jax.random.split(key)
-        x, state = opt.ask(k, state, params)
-        fx = f(x)
-        state, _ = opt.tell(state, x, fx, params)
-        return (key, state), fx.min()
-
-    return jax.jit(lambda carry: jax.lax.scan(body, carry, None, length=gens))
 
 
 @pytest.mark.parametrize("name", CONFORMANCE)
 @pytest.mark.parametrize("f, n, x0", [(sphere, 10, 1.0), (rosenbrock, 5, 0.0)])
 def test_makes_progress_and_is_deterministic(name, f, n, x0):
     opt, params = make(name, n)
-    run = runner(opt, params, f, 400)
+    run = scan_runner(opt, params, f, 400)
     carry = (jax.random.PRNGKey(0), opt.init(jax.random.PRNGKey(1), params, jnp.full(n, x0)))
     _, best = run(carry)
     best = np.asarray(best)
@@ -57,7 +38,7 @@ def test_makes_progress_and_is_deterministic(name, f, n, x0):
 @pytest.mark.parametrize("name", CONFORMANCE)
 def test_checkpoint_round_trip_resumes_exactly(name, tmp_path):
     opt, params = make(name, 6, 12)
-    run = runner(opt, params, sphere, 30)
+    run = scan_runner(opt, params, sphere, 30)
     carry0 = (jax.random.PRNGKey(0), opt.init(jax.random.PRNGKey(1), params, jnp.ones(6)))
     straight, best_straight = run(run(carry0)[0])
     half, _ = run(carry0)
@@ -111,5 +92,5 @@ def test_thesis_defaults_for_de_and_pso():
 @pytest.mark.parametrize("name", sorted(all_optimizers()))
 def test_every_registered_optimizer_runs_by_name(name):
     opt, params = make(name, 6, None)
-    _, best = runner(opt, params, sphere, 3)((jax.random.PRNGKey(0), opt.init(jax.random.PRNGKey(1), params)))
+    _, best = scan_runner(opt, params, sphere, 3)((jax.random.PRNGKey(0), opt.init(jax.random.PRNGKey(1), params)))
     assert np.asarray(best).shape == (3,)

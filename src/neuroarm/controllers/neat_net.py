@@ -123,6 +123,22 @@ def neat_config(n_in: int, n_out: int, pop_size: int = 150, weight_init_stdev: f
     return config
 
 
+def random_genomes(config, n: int, mutations: int, seed: int) -> list:
+    """``n`` genomes from the minimal start, each grown by ``mutations`` random mutations
+    (hidden nodes and connections included): test and benchmark populations."""
+    import random
+
+    random.seed(seed)  # neat-python draws from the global random module
+    genomes = []
+    for key in range(n):
+        g = config.genome_type(key)
+        g.configure_new(config.genome_config)
+        for _ in range(mutations):
+            g.mutate(config.genome_config)
+        genomes.append(g)
+    return genomes
+
+
 @dataclasses.dataclass(frozen=True)
 class NeatNet:
     """Shape of a compiled population: a static argument of the jitted rollout."""
