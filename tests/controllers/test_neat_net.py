@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-neat = pytest.importorskip("neat")
+import neat  # noqa: E402  (a core dependency: a missing install must fail, not skip)
 
 from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes  # noqa: E402
 

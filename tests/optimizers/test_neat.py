@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-pytest.importorskip("neat")
+
 
 from neuroarm.controllers.neat_net import compile_genomes  # noqa: E402
 from neuroarm.optimizers.neat import NeatSearch, genome_to_dict  # noqa: E402
