@@ -39,3 +39,30 @@ def test_metrics():
     m = distance_metrics(np.array([0.004, 0.012, 0.03, 0.3]), np.array([0.1, 0.2, 0.3, 0.4]))
     assert m["n_targets"] == 4 and m["success_1cm"] == 0.25 and m["success_2cm"] == 0.5 and m["success_5cm"] == 0.75
     assert abs(m["mean_path_length_m"] - 0.25) < 1e-12 and abs(m["median_distance_m"] - 0.021) < 1e-12
+
+
+SHARDED_CHECK = """
+import jax, jax.numpy as jnp, numpy as np
+from neuroarm.evaluate.rollout import population_evaluator, rollout
+from neuroarm.experiments.protocols import get_protocol
+assert jax.device_count() == 2
+p = get_protocol("toy-reach"); task = p.make_task(); mlp = p.make_mlp(task)
+t = jnp.asarray(p.train_targets(), jnp.float32)
+theta = jax.random.normal(jax.random.PRNGKey(0), (7, mlp.n_params)) * 0.5  # odd: exercises the padding
+ev = population_evaluator(task, mlp, t, 7, min_episodes_per_device=1)
+sharded = np.asarray(jax.jit(lambda th: ev(th).final_distance)(theta))
+single = np.asarray(rollout(task, mlp, theta, t).final_distance)
+np.testing.assert_allclose(sharded, single, atol=1e-6)
+print("ok", sharded.shape)
+"""
+
+
+def test_population_sharded_over_two_host_devices_matches_one_device():
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    proc = subprocess.run([sys.executable, "-c", SHARDED_CHECK], env=env, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "ok (7, 10)" in proc.stdout
