@@ -18,9 +18,17 @@ FORMAT_VERSION = 1
 INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "relative": "m"}
 
 
-def _arm_dict(arm: Arm) -> dict:
+def arm_dict(arm: Arm) -> dict:
     keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset")
     return {k: getattr(arm, k) for k in keys}
+
+
+def write_controller_files(out: Path, arrays: dict[str, np.ndarray], meta: dict) -> None:
+    """``controller.npz`` (arrays) and ``controller.json`` (meta), each written atomically."""
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write_bytes(out / "controller.npz", buf.getvalue())
+    atomic_write_bytes(out / "controller.json", (json.dumps(meta, indent=2) + "\n").encode())
 
 
 def save_controller(out: Path, setup, theta: np.ndarray) -> None:
@@ -29,15 +37,12 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
     arrays = {"theta": np.asarray(theta, np.float32)}
     for k, (w, b) in enumerate(layers):
         arrays[f"W{k}"], arrays[f"b{k}"] = np.asarray(w), np.asarray(b)
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    atomic_write_bytes(out / "controller.npz", buf.getvalue())
     task = setup.task
     meta = {
         "format_version": FORMAT_VERSION,
         "kind": "mlp",
         "protocol": setup.protocol.name,
-        "arm": _arm_dict(setup.arm),
+        "arm": arm_dict(setup.arm),
         "network": {"sizes": list(mlp.sizes), "hidden_activation": "relu", "output_activation": "sigmoid",
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
@@ -48,7 +53,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
         "start_pose_rad": list(task.start_pose),
         "units": {"length": "m", "angle": "rad"},
     }
-    atomic_write_bytes(out / "controller.json", (json.dumps(meta, indent=2) + "\n").encode())
+    write_controller_files(out, arrays, meta)
 
 
 def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:

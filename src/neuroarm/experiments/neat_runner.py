@@ -9,7 +9,6 @@ only when the largest genome outgrows it.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import time
@@ -22,8 +21,9 @@ import numpy as np
 from neuroarm.controllers.neat_net import compile_genomes
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import population_evaluator
-from neuroarm.experiments.checkpoint import atomic_write_bytes, save_checkpoint
+from neuroarm.experiments.checkpoint import save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.controller_io import arm_dict, write_controller_files
 from neuroarm.experiments.progress import RunProgress
 from neuroarm.experiments.runner import CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, write_summary
 from neuroarm.experiments.setup import Setup, build
@@ -73,10 +73,13 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
     cfg = config.model_dump(mode="json")
     last_ckpt = time.perf_counter()
 
-    def checkpoint(generation):
-        save_checkpoint(out / CHECKPOINT, generation=generation, carry={"neat": np.frombuffer(search.dumps(), np.uint8)},
+    def checkpoint(committed):
+        save_checkpoint(out / CHECKPOINT, generation=committed[0], carry={"neat": np.frombuffer(committed[1], np.uint8)},
                         wall_s=wall(), config=cfg)
 
+    # the state at the last generation boundary: a signal can land inside neat-python's breeding,
+    # whose half-bred population must never reach a checkpoint
+    committed = (gen, search.dumps())
     with RunProgress(total_gens * pop_size, gen * pop_size, enabled=progress, label=f"{config.protocol} neat") as bar, \
             (out / "metrics.jsonl").open("a") as fh:
         try:
@@ -88,27 +91,24 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
                                      "wall_s": round(wall(), 4)}) + "\n")
                 fh.flush()
                 gen += 1
+                committed = (gen, search.dumps())  # one store: generation and population stay consistent
                 bar.update(gen * pop_size, best_so_far)
                 if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
-                    checkpoint(gen)
+                    checkpoint(committed)
                     last_ckpt = time.perf_counter()
         except KeyboardInterrupt:
-            checkpoint(gen)
-            raise RunInterrupted(out, gen) from None
+            checkpoint(committed)
+            raise RunInterrupted(out, committed[0]) from None
     return _finish_neat(setup, config, out, search, gen * pop_size, pop_size, wall)
 
 
 def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSearch, evals: int, pop_size: int, wall):
     best = search.best_genome
     net, params = compile_genomes([best], search.config)
-    buf = io.BytesIO()
-    np.savez(buf, **params)
-    atomic_write_bytes(out / "controller.npz", buf.getvalue())
     task = setup.task
     meta = {
         "format_version": 1, "kind": "neat", "protocol": setup.protocol.name,
-        "arm": {k: getattr(setup.arm, k) for k in ("name", "d", "a", "alpha", "theta_offset", "lower", "upper",
-                                                   "active", "fixed", "tool_frame", "tool_offset")},
+        "arm": arm_dict(setup.arm),
         "network": {"n_in": net.n_in, "n_out": net.n_out, "max_nodes": net.max_nodes,
                     "activations": list(net.activations),
                     "layout": "controller.npz: W (1, nodes, slots) incoming weights per node in topological order, "
@@ -118,7 +118,7 @@ def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSear
         "max_delta_rad": task.max_delta, "n_steps": task.n_steps, "start_pose_rad": list(task.start_pose),
         "units": {"length": "m", "angle": "rad"},
     }
-    atomic_write_bytes(out / "controller.json", (json.dumps(meta, indent=2) + "\n").encode())
+    write_controller_files(out, params, meta)
     n_conn = sum(1 for c in best.connections.values() if c.enabled)
     return write_summary(setup, config, out, net, {k: jnp.asarray(v) for k, v in params.items()}, -best.fitness, wall,
                          {"evals": int(evals), "generations": int(evals // pop_size), "popsize": pop_size,

@@ -104,9 +104,7 @@ class EvosaxOptimizer(Optimizer):
 
     def init(self, key: jax.Array, params: EvosaxParams, x0: jax.Array | None = None) -> EvosaxState:
         x0 = jnp.zeros(self.n_params, jnp.float32) if x0 is None else jnp.asarray(x0, jnp.float32)
-        es_params = params.es
-        if hasattr(es_params, "std_init"):
-            es_params = es_params.replace(std_init=params.sigma0)
+        es_params = self._es_params(params)
         k_pop, k_init, k_tell = jax.random.split(key, 3)
         if self.population_based:
             pop = x0 + params.sigma0 * jax.random.normal(k_pop, (self.popsize, self.n_params), jnp.float32)
@@ -116,6 +114,7 @@ class EvosaxOptimizer(Optimizer):
         return EvosaxState(es=state, tell_key=k_tell)
 
     def _es_params(self, params: EvosaxParams):
+        """The strategy's params with ``std_init`` set from ``sigma0`` where it has one."""
         return params.es.replace(std_init=params.sigma0) if hasattr(params.es, "std_init") else params.es
 
     def ask(self, key: jax.Array, state: EvosaxState, params: EvosaxParams) -> tuple[jax.Array, EvosaxState]:
