@@ -1,0 +1,110 @@
+"""What the single and the vector environments share: the task, the spaces, the jitted step.
+
+Every function here calls :class:`neuroarm.tasks.ReachTask`'s own ``reset``/``step``/``observe``;
+nothing below computes kinematics. Batches follow the task's feature-first layout: a target
+is (3, ...) and an action (n_active, ...), with zero (one env) or one (N envs) batch axes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from gymnasium import spaces
+
+from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
+from neuroarm.tasks import ReachState, ReachTask, distance
+
+# The task's own step limit is set out of reach: episodes end by the reach tolerance
+# (terminated) or by gymnasium's TimeLimit / the vector env's step counter (truncated).
+NO_STEP_LIMIT = 2**31 - 1
+DEFAULT_TOLERANCE = 0.01  # metres: an episode terminates when the tool is within 1 cm of the target
+
+
+def env_task(protocol: str, inputs: tuple[str, ...] | None = None) -> ReachTask:
+    """The protocol's task (arm, start pose, 5 deg per step) without its step limit; ``inputs`` replaces the observation blocks."""
+    task = get_protocol(protocol).make_task()
+    if getattr(task, "mode", "delta") != "delta":
+        raise ValueError(f"protocol {protocol!r}: the environments step joint deltas; choose a multi-step protocol")
+    return dataclasses.replace(task, n_steps=NO_STEP_LIMIT, inputs=task.inputs if inputs is None else inputs)
+
+
+def sample_targets(protocol: str, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` targets (n, 3) metres from the protocol's family (thesis: uniform on the floor sector)."""
+    return TARGET_FAMILIES[get_protocol(protocol).targets](rng, n)
+
+
+def check_tolerance(tolerance: float) -> float:
+    if not tolerance > 0:
+        raise ValueError(f"tolerance must be > 0 metres, got {tolerance}")
+    return float(tolerance)
+
+
+def check_target(target, n: int | None = None) -> np.ndarray:
+    """A finite target (3,) metres, or ``n`` of them (n, 3) when ``n`` is given."""
+    shape = (3,) if n is None else (n, 3)
+    arr = np.asarray(target, dtype=np.float64)
+    if arr.shape != shape or not np.isfinite(arr).all():
+        raise ValueError(f"options target(s) must be finite metres of shape {shape}, got {arr.shape}")
+    return arr
+
+
+def position_box(task: ReachTask, scale: float = 1.0, n: int = 3) -> spaces.Box:
+    """Positions within ``scale`` x the arm's reach of the base on each axis, metres."""
+    r = scale * task.arm.reach()
+    return spaces.Box(-r, r, (n,), np.float32)
+
+
+def joint_box(task: ReachTask) -> spaces.Box:
+    """Active joint angles within their limits, radians."""
+    idx = list(task.arm.active_indices)
+    return spaces.Box(np.asarray(task.arm.lower, np.float32)[idx], np.asarray(task.arm.upper, np.float32)[idx],
+                      dtype=np.float32)
+
+
+def observation_box(task: ReachTask) -> spaces.Box:
+    """Bounds of ``task.observe`` block by block: joints (rad), target (m, within reach), relative (m, within 2 x reach)."""
+    blocks = {"joints": lambda: joint_box(task), "target_xy": lambda: position_box(task, n=2),
+              "target_xyz": lambda: position_box(task), "relative": lambda: position_box(task, 2.0)}
+    boxes = [blocks[k]() for k in task.inputs]
+    return spaces.Box(np.concatenate([b.low for b in boxes]), np.concatenate([b.high for b in boxes]), dtype=np.float32)
+
+
+def action_box(task: ReachTask) -> spaces.Box:
+    """One value per active joint in [-1, 1]; times ``task.max_delta`` it is the joint change in radians."""
+    return spaces.Box(-1.0, 1.0, (task.arm.n_active,), np.float32)
+
+
+@partial(jax.jit, static_argnums=0)
+def reset(task: ReachTask, target: jax.Array) -> tuple[ReachState, jax.Array, jax.Array]:
+    """Episodes at the start pose for ``target`` (3, ...); returns (state, observation (F, ...), distance (...))."""
+    state = task.reset(None, target)
+    return state, task.observe(state), distance(state)
+
+
+def _apply(task: ReachTask, state: ReachState, action: jax.Array) -> ReachState:
+    # [-1, 1] -> [-max_delta, max_delta] rad; the stop value is held at 0, below the task's
+    # threshold: a stop that ends the episode would, under a reward of minus the distance at every
+    # step, pay an agent for stopping at once.
+    delta = jnp.clip(action, -1.0, 1.0) * task.max_delta
+    return task.step(state, jnp.concatenate([delta, jnp.zeros_like(delta[:1])]))
+
+
+@partial(jax.jit, static_argnums=0)
+def step(task: ReachTask, state: ReachState, action: jax.Array) -> tuple[ReachState, jax.Array, jax.Array]:
+    """One step of ``action`` (n_active, ...) in [-1, 1]; returns (state, observation, distance in metres)."""
+    state = _apply(task, state, action)
+    return state, task.observe(state), distance(state)
+
+
+@partial(jax.jit, static_argnums=0)
+def step_autoreset(task: ReachTask, state: ReachState, action: jax.Array, reset_mask: jax.Array,
+                   target: jax.Array) -> tuple[ReachState, jax.Array, jax.Array]:
+    """Batched step (batch axis last) where episodes in ``reset_mask`` (N,) restart at ``target`` (3, N) instead."""
+    stepped = _apply(task, state, action)
+    fresh = task.reset(None, target)
+    state = jax.tree.map(lambda s, f: jnp.where(reset_mask, f, s), stepped, fresh)
+    return state, task.observe(state), distance(state)
