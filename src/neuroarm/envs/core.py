@@ -17,6 +17,7 @@ from gymnasium import spaces
 
 from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
 from neuroarm.tasks import ReachState, ReachTask, distance
+from neuroarm.tasks.bounds import observation_bounds
 
 # The task's own step limit is set out of reach: episodes end by the reach tolerance
 # (terminated) or by gymnasium's TimeLimit / the vector env's step counter (truncated).
@@ -52,25 +53,16 @@ def check_target(target, n: int | None = None) -> np.ndarray:
     return arr
 
 
-def position_box(task: ReachTask, scale: float = 1.0, n: int = 3) -> spaces.Box:
-    """Positions within ``scale`` x the arm's reach of the base on each axis, metres."""
-    r = scale * task.arm.reach()
-    return spaces.Box(-r, r, (n,), np.float32)
-
-
-def joint_box(task: ReachTask) -> spaces.Box:
-    """Active joint angles within their limits, radians."""
-    idx = list(task.arm.active_indices)
-    return spaces.Box(np.asarray(task.arm.lower, np.float32)[idx], np.asarray(task.arm.upper, np.float32)[idx],
-                      dtype=np.float32)
+def position_box(task: ReachTask) -> spaces.Box:
+    """Positions within the arm's reach of the base on each axis, metres."""
+    r = task.arm.reach()
+    return spaces.Box(-r, r, (3,), np.float32)
 
 
 def observation_box(task: ReachTask) -> spaces.Box:
-    """Bounds of ``task.observe`` block by block: joints (rad), target (m, within reach), relative (m, within 2 x reach)."""
-    blocks = {"joints": lambda: joint_box(task), "target_xy": lambda: position_box(task, n=2),
-              "target_xyz": lambda: position_box(task), "relative": lambda: position_box(task, 2.0)}
-    boxes = [blocks[k]() for k in task.inputs]
-    return spaces.Box(np.concatenate([b.low for b in boxes]), np.concatenate([b.high for b in boxes]), dtype=np.float32)
+    """Bounds of ``task.observe`` block by block (:func:`neuroarm.tasks.bounds.observation_bounds`):
+    joints (rad, within the limits), target (m, within reach), relative (m, within 2 x reach)."""
+    return spaces.Box(*observation_bounds(task), dtype=np.float32)
 
 
 def action_box(task: ReachTask) -> spaces.Box:
