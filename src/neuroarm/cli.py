@@ -254,6 +254,22 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
+@app.command()
+@handles_errors
+def export(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    format_: str = typer.Option(..., "--format", help="numpy (directory: controller.py + weights) | onnx (.onnx file)"),
+    out: Path = typer.Option(..., help="directory (numpy) or .onnx file (onnx; a directory gets controller.onnx)"),
+) -> None:
+    """Export a run's MLP controller for use without neuroarm; prints bytes and microseconds per control step."""
+    from neuroarm.export import export_run
+
+    r = export_run(run_dir, format_, out)
+    typer.echo(f"wrote {r.format} export to {r.path}: {len(r.files)} file(s), {r.n_bytes} bytes")
+    typer.echo(f"matches neuroarm's actions on {r.n_checked} random observations: max difference {r.max_abs_error:.2g}")
+    typer.echo(f"{r.us_per_step:.2f} microseconds per control step (one observation, CPU)")
+
+
 def _sigterm_to_interrupt(signum, frame):
     raise KeyboardInterrupt
 
