@@ -20,3 +20,25 @@ def configure_host_devices() -> None:
     n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if n > 1:
         os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={n}".strip()
+
+
+def enable_compilation_cache() -> None:
+    """Keep compiled XLA programs on disk (``$NEUROARM_JAX_CACHE``, default
+    ``~/.cache/neuroarm/jax``; ``NEUROARM_JAX_CACHE=off`` disables it).
+
+    Runs of one protocol differ only in their seed, which is data, so a reproduction's second
+    and later runs of a setting load their program instead of compiling it (measured: 3.4 s ->
+    0.3 s per short run). Stale entries are harmless: the key is a hash of the program.
+    """
+    path = os.environ.get("NEUROARM_JAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "neuroarm", "jax"))
+    if path.lower() == "off":
+        return
+    import jax
+
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return  # a read-only home: compile every time
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -128,6 +128,7 @@ def evolve(
     config: Optional[Path] = typer.Option(None, help="YAML experiment file; options given here override it"),
     set_: list[str] = typer.Option([], "--set", help="optimizer parameter, e.g. --set de.crossover_rate=0.5 (repeatable)"),
     seed_from: Optional[Path] = typer.Option(None, help="run directory whose controller seeds this run (same network)"),
+    disable_joint: list[int] = typer.Option([], "--disable-joint", help="1-based joint the controller does not control (repeatable)"),
     checkpoint_every: Optional[float] = typer.Option(None, min=0, help="seconds between checkpoints (default 5)"),
     out: Path = typer.Option(..., help="run directory"),
     resume: bool = typer.Option(False, help="continue the run in --out from its last checkpoint"),
@@ -146,6 +147,7 @@ def evolve(
             raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
     fields = dict(protocol=protocol, algo=algo, evals=evals, seed=seed, popsize=popsize, sigma0=sigma0,
                   hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
+                  disabled_joints=tuple(disable_joint) or None,
                   seed_from=str(seed_from) if seed_from else None,
                   train_targets=str(train_targets) if train_targets else None,
                   test_targets=str(test_targets) if test_targets else None)
@@ -159,8 +161,8 @@ def evolve(
         from neuroarm.viz.report import write_report
 
         write_report(out)
-    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; best train cost "
-               f"{summary['best_train_cost'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
+    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; train mean distance "
+               f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
 
 
@@ -214,11 +216,12 @@ def evaluate(
     run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
     targets: Optional[Path] = typer.Option(None, help="targets CSV (x,y,z); default: the protocol's test set"),
     as_json: bool = typer.Option(False, "--json", help="print metrics as JSON"),
+    disable_joint: list[int] = typer.Option([], "--disable-joint", help="1-based joint that cannot move (repeatable)"),
 ) -> None:
     """Evaluate a run's controller: final distance (mean, median, p95), success at 1/2/5 cm, path length."""
     from neuroarm.experiments.evaluation import evaluate_run
 
-    metrics = evaluate_run(run_dir, targets)
+    metrics = evaluate_run(run_dir, targets, tuple(disable_joint))
     if as_json:
         typer.echo(json.dumps(metrics, indent=2))
         return
@@ -254,6 +257,30 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
+STUDIES = ("thesis",)
+
+
+@app.command()
+@handles_errors
+def reproduce(
+    study: str = typer.Argument(..., help=f"study to reproduce: {', '.join(STUDIES)}"),
+    budget: str = typer.Option("quick", help="quick (reduced budgets, <= 5 min) or paper (the study's budgets)"),
+    out: Path = typer.Option(..., help="directory for runs, results.md, results.json and figures/"),
+    runs: int = typer.Option(5, min=2, help="runs per setting"),
+    scale: float = typer.Option(1.0, min=1e-4, max=100.0, help="extra factor on every evaluation budget (smoke tests)"),
+    progress: bool = typer.Option(True, help="show progress and the ETA of the whole reproduction"),
+) -> None:
+    """Run every experiment of a study (resumable: finished runs are kept) and write results beside the published numbers."""
+    if study not in STUDIES:
+        raise UserError(f"unknown study {study!r}; available: {', '.join(STUDIES)}")
+    from neuroarm.reproduce.thesis import reproduce_thesis
+
+    results = reproduce_thesis(out, budget=budget, runs=runs, scale=scale, progress=progress)
+    met = sum(g["met"] for g in results["goals"])
+    typer.echo(f"{study} reproduction ({budget}): {met}/{len(results['goals'])} goals met; "
+               f"{results['wall_s']:.0f} s -> {out / 'results.md'}")
+
+
 @app.command()
 @handles_errors
 def export(
@@ -277,9 +304,10 @@ def _sigterm_to_interrupt(signum, frame):
 def main() -> None:
     import signal
 
-    from neuroarm._platform import configure_host_devices
+    from neuroarm._platform import configure_host_devices, enable_compilation_cache
 
     configure_host_devices()
+    enable_compilation_cache()
     signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
     if hasattr(signal, "SIGPIPE"):
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `neuroarm algos | head` ends quietly

@@ -82,3 +82,30 @@ def test_csv_roundtrip_and_errors(tmp_path):
         f.write_text(text)
         with pytest.raises(UserError, match=match):
             read_targets_csv(f)
+
+
+def test_absolute_mode_sets_angles_within_limits_and_has_no_stop_output():
+    task = make_task(n_steps=1, mode="absolute", inputs=("target_xy",))
+    assert task.action_size == 6 and task.obs_size == 2
+    lo, hi = np.array(task.arm.lower), np.array(task.arm.upper)
+    a = task.action_from_unit(jnp.array([0.0, 1.0, 0.5, 0.25, 1.0, 0.0]))
+    np.testing.assert_allclose(np.asarray(a), lo + np.array([0, 1, 0.5, 0.25, 1, 0]) * (hi - lo), atol=1e-6)
+    s = task.step(task.reset(None, jnp.array([0.3, 0.0, 0.0])), a)
+    np.testing.assert_allclose(np.asarray(s.q), np.asarray(a), atol=1e-6)
+    assert bool(s.done) and not bool(s.stopped)
+    s = task.step(task.reset(None, jnp.array([0.3, 0.0, 0.0])), jnp.asarray(hi + 1.0))
+    np.testing.assert_allclose(np.asarray(s.q), hi, atol=1e-6)
+
+
+def test_locked_joint_keeps_start_angle_in_both_modes():
+    for mode, action in (("delta", jnp.array([1.0] * 6 + [0.0])), ("absolute", jnp.array([0.5] * 6))):
+        task = make_task(mode=mode, locked=(1, 5), inputs=("target_xy",))
+        s0 = task.reset(None, jnp.array([0.3, 0.0, 0.0]))
+        s = task.step(s0, action)
+        q, q0 = np.asarray(s.q), np.asarray(s0.q)
+        np.testing.assert_allclose(q[[1, 5]], q0[[1, 5]])
+        assert np.all(np.abs(q[[0, 2, 3, 4]] - q0[[0, 2, 3, 4]]) > 1e-3)
+    with pytest.raises(ValueError, match="locked joint"):
+        make_task(locked=(6,))
+    with pytest.raises(ValueError, match="mode"):
+        make_task(mode="torque")

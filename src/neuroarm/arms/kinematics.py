@@ -173,3 +173,12 @@ def chain_points(arm: Arm, q: jax.Array) -> jax.Array:
     origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
     like = q[..., 0]
     return jnp.stack([_stack3(p, like) for p in origins + [_tool_point(arm, origins, r)]], axis=-2)
+
+
+def tool_pose(arm: Arm, q: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Tool point (..., 3) m and the rotation of the tool frame (..., 3, 3) for ``q`` (..., J);
+    column k of the rotation is the frame's k-th axis in base coordinates (column 2 = approach)."""
+    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
+    like = q[..., 0]
+    rot = jnp.stack([_stack3(tuple(r[k][j] for k in range(3)), like) for j in range(3)], axis=-1)
+    return _stack3(_tool_point(arm, origins, r), like), rot

@@ -29,8 +29,8 @@ class Episodes:
 
 
 def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
-    """Map sigmoid outputs (n_active+1, ...) to an action: deltas in [-max, max] rad, stop in (0, 1)."""
-    return jnp.concatenate([(2.0 * y[:-1] - 1.0) * task.max_delta, y[-1:]])
+    """Map sigmoid outputs (action_size, ...) to the task's action (:meth:`ReachTask.action_from_unit`)."""
+    return task.action_from_unit(y)
 
 
 def initial_states(task: ReachTask, targets: jax.Array, pop: int) -> ReachState:

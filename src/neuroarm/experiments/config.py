@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from neuroarm.errors import UserError
 
@@ -17,7 +17,8 @@ class EvolveConfig(BaseModel):
 
     protocol: str = Field("thesis-multistep", description="protocol name (neuroarm protocols)")
     algo: str = Field("cmaes", description="optimizer name")
-    evals: int = Field(100_000, ge=1, description="budget of network evaluations (each on the whole training set)")
+    evals: int = Field(100_000, ge=1, description="budget of network evaluations (each on the whole training set; "
+                                                  "default: the protocol's, 100000 for the thesis protocols)")
     seed: int = Field(0, ge=0, description="PRNG seed of the optimizer")
     popsize: int | None = Field(None, ge=2, description="population size (default: the algorithm's thesis value)")
     sigma0: float = Field(0.1, gt=0, description="CMA-ES initial step size")
@@ -27,9 +28,29 @@ class EvolveConfig(BaseModel):
     test_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's test targets")
     algo_params: dict[str, bool | int | float] = Field(
         default_factory=dict, description="optimizer parameters by name (CLI: --set algo.name=value)")
+    disabled_joints: tuple[int, ...] = Field(
+        (), description="1-based joints taken from the controller: held at the start pose, no output for them")
     seed_from: str | None = Field(None, description="run directory whose controller seeds the search (mean + injection)")
     chunk_evals: int = Field(2000, ge=1, description="evaluations per jitted chunk (fixes the checkpoint schedule)")
     checkpoint_every_s: float = Field(5.0, ge=0, description="seconds of work between checkpoints")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _protocol_budget(cls, data):
+        """No ``evals`` given: the protocol's default budget (the improved protocols have larger ones)."""
+        if isinstance(data, dict) and data.get("evals") is None:
+            from neuroarm.experiments.protocols import PROTOCOLS
+
+            proto = PROTOCOLS.get(data.get("protocol", "thesis-multistep"))
+            data = {**data, "evals": proto.default_evals if proto else 100_000}
+        return data
+
+    @field_validator("disabled_joints")
+    @classmethod
+    def _joint_numbers(cls, v):
+        if any(j < 1 for j in v) or len(set(v)) != len(v):
+            raise ValueError("joints are numbered from 1 and may appear once each")
+        return tuple(sorted(v))
 
     @field_validator("hidden")
     @classmethod

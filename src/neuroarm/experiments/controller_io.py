@@ -46,14 +46,22 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
         "network": {"sizes": list(mlp.sizes), "hidden_activation": "relu", "output_activation": "sigmoid",
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
-        "outputs": {"deltas": {"n": task.arm.n_active, "map": "(2*y - 1) * max_delta", "units": "rad"},
-                    "stop": {"threshold": task.stop_threshold}},
+        "mode": task.mode,
+        "outputs": _outputs(task),
         "max_delta_rad": task.max_delta,
         "n_steps": task.n_steps,
         "start_pose_rad": list(task.start_pose),
         "units": {"length": "m", "angle": "rad"},
     }
     write_controller_files(out, arrays, meta)
+
+
+def _outputs(task) -> dict:
+    if task.mode == "absolute":
+        return {"angles": {"n": task.arm.n_active, "map": "lower + y * (upper - lower) of each active joint",
+                           "units": "rad"}}
+    return {"deltas": {"n": task.arm.n_active, "map": "(2*y - 1) * max_delta", "units": "rad"},
+            "stop": {"threshold": task.stop_threshold}}
 
 
 def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:

@@ -17,14 +17,19 @@ from neuroarm.experiments.setup import load_targets
 from neuroarm.tasks import ReachTask
 
 
-def controller_from_run(run_dir: str | Path):
+def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
     """Rebuild task and controller from ``controller.json``; returns (meta, task, controller,
-    params) with ``params`` batched over a population axis of 1 (MLP weights or a compiled NEAT net)."""
+    params) with ``params`` batched over a population axis of 1 (MLP weights or a compiled NEAT net).
+    ``locked``: 1-based joints disabled at test time (they keep the start pose; thesis §5.4)."""
     meta, theta = load_controller(run_dir)
     a = meta["arm"]
     arm = Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
+    bad = [j for j in locked if not 1 <= j <= arm.n_joints]
+    if bad:
+        raise UserError(f"--disable-joint {bad[0]}: arm {arm.name!r} has joints 1..{arm.n_joints}")
     inputs = tuple(b["block"] for b in meta["inputs"])
-    task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]))
+    task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]),
+                     mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked))
     if meta.get("kind") == "neat":
         from neuroarm.controllers.neat_net import NeatNet
 
@@ -44,8 +49,9 @@ def run_targets(meta: dict, task: ReachTask, targets: str | Path | None) -> np.n
     return load_targets(targets, task.arm)
 
 
-def evaluate_run(run_dir: str | Path, targets: str | Path | None = None) -> dict:
-    meta, task, controller, params = controller_from_run(run_dir)
+def evaluate_run(run_dir: str | Path, targets: str | Path | None = None, locked: tuple[int, ...] = ()) -> dict:
+    """Test metrics of a run's controller (default targets: its protocol's test set)."""
+    meta, task, controller, params = controller_from_run(run_dir, locked)
     points = run_targets(meta, task, targets)
     ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32))
     metrics = distance_metrics(ep.final_distance[0], ep.path_length[0])

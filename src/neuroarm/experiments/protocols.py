@@ -72,10 +72,15 @@ class Protocol:
     n_train: int
     n_test: int
     stratified_train: bool = False
+    grid: tuple[int, int] = (5, 10)  # rings x sectors of the stratified training set
+    default_evals: int = 100_000  # budget when a run does not give one
     max_delta_deg: float = 5.0
+    mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
+    objective: str = "distance"  # "distance" (mean final distance) or "imitation" (MSE to IK experts)
 
-    def make_task(self, arm: Arm | None = None) -> ReachTask:
-        return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start)
+    def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
+        return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
+                         mode=self.mode, locked=locked)
 
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
@@ -83,7 +88,7 @@ class Protocol:
     def train_targets(self) -> np.ndarray:
         rng = np.random.default_rng(TRAIN_SEED)
         if self.stratified_train:
-            return THESIS_SECTOR.stratified(rng)
+            return THESIS_SECTOR.stratified(rng, *self.grid)
         return TARGET_FAMILIES[self.targets](rng, self.n_train)
 
     def test_targets(self) -> np.ndarray:
@@ -93,11 +98,23 @@ class Protocol:
 _THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
                n_train=50, n_test=1000, stratified_train=True)
 
+_SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute")
+
 PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
+    Protocol("thesis-singlestep", "thesis §3.2.2: 2-20-6 net outputs the six joint angles (sigmoid scaled to the limits), one step",
+             **_SINGLE),
+    Protocol("thesis-imitation", "thesis §3.2.4: the 2-20-6 single-step net fitted (MSE, rad²) to IK expert joint angles",
+             objective="imitation", **_SINGLE),
     Protocol("thesis-multistep", "thesis §3.2.3: 11-20-7 net, relative target input, 20 steps",
              inputs=("joints", "target_xy", "relative"), **_THESIS),
     Protocol("thesis-multistep-norel", "thesis §5.2: multi-step without the relative target input (8-20-7)",
              inputs=("joints", "target_xy"), **_THESIS),
+    Protocol("thesis-singlestep-improved",
+             "beyond the thesis: single-step 2-32-6 on 200 stratified targets, 300k evaluations by default",
+             **dict(_SINGLE, hidden=(32,), grid=(10, 20), n_train=200, default_evals=300_000)),
+    Protocol("thesis-multistep-improved",
+             "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 400k evaluations by default",
+             inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=400_000)),
     Protocol("report-reach", "report §3.1 arm and targets: oscar6 joints 1-3, wrist centre, 9-20-4, 30 steps",
              arm="oscar6-wrist", n_steps=30, inputs=("joints", "target_xyz", "relative"),
              start=tuple(v * DEG for v in (0, -30, -90, 0, 0, 0)), hidden=(20,), targets="report",

@@ -24,10 +24,10 @@ import yaml
 
 from neuroarm.errors import UserError
 from neuroarm.evaluate import distance_metrics, rollout
-from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import save_controller
+from neuroarm.experiments.objectives import make_objective
 from neuroarm.experiments.progress import RunProgress
 from neuroarm.experiments.setup import Setup, build
 
@@ -41,20 +41,20 @@ def _make_chunk(setup: Setup, total_gens: int):
     compiles once (the last, partial chunk included).
     """
     opt, params = setup.optimizer, setup.opt_params
-    evaluate = population_evaluator(setup.task, setup.mlp, jnp.asarray(setup.train_targets, jnp.float32), opt.popsize)
+    objective, extras = make_objective(setup, opt.popsize)
 
     def generation(carry):
         key, state, best_x, best_cost = carry
         key, k_ask = jax.random.split(key)
         x, state = opt.ask(k_ask, state, params)
-        cost = evaluate(x).final_distance.mean(axis=1)  # thesis cost: mean final distance (m)
+        cost = objective(x)  # thesis cost: mean final distance (m), or the imitation MSE
         cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
         state, opt_metrics = opt.tell(state, x, cost, params)
         i = jnp.argmin(cost)
         better = cost[i] < best_cost
         best_x = jnp.where(better, x[i], best_x)
         best_cost = jnp.where(better, cost[i], best_cost)
-        stats = {"best": cost.min(), "mean": cost.mean(), **opt_metrics}
+        stats = {"best": cost.min(), "mean": cost.mean(), **opt_metrics, **extras(x[i])}
         return (key, state, best_x, best_cost), {k: jnp.asarray(v, jnp.float32) for k, v in stats.items()}
 
     def skip(carry):

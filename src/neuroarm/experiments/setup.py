@@ -52,6 +52,7 @@ def build(config: EvolveConfig) -> Setup:
     arm = get_arm(config.arm) if config.arm else get_arm(protocol.arm)
     if config.arm and arm.n_joints != get_arm(protocol.arm).n_joints and protocol.start is not None:
         protocol = dataclasses.replace(protocol, start=arm.fixed)
+    arm = disable_joints(arm, config.disabled_joints)
     task = protocol.make_task(arm)
     mlp = protocol.make_mlp(task, config.hidden)
     train = load_targets(config.train_targets, arm) if config.train_targets else protocol.train_targets()
@@ -67,6 +68,19 @@ def build(config: EvolveConfig) -> Setup:
     params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
                              config.algo_params)
     return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0)
+
+
+def disable_joints(arm: Arm, joints: tuple[int, ...]) -> Arm:
+    """The arm with the 1-based ``joints`` made inactive (they keep the start pose)."""
+    if not joints:
+        return arm
+    bad = [j for j in joints if j > arm.n_joints]
+    if bad:
+        raise UserError(f"field 'disabled_joints': joint {bad[0]} does not exist; arm {arm.name!r} has joints 1..{arm.n_joints}")
+    active = tuple(on and (j + 1) not in joints for j, on in enumerate(arm.active))
+    if not any(active):
+        raise UserError("field 'disabled_joints': no active joint left")
+    return arm.with_active(active)
 
 
 def seed_parameters(run_dir: str, mlp: MLP) -> np.ndarray:

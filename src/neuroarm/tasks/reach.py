@@ -8,9 +8,13 @@ so one episode is ``q`` (J,) and a population x targets batch is ``q`` (J, P, E)
 broadcast over the trailing batch axes; keeping the episode axis contiguous makes the batched
 CPU rollout about 4x faster than ``vmap`` over a joint-last layout.
 
-Action layout: ``n_active`` joint deltas in radians (clipped to +-``max_delta``) followed by a
-stop value; the episode ends when stop > ``stop_threshold`` (that step's deltas are not applied),
-or at ``n_steps``; a finished episode's state is frozen.
+Two modes. ``delta`` (multi-step, thesis §3.2.3): the action is ``n_active`` joint deltas in
+radians (clipped to +-``max_delta``) followed by a stop value; the episode ends when
+stop > ``stop_threshold`` (that step's deltas are not applied), or at ``n_steps``.
+``absolute`` (single-step, thesis §3.2.2): the action is the ``n_active`` joint angles themselves
+(clipped to the joint limits), no stop value; one step is the usual horizon. A finished
+episode's state is frozen. ``locked`` joints (thesis §5.4, disabled joints) keep their start
+angle whatever the controller outputs for them.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import tool_position_jf
 
 INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "relative": 3}
+MODES = ("delta", "absolute")
 
 
 @jax.tree_util.register_dataclass
@@ -59,6 +64,9 @@ class ReachTask:
             ``target_xy`` / ``target_xyz`` (target, m), ``relative`` (target - tool, m).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
+        mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
+        locked: 0-based indices of joints that cannot move (a disabled joint); the controller
+            still outputs a value for each active joint.
     """
 
     arm: Arm
@@ -67,8 +75,15 @@ class ReachTask:
     inputs: tuple[str, ...] = ("joints", "target_xy", "relative")
     start: tuple[float, ...] | None = None
     stop_threshold: float = 0.5
+    mode: str = "delta"
+    locked: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
+        if bad:
+            raise ValueError(f"locked joint index {bad[0]} outside 0..{self.arm.n_joints - 1}")
         unknown = [k for k in self.inputs if k not in INPUT_SIZES]
         if unknown:
             raise ValueError(f"unknown input block(s) {unknown}; choose from {sorted(INPUT_SIZES)}")
@@ -83,7 +98,17 @@ class ReachTask:
 
     @property
     def action_size(self) -> int:
-        return self.arm.n_active + 1
+        return self.arm.n_active + (self.mode == "delta")
+
+    def action_from_unit(self, y: jax.Array) -> jax.Array:
+        """Map network outputs in (0, 1), (action_size, ...), to an action: deltas in
+        [-max_delta, max_delta] rad and the stop value as is (``delta``), or angles between the
+        active joints' limits (``absolute``; thesis §4: "scaled to [minimum, maximum] joint angle")."""
+        if self.mode == "absolute":
+            idx = list(self.arm.active_indices)
+            lo, hi = _column([self.arm.lower[i] for i in idx], y), _column([self.arm.upper[i] for i in idx], y)
+            return lo + y * (hi - lo)
+        return jnp.concatenate([(2.0 * y[:-1] - 1.0) * self.max_delta, y[-1:]])
 
     @property
     def start_pose(self) -> tuple[float, ...]:
@@ -123,10 +148,20 @@ class ReachTask:
         return jnp.stack(rows)
 
     def step(self, state: ReachState, action: jax.Array) -> ReachState:
-        """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value."""
-        stop = action[-1] > self.stop_threshold
-        delta = jnp.clip(action[:-1], -self.max_delta, self.max_delta)
-        q_new = jnp.clip(state.q + self.expand(delta), _column(self.arm.lower, state.q), _column(self.arm.upper, state.q))
+        """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value,
+        or (``absolute``) active-joint angles (rad)."""
+        lower, upper = _column(self.arm.lower, state.q), _column(self.arm.upper, state.q)
+        if self.mode == "absolute":
+            stop = jnp.zeros(state.done.shape, bool)
+            full = self.expand(action)
+            q_new = jnp.where(_column(self.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
+        else:
+            stop = action[-1] > self.stop_threshold
+            q_new = state.q + self.expand(jnp.clip(action[:-1], -self.max_delta, self.max_delta))
+        q_new = jnp.clip(q_new, lower, upper)
+        if self.locked:
+            free = _column([j not in self.locked for j in range(self.arm.n_joints)], state.q.astype(jnp.int32)) > 0
+            q_new = jnp.where(free, q_new, state.q)
         move = ~state.done & ~stop
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)

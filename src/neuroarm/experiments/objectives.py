@@ -1,0 +1,62 @@
+"""What a run minimises: ``cost(theta (P, n)) -> (P,)``, plus per-generation extras of the best.
+
+``distance`` (both studies' movement tasks): mean final tool-target distance over the training
+targets, metres. ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
+joint angles and the IK expert's on the training targets; each generation's best is also scored
+on the single-step task itself (``task_cost``, m) and on held-out expert demonstrations
+(``imitation_test``, rad²), the two curves of thesis Fig. 5.6.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.evaluate.rollout import population_evaluator
+from neuroarm.tasks import ReachTask
+
+N_HELD_OUT_DEMOS = 200  # test targets whose expert angles measure imitation generalisation
+
+
+def expert_angles(task: ReachTask, targets: np.ndarray) -> np.ndarray:
+    """IK expert joint angles (E, n_active) for ``targets`` (E, 3): approach from above (thesis §3.2.4)."""
+    from neuroarm.baselines import expert_demonstrations
+
+    demo = expert_demonstrations(task.arm, targets, task.start_pose)
+    return demo["q"][:, list(task.arm.active_indices)]
+
+
+def _imitation_cost(task: ReachTask, mlp, targets: np.ndarray) -> Callable[[jax.Array], jax.Array]:
+    obs = task.observe(task.reset(None, jnp.asarray(targets.T, jnp.float32)))  # (n_in, E)
+    expert = jnp.asarray(expert_angles(task, targets).T, jnp.float32)[:, None, :]  # (J, 1, E)
+
+    def cost(theta: jax.Array) -> jax.Array:
+        x = jnp.broadcast_to(obs[:, None, :], (obs.shape[0], theta.shape[0], obs.shape[1]))
+        q = task.action_from_unit(mlp.apply(theta, x))  # (J, P, E) rad
+        return ((q - expert) ** 2).mean(axis=(0, 2))
+
+    return cost
+
+
+def make_objective(setup, popsize: int):
+    """``(cost, extras)``: ``cost(theta (P, n)) -> (P,)``; ``extras(best (n,)) -> dict of scalars``."""
+    task, mlp = setup.task, setup.mlp
+    train = jnp.asarray(setup.train_targets, jnp.float32)
+    if setup.protocol.objective == "distance":
+        evaluate = population_evaluator(task, mlp, train, popsize)
+        return (lambda theta: evaluate(theta).final_distance.mean(axis=1)), (lambda best: {})
+    if setup.protocol.objective != "imitation":
+        raise ValueError(f"unknown objective {setup.protocol.objective!r}")
+    if task.mode != "absolute":
+        raise ValueError("the imitation objective needs a single-step (absolute) task")
+    cost = _imitation_cost(task, mlp, setup.train_targets)
+    held_out = _imitation_cost(task, mlp, setup.test_targets[:N_HELD_OUT_DEMOS])
+    single = population_evaluator(task, mlp, train, 1)
+
+    def extras(best: jax.Array) -> dict:
+        return {"task_cost": single(best[None]).final_distance.mean(), "imitation_test": held_out(best[None])[0]}
+
+    return cost, extras

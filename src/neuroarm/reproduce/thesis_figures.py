@@ -1,0 +1,105 @@
+"""Figures of the thesis reproduction (thesis Figs. 5.1-5.11), from run directories."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from neuroarm.reproduce.runs import run_dir  # noqa: E402
+
+
+def curves(out: Path, names: list[str], key: str = "best_so_far") -> tuple[np.ndarray, np.ndarray]:
+    """Evaluations (G,) and ``key`` per generation (runs, G), truncated to the shortest run."""
+    rows = []
+    evals = None
+    for name in names:
+        lines = [json.loads(x) for x in (run_dir(out, name) / "metrics.jsonl").read_text().splitlines() if x.strip()]
+        rows.append(np.array([r[key] for r in lines], np.float64))
+        e = np.array([r["evals"] for r in lines])
+        evals = e if evals is None or len(e) < len(evals) else evals
+    g = min(len(r) for r in rows)
+    return evals[:g], np.stack([r[:g] for r in rows])
+
+
+def _band(ax, out: Path, names: list[str], label: str, key: str = "best_so_far", scale: float = 100.0) -> None:
+    """Mean over runs with the min/max band (the thesis's convergence plots)."""
+    evals, y = curves(out, names, key)
+    y = y * scale
+    line, = ax.plot(evals, y.mean(axis=0), label=label, lw=1.3)
+    ax.fill_between(evals, y.min(axis=0), y.max(axis=0), color=line.get_color(), alpha=0.2, lw=0)
+
+
+def _finish(fig, ax, path: Path, ylabel: str, log: bool = True, xlabel: str = "evaluations") -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if log:
+        ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def convergence(out: Path, groups: dict[str, list[str]], path: Path, ylabel: str = "training cost (cm)") -> None:
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, names in groups.items():
+        _band(ax, out, names, label)
+    _finish(fig, ax, path, ylabel)
+
+
+def boxplot(groups: dict[str, list[float]], path: Path, ylabel: str = "test cost: mean distance (cm)",
+            title: str | None = None) -> None:
+    fig, ax = plt.subplots(figsize=(max(4.5, 1.1 * len(groups) + 2), 4))
+    ax.boxplot([np.asarray(v) * 100 for v in groups.values()], tick_labels=list(groups))
+    for i, v in enumerate(groups.values(), start=1):
+        ax.scatter(np.full(len(v), i), np.asarray(v) * 100, s=12, color="k", zorder=3)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def train_vs_test(pairs: dict[str, tuple[list[float], list[float]]], path: Path) -> None:
+    """Fig. 5.4: one line per run from its train cost to its test cost."""
+    fig, axes = plt.subplots(len(pairs), 1, figsize=(6, 2.2 * len(pairs)), sharex=True)
+    for ax, (label, (train, test)) in zip(np.atleast_1d(axes), pairs.items()):
+        for a, b in zip(train, test):
+            ax.plot([a * 100, b * 100], [1, 0], marker="o")
+        ax.set_yticks([0, 1], ["test", "train"])
+        ax.set_title(label, fontsize=10)
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("cost: mean distance (cm)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def imitation(out: Path, im: list[str], path: Path) -> None:
+    """Fig. 5.6: each generation's best on the single-step task (top) and on imitation (bottom)."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
+    _band(top, out, im, "single-step cost of the imitation best", key="task_cost")
+    top.set_ylabel("single-step cost (cm)")
+    top.set_yscale("log")
+    top.grid(alpha=0.3)
+    top.legend()
+    _band(bottom, out, im, "imitation cost, training demonstrations", key="best", scale=1.0)
+    _band(bottom, out, im, "imitation cost, held-out demonstrations", key="imitation_test", scale=1.0)
+    _finish(fig, bottom, path, "imitation cost: MSE (rad²)")
+
+
+def imitation_vs_singlestep(out: Path, im: list[str], ss: list[str], path: Path) -> None:
+    """Fig. 5.7: single-step cost at equal evaluations, learnt from demonstrations or from the task."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    _band(ax, out, ss, "single-step (environment cost)")
+    _band(ax, out, im, "imitation (expert demonstrations)", key="task_cost")
+    _finish(fig, ax, path, "single-step training cost (cm)")

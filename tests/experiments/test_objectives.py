@@ -1,0 +1,46 @@
+"""Single-step and imitation protocols: network shape, the imitation MSE against NumPy."""
+
+import numpy as np
+import pytest
+
+from neuroarm.errors import UserError
+from neuroarm.experiments.config import make_config
+from neuroarm.experiments.objectives import expert_angles, make_objective
+from neuroarm.experiments.setup import build
+
+
+def test_singlestep_network_is_the_thesis_2_20_6():
+    s = build(make_config({"protocol": "thesis-singlestep"}))
+    assert s.mlp.sizes == (2, 20, 6) and s.mlp.n_params == 186
+    assert s.task.n_steps == 1 and s.task.mode == "absolute"
+
+
+def test_imitation_cost_is_mse_to_ik_expert_angles():
+    s = build(make_config({"protocol": "thesis-imitation"}))
+    cost, extras = make_objective(s, 4)
+    theta = np.random.default_rng(0).normal(0, 0.3, (4, s.mlp.n_params)).astype(np.float32)
+    expert = expert_angles(s.task, s.train_targets)  # (E, 6)
+    lo, hi = np.array(s.arm.lower), np.array(s.arm.upper)
+    for p in range(4):  # the network by hand: relu hidden, sigmoid out, scaled to the joint limits
+        (w0, b0), (w1, b1) = s.mlp.unflatten(theta[p])
+        h = np.maximum(s.train_targets[:, :2] @ np.asarray(w0) + np.asarray(b0), 0)
+        q = lo + (1 / (1 + np.exp(-(h @ np.asarray(w1) + np.asarray(b1))))) * (hi - lo)
+        assert float(cost(theta)[p]) == pytest.approx(((q - expert) ** 2).mean(), rel=1e-4)
+    ex = extras(theta[0])
+    assert set(ex) == {"task_cost", "imitation_test"} and float(ex["task_cost"]) > 0
+
+
+def test_disabled_joints_remove_outputs_and_inputs():
+    s = build(make_config({"protocol": "thesis-multistep", "disabled_joints": [6]}))
+    assert s.mlp.sizes == (10, 20, 6) and s.arm.active == (True,) * 5 + (False,)
+    assert build(make_config({"protocol": "thesis-singlestep", "disabled_joints": [6]})).mlp.sizes == (2, 20, 5)
+    with pytest.raises(UserError, match="joint 7 does not exist"):
+        build(make_config({"protocol": "thesis-singlestep", "disabled_joints": [7]}))
+    with pytest.raises(UserError, match="disabled_joints"):
+        make_config({"disabled_joints": [0]})
+
+
+def test_protocol_default_budget_applies_only_without_evals():
+    assert make_config({"protocol": "thesis-multistep-improved"}).evals > 100_000
+    assert make_config({"protocol": "thesis-multistep-improved", "evals": 500}).evals == 500
+    assert make_config({"protocol": "thesis-multistep"}).evals == 100_000
