@@ -109,3 +109,10 @@ def test_locked_joint_keeps_start_angle_in_both_modes():
         make_task(locked=(6,))
     with pytest.raises(ValueError, match="mode"):
         make_task(mode="torque")
+
+
+def test_polar_target_input_is_horizontal_distance_and_azimuth():
+    task = make_task(inputs=("target_polar", "target_xy"))
+    obs = np.asarray(task.observe(task.reset(None, jnp.array([[0.3, -0.2], [0.4, 0.1], [0.0, 0.0]]))))
+    np.testing.assert_allclose(obs[0], np.hypot([0.3, -0.2], [0.4, 0.1]), rtol=1e-6)
+    np.testing.assert_allclose(obs[1], np.arctan2([0.4, 0.1], [0.3, -0.2]), rtol=1e-6)

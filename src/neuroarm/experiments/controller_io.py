@@ -15,7 +15,7 @@ from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 
 FORMAT_VERSION = 1
-INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "relative": "m"}
+INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m"}
 
 
 def arm_dict(arm: Arm) -> dict:

@@ -12,8 +12,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 class RunProgress:
     """Context manager; ``update(done, best)`` after every chunk. Writes to stderr."""
 
-    def __init__(self, total: int, done: int = 0, enabled: bool = True, label: str = "evolve") -> None:
-        self.enabled = enabled
+    def __init__(self, total: int, done: int = 0, enabled: bool = True, label: str = "evolve",
+                 unit: str = "cm") -> None:
+        self.enabled, self.unit = enabled, unit
         self.total, self.start_done, self.t0 = total, done, time.perf_counter()
         self.progress = Progress(
             TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -33,4 +34,5 @@ class RunProgress:
     def update(self, done: int, best: float) -> None:
         elapsed = max(time.perf_counter() - self.t0, 1e-9)
         rate = (done - self.start_done) / elapsed
-        self.progress.update(self.task, completed=done, rate=f"{rate:,.0f}", best=f"{best * 100:.2f} cm")
+        best_text = f"{best * 100:.2f} cm" if self.unit == "cm" else f"{best:.3g} {self.unit}"
+        self.progress.update(self.task, completed=done, rate=f"{rate:,.0f}", best=best_text)

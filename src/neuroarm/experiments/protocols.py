@@ -6,6 +6,10 @@ training targets, 1000 uniform test targets drawn with another seed, cost = mean
 ``thesis-multistep-norel``: the same without the relative position (8 inputs).
 ``report-reach`` (report §3.1, used by the benchmark; the report's fitness comes with its own
 issue): oscar6 joints 1-3, tool at the wrist centre, 9 inputs, 30 steps, 168 targets.
+``thesis-singlestep`` (§3.2.2): 2-20-6 net, target x, y in, six joint angles out, one step.
+``thesis-imitation`` (§3.2.4): the same net fitted to IK expert angles (MSE).
+``thesis-singlestep-improved`` / ``thesis-multistep-improved``: more training targets, longer
+default budgets (docs/protocols.md).
 ``toy-reach``: a two-link planar arm, tiny and fast, for tests.
 """
 
@@ -110,11 +114,11 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
     Protocol("thesis-multistep-norel", "thesis §5.2: multi-step without the relative target input (8-20-7)",
              inputs=("joints", "target_xy"), **_THESIS),
     Protocol("thesis-singlestep-improved",
-             "beyond the thesis: single-step 2-32-6 on 200 stratified targets, 300k evaluations by default",
-             **dict(_SINGLE, hidden=(32,), grid=(10, 20), n_train=200, default_evals=300_000)),
+             "beyond the thesis: single-step 2-20-6 on 200 stratified targets, 300k evaluations by default",
+             **dict(_SINGLE, grid=(10, 20), n_train=200, default_evals=300_000)),
     Protocol("thesis-multistep-improved",
-             "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 400k evaluations by default",
-             inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=400_000)),
+             "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 300k evaluations by default",
+             inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=300_000)),
     Protocol("report-reach", "report §3.1 arm and targets: oscar6 joints 1-3, wrist centre, 9-20-4, 30 steps",
              arm="oscar6-wrist", n_steps=30, inputs=("joints", "target_xyz", "relative"),
              start=tuple(v * DEG for v in (0, -30, -90, 0, 0, 0)), hidden=(20,), targets="report",

@@ -162,7 +162,9 @@ def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int,
         save_checkpoint(out / CHECKPOINT, generation=committed[0], carry=committed[1], wall_s=wall(), config=cfg)
 
     last_ckpt = time.perf_counter()
-    with RunProgress(total_gens * lam, state[0] * lam, enabled=progress, label=f"{config.protocol} {config.algo}") as bar, \
+    unit = "cm" if setup.protocol.objective == "distance" else "rad²"
+    with RunProgress(total_gens * lam, state[0] * lam, enabled=progress, label=f"{config.protocol} {config.algo}",
+                     unit=unit) as bar, \
             (out / "metrics.jsonl").open("a") as metrics_fh:
         try:
             while state[0] < total_gens:

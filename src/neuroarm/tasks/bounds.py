@@ -25,6 +25,7 @@ def observation_bounds(task: ReachTask) -> tuple[np.ndarray, np.ndarray]:
         "joints": (np.asarray(task.arm.lower)[idx], np.asarray(task.arm.upper)[idx]),
         "target_xy": (np.full(2, -r), np.full(2, r)),
         "target_xyz": (np.full(3, -r), np.full(3, r)),
+        "target_polar": (np.array([0.0, -np.pi]), np.array([r, np.pi])),
         "relative": (np.full(3, -2 * r), np.full(3, 2 * r)),
     }
     low = np.concatenate([blocks[k][0] for k in task.inputs]).astype(np.float32)

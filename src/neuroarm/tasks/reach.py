@@ -28,7 +28,7 @@ import jax.numpy as jnp
 from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import tool_position_jf
 
-INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "relative": 3}
+INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3}
 MODES = ("delta", "absolute")
 
 
@@ -61,7 +61,8 @@ class ReachTask:
         n_steps: step limit (thesis 20, report 30).
         max_delta: largest joint change per step, radians (5 degrees in both studies).
         inputs: observation blocks, in order: ``joints`` (active joint angles, rad),
-            ``target_xy`` / ``target_xyz`` (target, m), ``relative`` (target - tool, m).
+            ``target_xy`` / ``target_xyz`` (target, m), ``target_polar`` (target's horizontal
+            distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
         mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
@@ -133,6 +134,7 @@ class ReachTask:
             "joints": lambda: state.q[jnp.asarray(self.arm.active_indices)] if self.arm.n_active < self.arm.n_joints else state.q,
             "target_xy": lambda: state.target[:2],
             "target_xyz": lambda: state.target,
+            "target_polar": lambda: jnp.stack([_norm(state.target[:2]), jnp.arctan2(state.target[1], state.target[0])]),
             "relative": lambda: state.target - state.tool,
         }
         return jnp.concatenate([blocks[k]() for k in self.inputs])
