@@ -86,21 +86,23 @@ def protocols() -> None:
 @app.command()
 @handles_errors
 def targets(
-    protocol: str = typer.Option("thesis", help="target family: thesis | report | toy"),
+    protocol: str = typer.Option("thesis", help="target family (thesis | report | report-obstacles | toy) or protocol name"),
     n: int = typer.Option(1000, min=1, help="number of targets"),
     seed: int = typer.Option(0, min=0, help="seed of the sampler"),
     stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
-    out: Path = typer.Option(..., help="CSV file to write (header x,y,z; metres)"),
+    out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
 ) -> None:
-    """Sample a target set and write it as CSV."""
+    """Sample a target set and write it as CSV (with one obstacle per target for report-obstacles)."""
     import numpy as np
 
-    from neuroarm.experiments.protocols import TARGET_FAMILIES, THESIS_SECTOR
-    from neuroarm.tasks import write_targets_csv
+    from neuroarm.experiments.protocols import PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
+    from neuroarm.tasks import write_scenarios_csv, write_targets_csv
 
-    family = protocol.split("-")[0]
+    proto = PROTOCOLS.get(protocol)
+    family = protocol if protocol in TARGET_FAMILIES else (proto.targets if proto else protocol.split("-")[0])
     if family not in TARGET_FAMILIES:
-        raise UserError(f"--protocol: unknown target family {protocol!r}; choose from {', '.join(TARGET_FAMILIES)}")
+        raise UserError(f"--protocol: unknown target family {protocol!r}; choose from {', '.join(TARGET_FAMILIES)} "
+                        f"or a protocol name")
     rng = np.random.default_rng(seed)
     if stratified:
         if family != "thesis" or n != 50:
@@ -108,7 +110,11 @@ def targets(
         points = THESIS_SECTOR.stratified(rng)
     else:
         points = TARGET_FAMILIES[family](rng, n)
-    write_targets_csv(out, points)
+    obstacle_proto = proto if proto is not None else PROTOCOLS.get(family)
+    if obstacle_proto is not None and obstacle_proto.n_obstacles:
+        write_scenarios_csv(out, points, obstacle_proto.obstacles_for(points))
+    else:
+        write_targets_csv(out, points)
     typer.echo(f"wrote {len(points)} targets to {out}")
 
 

@@ -182,3 +182,11 @@ def tool_pose(arm: Arm, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     like = q[..., 0]
     rot = jnp.stack([_stack3(tuple(r[k][j] for k in range(3)), like) for j in range(3)], axis=-1)
     return _stack3(_tool_point(arm, origins, r), like), rot
+
+
+def chain_points_jf(arm: Arm, q: jax.Array) -> jax.Array:
+    """Joint-first :func:`chain_points`: ``q`` (J, ...) -> (tool_frame+2, 3, ...), metres (task-state layout)."""
+    origins, r = _chain(arm, q, arm.tool_frame)
+    batch = q.shape[1:]
+    pts = origins + [_tool_point(arm, origins, r)]
+    return jnp.stack([jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), batch) for x in p]) for p in pts])

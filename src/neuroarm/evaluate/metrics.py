@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax.numpy as jnp
 import numpy as np
 
 SUCCESS_RADII_M = (0.01, 0.02, 0.05)
@@ -26,4 +27,37 @@ def distance_metrics(final_distance, path_length=None) -> dict[str, float | int]
         out[f"success_{round(r * 100)}cm"] = float((d <= r).mean())
     if path_length is not None:
         out["mean_path_length_m"] = float(np.asarray(path_length, dtype=np.float64).mean())
+    return out
+
+
+def report_fitness(d_start, final_distance, path_length, collided, a: float = 0.6, b: float = 0.4):
+    """Report eq. 3.1 per episode: a * TargetDistanceRatio + b * PathLengthRatio, 0 on a collision.
+
+    TargetDistanceRatio = (d_start - d_end) / d_start (negative when the tool ends farther away);
+    PathLengthRatio = straight-line length / path length, at most 1, and 0 for an arm that never
+    moved. Works on NumPy and JAX arrays of any (equal) shape.
+
+    >>> float(report_fitness(0.5, 0.25, 0.5, False))  # halfway there on a straight line
+    0.7
+    """
+    xp = np if isinstance(d_start, (float, np.ndarray, np.floating)) else jnp
+    tdr = (d_start - final_distance) / xp.maximum(d_start, 1e-9)
+    plr = xp.where(path_length > 0, xp.minimum(d_start / xp.maximum(path_length, 1e-12), 1.0), 0.0)
+    return xp.where(collided, 0.0, a * tdr + b * plr)
+
+
+def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
+    """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness, path
+    length ratio to the straight line, and the obstacle counts (``collisions``: episodes that hit an
+    obstacle; ``reached_without_collision``: within 5 cm and no hit)."""
+    row = {f: np.asarray(getattr(ep, f)[k]) for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped")}
+    out = distance_metrics(row["final_distance"], row["path_length"])
+    out["mean_fitness"] = float(np.mean(report_fitness(row["d_start"].astype(np.float64), row["final_distance"],
+                                                       row["path_length"], row["collided"])))
+    out["mean_straight_line_m"] = float(row["d_start"].mean())
+    out["path_to_straight_ratio"] = float(row["path_length"].mean() / max(row["d_start"].mean(), 1e-12))
+    out["collisions"] = int(row["collided"].sum())
+    out["reached_without_collision"] = int(((row["final_distance"] <= 0.05) & ~row["collided"]).sum())
+    out["mean_steps"] = float(row["steps"].mean())
+    out["stopped_fraction"] = float(row["stopped"].mean())
     return out

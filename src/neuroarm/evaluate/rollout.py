@@ -26,6 +26,7 @@ class Episodes:
     steps: jax.Array  # steps taken
     stopped: jax.Array  # ended by the stop signal
     d_start: jax.Array  # metres at reset
+    collided: jax.Array  # ended by hitting an obstacle
 
 
 def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
@@ -33,10 +34,16 @@ def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
     return task.action_from_unit(y)
 
 
-def initial_states(task: ReachTask, targets: jax.Array, pop: int) -> ReachState:
-    """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3)."""
-    tgt = jnp.broadcast_to(targets.T[:, None, :], (3, pop, targets.shape[0]))
-    return task.reset(None, tgt)
+def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax.Array | None = None) -> ReachState:
+    """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3),
+    ``obstacles`` (E, K, 4) spheres x, y, z, radius per episode (m) or ``None``."""
+    e = targets.shape[0]
+    tgt = jnp.broadcast_to(targets.T[:, None, :], (3, pop, e))
+    obs = None
+    if obstacles is not None:
+        obs = jnp.broadcast_to(jnp.transpose(obstacles.astype(jnp.float32), (1, 2, 0))[:, :, None, :],
+                               (obstacles.shape[1], 4, pop, e))
+    return task.reset(None, tgt, obs)
 
 
 def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState) -> ReachState:
@@ -47,7 +54,7 @@ def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState)
 def _episodes(state: ReachState) -> Episodes:
     return Episodes(
         final_distance=distance(state), path_length=state.path_length, steps=state.t,
-        stopped=state.stopped, d_start=state.d_start,
+        stopped=state.stopped, d_start=state.d_start, collided=state.collided,
     )
 
 
@@ -56,25 +63,26 @@ def _pop_size(theta) -> int:
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> Episodes:
+def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None) -> Episodes:
     """Run every network in ``theta`` on every target (E, 3) for ``task.n_steps``.
 
     ``mlp`` is any controller with ``apply(theta, x (n_in, P, E)) -> (n_out, P, E)``: an
     :class:`MLP` with ``theta`` (P, n_params), or a compiled NEAT population (a pytree of
-    padded arrays with leading axis P).
+    padded arrays with leading axis P). ``obstacles`` (E, K, 4): the spheres of each episode.
 
     Returns:
         :class:`Episodes` with arrays of shape (P, E).
     """
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta))
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles)
     state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
     return _episodes(state)
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array) -> tuple[Episodes, jax.Array, jax.Array]:
+def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array,
+                  obstacles: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
     """Like :func:`rollout`, also returning tool paths (T+1, P, E, 3) and joint paths (T+1, P, E, J), joint last."""
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta))
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles)
 
     def body(s, _):
         s = _policy_step(task, mlp, theta, s)
@@ -87,7 +95,7 @@ def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Arra
 
 
 def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize: int,
-                         min_episodes_per_device: int = 8192):
+                         min_episodes_per_device: int = 8192, obstacles: jax.Array | None = None):
     """``theta (P, n) -> Episodes (P, E)`` on fixed targets, split over the host's devices.
 
     With several devices (on CPU: ``--xla_force_host_platform_device_count``, set by the CLI
@@ -100,9 +108,10 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
     """
     devices = jax.devices()
     targets = jnp.asarray(targets)
+    obstacles = None if obstacles is None else jnp.asarray(obstacles, jnp.float32)
 
     def local(theta: jax.Array) -> Episodes:
-        return rollout(task, mlp, theta, targets)
+        return rollout(task, mlp, theta, targets, obstacles)
 
     if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local
@@ -121,3 +130,25 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
         return jax.tree.map(lambda x: x[:pop], out) if pad else out
 
     return evaluate
+
+
+@partial(jax.jit, static_argnums=(0, 1))
+def rollout_policy(task: ReachTask, policy, targets: jax.Array,
+                   obstacles: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
+    """Run a state-feedback controller ``policy(task, state) -> action`` (a hashable callable, e.g.
+    the IK or potential-field baselines) on every target (E, 3) through the same task step.
+
+    Returns:
+        :class:`Episodes` (1, E), tool paths (T+1, 1, E, 3) and joint paths (T+1, 1, E, J), like
+        :func:`rollout_paths` with a population of one.
+    """
+    state = initial_states(task, targets.astype(jnp.float32), 1, obstacles)
+
+    def body(s, _):
+        s = task.step(s, policy(task, s))
+        return s, (s.tool, s.q)
+
+    final, (tools, qs) = jax.lax.scan(body, state, None, length=task.n_steps)
+    tools = jnp.moveaxis(jnp.concatenate([state.tool[None], tools]), 1, -1)
+    qs = jnp.moveaxis(jnp.concatenate([state.q[None], qs]), 1, -1)
+    return _episodes(final), tools, qs

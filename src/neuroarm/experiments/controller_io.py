@@ -15,7 +15,8 @@ from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 
 FORMAT_VERSION = 1
-INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m"}
+INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m",
+               "obstacle_sensors": "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)"}
 
 
 def arm_dict(arm: Arm) -> dict:
@@ -47,6 +48,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
         "mode": task.mode,
+        "n_obstacles": task.n_obstacles,
         "outputs": _outputs(task),
         "max_delta_rad": task.max_delta,
         "n_steps": task.n_steps,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import jax.numpy as jnp
@@ -10,10 +11,10 @@ import numpy as np
 from neuroarm.arms import Arm
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
-from neuroarm.evaluate import distance_metrics, rollout, rollout_paths
+from neuroarm.evaluate import episode_metrics, rollout, rollout_paths
 from neuroarm.experiments.controller_io import load_controller
 from neuroarm.experiments.protocols import get_protocol
-from neuroarm.experiments.setup import load_targets
+from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
 
 
@@ -29,7 +30,8 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
         raise UserError(f"--disable-joint {bad[0]}: arm {arm.name!r} has joints 1..{arm.n_joints}")
     inputs = tuple(b["block"] for b in meta["inputs"])
     task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]),
-                     mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked))
+                     mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked),
+                     n_obstacles=int(meta.get("n_obstacles", 0)))
     if meta.get("kind") == "neat":
         from neuroarm.controllers.neat_net import NeatNet
 
@@ -43,25 +45,36 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
     return meta, task, mlp, jnp.asarray(theta)[None]
 
 
-def run_targets(meta: dict, task: ReachTask, targets: str | Path | None) -> np.ndarray:
+def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
+    """Targets (E, 3) and obstacles (E, K, 4) or None: a file's, else the protocol's test set."""
+    protocol = get_protocol(meta["protocol"])
     if targets is None:
-        return get_protocol(meta["protocol"]).test_targets()
-    return load_targets(targets, task.arm)
+        points = protocol.test_targets()
+        return points, protocol.obstacles_for(points, task.arm)
+    points, obstacles = load_scenarios(targets, task.arm)
+    if obstacles is None and protocol.n_obstacles:
+        obstacles = protocol.obstacles_for(points, task.arm)
+    return points, obstacles
 
 
 def evaluate_run(run_dir: str | Path, targets: str | Path | None = None, locked: tuple[int, ...] = ()) -> dict:
-    """Test metrics of a run's controller (default targets: its protocol's test set)."""
+    """Test metrics of a run's controller (default targets: its protocol's test set). A scenario
+    file's obstacles are used even for a controller trained without them (it has no sensors)."""
     meta, task, controller, params = controller_from_run(run_dir, locked)
-    points = run_targets(meta, task, targets)
-    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32))
-    metrics = distance_metrics(ep.final_distance[0], ep.path_length[0])
-    metrics["mean_steps"] = float(np.asarray(ep.steps[0]).mean())
-    metrics["stopped_fraction"] = float(np.asarray(ep.stopped[0]).mean())
-    return metrics
+    points, obstacles = run_scenarios(meta, task, targets)
+    if obstacles is not None and task.n_obstacles != obstacles.shape[1]:
+        if "obstacle_sensors" in task.inputs:
+            raise UserError(f"{targets}: {obstacles.shape[1]} obstacles per target; the controller senses {task.n_obstacles}")
+        task = dataclasses.replace(task, n_obstacles=obstacles.shape[1])
+    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
+    return episode_metrics(ep)
 
 
-def paths_for(run_dir: str | Path, points: np.ndarray):
-    """Episodes, tool paths (T+1, E, 3) and joint paths (T+1, E, J) of the run's controller."""
+def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | None = None):
+    """Episodes, tool paths (T+1, E, 3) and joint paths (T+1, E, J) of the run's controller
+    (obstacles (E, K, 4): default, the protocol's rule for these targets)."""
     meta, task, controller, params = controller_from_run(run_dir)
-    ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32))
+    if obstacles is None and task.n_obstacles:
+        obstacles = get_protocol(meta["protocol"]).obstacles_for(points, task.arm)
+    ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
     return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])

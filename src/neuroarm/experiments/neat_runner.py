@@ -24,6 +24,7 @@ from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.experiments.checkpoint import save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import arm_dict, write_controller_files
+from neuroarm.experiments.objectives import episode_cost
 from neuroarm.experiments.progress import RunProgress
 from neuroarm.experiments.runner import CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, write_summary
 from neuroarm.experiments.setup import Setup, build
@@ -33,8 +34,8 @@ DEFAULT_POPSIZE = 150
 
 
 class GenomeEvaluator:
-    """``genomes -> (P,) mean final distance`` on the training targets, one jitted evaluator per
-    compiled shape."""
+    """``genomes -> (P,) cost`` (the protocol's objective, e.g. mean final distance) on the
+    training targets, one jitted evaluator per compiled shape."""
 
     def __init__(self, setup: Setup, config) -> None:
         self.setup, self.config, self.max_nodes, self.cache = setup, config, 8, {}
@@ -43,8 +44,10 @@ class GenomeEvaluator:
         net, params = compile_genomes(genomes, self.config, max_nodes=self.max_nodes)
         self.max_nodes = net.max_nodes
         if net not in self.cache:
-            ev = population_evaluator(self.setup.task, net, jnp.asarray(self.setup.train_targets, jnp.float32), len(genomes))
-            self.cache[net] = jax.jit(lambda p: ev(p).final_distance.mean(axis=1))
+            ev = population_evaluator(self.setup.task, net, jnp.asarray(self.setup.train_targets, jnp.float32), len(genomes),
+                                      obstacles=self.setup.train_obstacles)
+            objective = self.setup.protocol.objective
+            self.cache[net] = jax.jit(lambda p: episode_cost(objective, ev(p)))
         return np.asarray(self.cache[net]({k: jnp.asarray(v) for k, v in params.items()}))
 
 
@@ -115,6 +118,7 @@ def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSear
                               "bias, response, act, out_onehot (1, outputs, slots)"},
         "genome": genome_to_dict(best, search.config),
         "inputs": [{"block": k} for k in task.inputs],
+        "mode": task.mode, "n_obstacles": task.n_obstacles,
         "max_delta_rad": task.max_delta, "n_steps": task.n_steps, "start_pose_rad": list(task.start_pose),
         "units": {"length": "m", "angle": "rad"},
     }

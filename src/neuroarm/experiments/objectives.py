@@ -1,7 +1,8 @@
 """What a run minimises: ``cost(theta (P, n)) -> (P,)``, plus per-generation extras of the best.
 
-``distance`` (both studies' movement tasks): mean final tool-target distance over the training
-targets, metres. ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
+``distance`` (the thesis's movement tasks): mean final tool-target distance over the training
+targets, metres. ``report`` (report eq. 3.1): minus the mean of 0.6 TargetDistanceRatio +
+0.4 PathLengthRatio, 0 for an episode that hit an obstacle. ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
 joint angles and the IK expert's on the training targets; each generation's best is also scored
 on the single-step task itself (``task_cost``, m) and on held-out expert demonstrations
 (``imitation_test``, rad²), the two curves of thesis Fig. 5.6.
@@ -15,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neuroarm.evaluate.metrics import report_fitness
 from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.tasks import ReachTask
 
@@ -41,13 +43,22 @@ def _imitation_cost(task: ReachTask, mlp, targets: np.ndarray) -> Callable[[jax.
     return cost
 
 
+def episode_cost(objective: str, ep) -> jax.Array:
+    """Cost (P,) of each network from its episodes (P, E): lower is better."""
+    if objective == "distance":
+        return ep.final_distance.mean(axis=1)
+    if objective == "report":
+        return -report_fitness(ep.d_start, ep.final_distance, ep.path_length, ep.collided).mean(axis=1)
+    raise ValueError(f"objective {objective!r} is not computed from episodes")
+
+
 def make_objective(setup, popsize: int):
     """``(cost, extras)``: ``cost(theta (P, n)) -> (P,)``; ``extras(best (n,)) -> dict of scalars``."""
     task, mlp = setup.task, setup.mlp
     train = jnp.asarray(setup.train_targets, jnp.float32)
-    if setup.protocol.objective == "distance":
-        evaluate = population_evaluator(task, mlp, train, popsize)
-        return (lambda theta: evaluate(theta).final_distance.mean(axis=1)), (lambda best: {})
+    if setup.protocol.objective in ("distance", "report"):
+        evaluate = population_evaluator(task, mlp, train, popsize, obstacles=setup.train_obstacles)
+        return (lambda theta: episode_cost(setup.protocol.objective, evaluate(theta))), (lambda best: {})
     if setup.protocol.objective != "imitation":
         raise ValueError(f"unknown objective {setup.protocol.objective!r}")
     if task.mode != "absolute":

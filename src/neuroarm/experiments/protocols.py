@@ -51,13 +51,45 @@ def report_targets(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.asarray(frames(arm, q.astype(np.float32), upto=4)[:, 4], dtype=np.float64)
 
 
+REPORT_START = tuple(v * DEG for v in (0, -30, -90, 0, 0, 0))
+OBSTACLE_RADIUS = 0.08  # m, report §3.2 gives none (docs/protocols.md)
+MIN_OBSTACLE_START_DISTANCE = 0.30  # m: closer targets leave no room for a sphere between tool and target
+
+
+def midpoint_obstacles(arm: Arm, start, targets: np.ndarray, radius: float = OBSTACLE_RADIUS) -> np.ndarray:
+    """One sphere per target at the midpoint between the start tool position and the target, (E, 1, 4)."""
+    tool = np.asarray(frames(arm, np.asarray(start, np.float32)[None], upto=arm.tool_frame)[0, -1], np.float64)
+    centre = 0.5 * (tool + np.asarray(targets, np.float64))
+    return np.concatenate([centre, np.full((len(centre), 1), radius)], axis=1)[:, None, :]
+
+
+def report_obstacle_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Report targets (n, 3) that leave room for the midpoint obstacle: at least 0.30 m from the
+    start tool position, and the sphere clear of the arm in its start pose (rejection sampling)."""
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.tasks.obstacles import collides
+
+    arm = get_arm("oscar6-wrist")
+    points = chain_points_jf(arm, np.asarray(REPORT_START, np.float32)[:, None])
+    keep: list[np.ndarray] = []
+    while sum(len(k) for k in keep) < n:
+        cand = report_targets(rng, 2 * n)
+        obs = midpoint_obstacles(arm, REPORT_START, cand)
+        far = 2 * np.linalg.norm(obs[:, 0, :3] - cand, axis=1) >= MIN_OBSTACLE_START_DISTANCE
+        free = ~np.asarray(collides(np.broadcast_to(np.asarray(points), points.shape[:2] + (len(cand),)),
+                                    np.transpose(obs, (1, 2, 0)).astype(np.float32), 0.03))
+        keep.append(cand[far & free])
+    return np.concatenate(keep)[:n]
+
+
 def toy_targets(rng: np.random.Generator, n: int) -> np.ndarray:
     """Planar targets at radius 0.3-0.8 m, azimuth -90..90 deg, z = 0."""
     return FloorSector(0.3, 0.8, -math.pi / 2, math.pi / 2).uniform(rng, n)
 
 
 TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
-    "thesis": thesis_targets, "report": report_targets, "toy": toy_targets,
+    "thesis": thesis_targets, "report": report_targets, "report-obstacles": report_obstacle_targets,
+    "toy": toy_targets,
 }
 
 
@@ -80,11 +112,18 @@ class Protocol:
     default_evals: int = 100_000  # budget when a run does not give one
     max_delta_deg: float = 5.0
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
-    objective: str = "distance"  # "distance" (mean final distance) or "imitation" (MSE to IK experts)
+    objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
+    n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
 
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
-                         mode=self.mode, locked=locked)
+                         mode=self.mode, locked=locked, n_obstacles=self.n_obstacles)
+
+    def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None) -> np.ndarray | None:
+        """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles."""
+        if not self.n_obstacles:
+            return None
+        return midpoint_obstacles(arm or get_arm(self.arm), self.start, targets)
 
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
@@ -102,6 +141,8 @@ class Protocol:
 _THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
                n_train=50, n_test=1000, stratified_train=True)
 
+_REPORT = dict(arm="oscar6-wrist", n_steps=30, inputs=("joints", "relative"), start=REPORT_START, hidden=(20,),
+               targets="report", n_train=168, n_test=1000)
 _SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute")
 
 PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
@@ -119,10 +160,11 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
     Protocol("thesis-multistep-improved",
              "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 300k evaluations by default",
              inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=300_000)),
-    Protocol("report-reach", "report §3.1 arm and targets: oscar6 joints 1-3, wrist centre, 9-20-4, 30 steps",
-             arm="oscar6-wrist", n_steps=30, inputs=("joints", "target_xyz", "relative"),
-             start=tuple(v * DEG for v in (0, -30, -90, 0, 0, 0)), hidden=(20,), targets="report",
-             n_train=168, n_test=1000),
+    Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target in (6), "
+             "3 deltas + stop out, 30 steps, fitness 0.6 TDR + 0.4 PLR", objective="report", **_REPORT),
+    Protocol("report-obstacles", "report §3.2: report-reach plus a sphere between start and target, "
+             "collisions along the arm, 3 obstacle sensors (15 inputs)", objective="report", n_obstacles=1,
+             **dict(_REPORT, inputs=("joints", "relative", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),

@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 
 from neuroarm.errors import UserError
-from neuroarm.evaluate import distance_metrics, rollout
+from neuroarm.evaluate import episode_metrics, rollout
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import save_controller
@@ -213,16 +213,16 @@ def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, par
                   extra: dict) -> dict:
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
     test sets; write ``evaluation.npz`` and ``summary.json``."""
-    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32))
-    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32))
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), setup.train_obstacles)
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), setup.test_obstacles)
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
              test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
-             train_final_distance=np.asarray(train.final_distance[0]))
+             test_collided=np.asarray(test.collided[0]), train_final_distance=np.asarray(train.final_distance[0]),
+             **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}))
     atomic_write_bytes(out / "evaluation.npz", buf.getvalue())
-    train_m = distance_metrics(train.final_distance[0], train.path_length[0])
-    test_m = distance_metrics(test_d, test.path_length[0])
+    train_m, test_m = episode_metrics(train), episode_metrics(test)
     summary = {
         "protocol": config.protocol, "algo": config.algo, "seed": config.seed, **extra,
         "best_train_cost": best_cost,

@@ -14,7 +14,7 @@ from neuroarm.errors import UserError
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.protocols import Protocol, get_protocol
 from neuroarm.optimizers import Optimizer, get_optimizer
-from neuroarm.tasks import ReachTask, read_targets_csv
+from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
 
 @dataclasses.dataclass(frozen=True)
 class Setup:
@@ -27,6 +27,8 @@ class Setup:
     optimizer: Optimizer
     opt_params: object
     x0: np.ndarray | None = None  # seed network (--seed-from), or None
+    train_obstacles: np.ndarray | None = None  # (E, K, 4) spheres per training episode, or None
+    test_obstacles: np.ndarray | None = None
 
 
 def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
@@ -47,6 +49,24 @@ def load_targets(path: str | Path, arm: Arm) -> np.ndarray:
     return targets
 
 
+def load_scenarios(path: str | Path, arm: Arm) -> tuple[np.ndarray, np.ndarray | None]:
+    """Targets (E, 3) and, for a scenario file (x,y,z,ox,oy,oz,radius), obstacles (E, 1, 4)."""
+    targets, obstacles = read_scenarios_csv(path)
+    check_reachable(arm, targets, str(path))
+    return targets, obstacles
+
+
+def _scenarios(protocol: Protocol, arm: Arm, path: str | None, default: np.ndarray):
+    """A target set and its obstacles: a file's own obstacles, else the protocol's rule."""
+    targets, obstacles = load_scenarios(path, arm) if path else (default, None)
+    if protocol.n_obstacles and obstacles is None:
+        obstacles = protocol.obstacles_for(targets, arm)
+    if obstacles is not None and obstacles.shape[1] != protocol.n_obstacles:
+        raise UserError(f"{path}: has {obstacles.shape[1]} obstacle(s) per target; protocol {protocol.name!r} "
+                        f"uses {protocol.n_obstacles} (choose an obstacle protocol, e.g. report-obstacles)")
+    return targets, obstacles
+
+
 def build(config: EvolveConfig) -> Setup:
     protocol = get_protocol(config.protocol)
     arm = get_arm(config.arm) if config.arm else get_arm(protocol.arm)
@@ -55,11 +75,11 @@ def build(config: EvolveConfig) -> Setup:
     arm = disable_joints(arm, config.disabled_joints)
     task = protocol.make_task(arm)
     mlp = protocol.make_mlp(task, config.hidden)
-    train = load_targets(config.train_targets, arm) if config.train_targets else protocol.train_targets()
-    test = load_targets(config.test_targets, arm) if config.test_targets else protocol.test_targets()
+    train, train_obs = _scenarios(protocol, arm, config.train_targets, None if config.train_targets else protocol.train_targets())
+    test, test_obs = _scenarios(protocol, arm, config.test_targets, None if config.test_targets else protocol.test_targets())
     x0 = seed_parameters(config.seed_from, mlp) if config.seed_from else None
     if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
-        return Setup(protocol, arm, task, mlp, train, test, None, None, None)
+        return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs)
     cls = get_optimizer(config.algo)
     try:
         optimizer = cls(mlp.n_params, config.popsize)
@@ -67,7 +87,7 @@ def build(config: EvolveConfig) -> Setup:
         raise UserError(f"field 'popsize': {exc}") from None
     params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
                              config.algo_params)
-    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0)
+    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs)
 
 
 def disable_joints(arm: Arm, joints: tuple[int, ...]) -> Arm:

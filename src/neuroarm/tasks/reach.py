@@ -26,9 +26,11 @@ import jax
 import jax.numpy as jnp
 
 from neuroarm.arms import Arm
-from neuroarm.arms.kinematics import tool_position_jf
+from neuroarm.arms.kinematics import chain_points_jf, tool_position_jf
+from neuroarm.tasks.obstacles import collides, sensor_readings
 
-INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3}
+INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3,
+               "obstacle_sensors": None}
 MODES = ("delta", "absolute")
 
 
@@ -45,6 +47,8 @@ class ReachState:
     stopped: jax.Array  # (...) bool, ended by the stop signal
     path_length: jax.Array  # (...) tool path travelled, metres
     d_start: jax.Array  # (...) tool-target distance at reset, metres
+    obstacles: jax.Array  # (K, 4, ...) spheres x, y, z, radius (m); K = task.n_obstacles, may be 0
+    collided: jax.Array  # (...) bool, ended by a collision
 
 
 def _column(values, like: jax.Array) -> jax.Array:
@@ -68,6 +72,10 @@ class ReachTask:
         mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
         locked: 0-based indices of joints that cannot move (a disabled joint); the controller
             still outputs a value for each active joint.
+        n_obstacles: spheres per episode (given to ``reset``); a link capsule (radius
+            ``link_radius``, m) touching one ends the episode as a collision (report §3.2).
+        sensor_range, sensor_points: the ``obstacle_sensors`` input block, three readings per
+            chain point (indices into ``chain_points``: joint 2, joint 3 and the tool by default).
     """
 
     arm: Arm
@@ -78,6 +86,10 @@ class ReachTask:
     stop_threshold: float = 0.5
     mode: str = "delta"
     locked: tuple[int, ...] = ()
+    n_obstacles: int = 0
+    link_radius: float = 0.03
+    sensor_range: float = 0.10
+    sensor_points: tuple[int, ...] = (1, 2, -1)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -95,7 +107,8 @@ class ReachTask:
 
     @property
     def obs_size(self) -> int:
-        return sum(self.arm.n_active if k == "joints" else INPUT_SIZES[k] for k in self.inputs)
+        sizes = {"joints": self.arm.n_active, "obstacle_sensors": 3 * len(self.sensor_points)}
+        return sum(sizes.get(k) or INPUT_SIZES[k] for k in self.inputs)
 
     @property
     def action_size(self) -> int:
@@ -115,17 +128,25 @@ class ReachTask:
     def start_pose(self) -> tuple[float, ...]:
         return self.arm.fixed if self.start is None else self.start
 
-    def reset(self, key: jax.Array | None, target: jax.Array) -> ReachState:
-        """Start episodes at the start pose; ``target`` (3, ...) metres. ``key`` is unused (deterministic reset)."""
+    def reset(self, key: jax.Array | None, target: jax.Array, obstacles: jax.Array | None = None) -> ReachState:
+        """Start episodes at the start pose; ``target`` (3, ...) metres, ``obstacles`` (K, 4, ...)
+        (required when ``n_obstacles`` > 0). ``key`` is unused (deterministic reset)."""
         del key
         target = jnp.asarray(target)
         batch = target.shape[1:]
+        if obstacles is None:
+            if self.n_obstacles:
+                raise ValueError(f"this task has {self.n_obstacles} obstacle(s) per episode; pass obstacles to reset")
+            obstacles = jnp.zeros((0, 4) + batch, target.dtype)
+        elif obstacles.shape[:2] != (self.n_obstacles, 4):
+            raise ValueError(f"obstacles must be ({self.n_obstacles}, 4, ...), got {tuple(obstacles.shape)}")
         q = jnp.broadcast_to(_column(self.start_pose, target), (self.arm.n_joints,) + batch)
         tool = tool_position_jf(self.arm, q)
         zero = jnp.zeros(batch, target.dtype)
         return ReachState(
             q=q, tool=tool, target=target, t=jnp.zeros(batch, jnp.int32), done=jnp.zeros(batch, bool),
             stopped=jnp.zeros(batch, bool), path_length=zero, d_start=_norm(target - tool),
+            obstacles=jnp.broadcast_to(obstacles, (self.n_obstacles, 4) + batch), collided=jnp.zeros(batch, bool),
         )
 
     def observe(self, state: ReachState) -> jax.Array:
@@ -136,6 +157,7 @@ class ReachTask:
             "target_xyz": lambda: state.target,
             "target_polar": lambda: jnp.stack([_norm(state.target[:2]), jnp.arctan2(state.target[1], state.target[0])]),
             "relative": lambda: state.target - state.tool,
+            "obstacle_sensors": lambda: self._sensors(state),
         }
         return jnp.concatenate([blocks[k]() for k in self.inputs])
 
@@ -148,6 +170,12 @@ class ReachTask:
             rows.append(delta[k] if on else jnp.zeros_like(delta[0]))
             k += int(on)
         return jnp.stack(rows)
+
+    def _sensors(self, state: ReachState) -> jax.Array:
+        if not self.n_obstacles:
+            raise ValueError("the obstacle_sensors input needs n_obstacles > 0")
+        points = chain_points_jf(self.arm, state.q)[jnp.asarray(self.sensor_points)]
+        return sensor_readings(points, state.obstacles, self.sensor_range)
 
     def step(self, state: ReachState, action: jax.Array) -> ReachState:
         """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value,
@@ -168,13 +196,19 @@ class ReachTask:
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)
         t = state.t + jnp.where(state.done, 0, 1)
+        hit = ~state.done & self._collides(q, state.obstacles)  # the trial stops where the arm hit
         return ReachState(
             q=q, tool=tool, target=state.target, t=t,
-            done=state.done | stop | (t >= self.n_steps),
+            done=state.done | stop | hit | (t >= self.n_steps),
             stopped=state.stopped | (~state.done & stop),
             path_length=state.path_length + _norm(tool - state.tool),
-            d_start=state.d_start,
+            d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit,
         )
+
+    def _collides(self, q: jax.Array, obstacles: jax.Array) -> jax.Array:
+        if not self.n_obstacles:
+            return jnp.zeros(q.shape[1:], bool)
+        return collides(chain_points_jf(self.arm, q), obstacles, self.link_radius)
 
 
 def _norm(v: jax.Array) -> jax.Array:

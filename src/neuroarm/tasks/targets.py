@@ -57,11 +57,16 @@ class FloorSector:
         )
 
 
-def read_targets_csv(path: str | Path) -> np.ndarray:
-    """Read targets from a CSV with header ``x,y,z`` (metres), shape (n, 3).
+TARGET_COLUMNS = ["x", "y", "z"]
+SCENARIO_COLUMNS = ["x", "y", "z", "ox", "oy", "oz", "radius"]  # target, then one sphere obstacle
 
-    Errors name the file and the row: a wrong header, a wrong column count, a non-number or a
-    non-finite value.
+
+def read_scenarios_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read targets, and obstacles where the file has them, from a CSV (metres).
+
+    Header ``x,y,z`` (targets only) or ``x,y,z,ox,oy,oz,radius`` (one sphere per target).
+    Returns ``(targets (n, 3), obstacles (n, 1, 4) or None)``. Errors name the file and the row:
+    a wrong header, a wrong column count, a non-number, a non-finite value, a radius <= 0.
     """
     path = Path(path)
     if not path.is_file():
@@ -71,24 +76,34 @@ def read_targets_csv(path: str | Path) -> np.ndarray:
     if not rows:
         raise UserError(f"{path}: empty file, expected a header 'x,y,z'")
     header = [h.strip().lower() for h in rows[0]]
-    if header != ["x", "y", "z"]:
-        raise UserError(f"{path}: row 1: expected header 'x,y,z', got {','.join(rows[0])!r}")
-    points = []
+    if header not in (TARGET_COLUMNS, SCENARIO_COLUMNS):
+        raise UserError(f"{path}: row 1: expected header 'x,y,z' or '{','.join(SCENARIO_COLUMNS)}', "
+                        f"got {','.join(rows[0])!r}")
+    n_col = len(header)
+    values_all = []
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
-        if len(row) != 3:
-            raise UserError(f"{path}: row {lineno}: expected 3 columns (x,y,z), got {len(row)}")
+        if len(row) != n_col:
+            raise UserError(f"{path}: row {lineno}: expected {n_col} columns ({','.join(header)}), got {len(row)}")
         try:
             values = [float(c) for c in row]
         except ValueError:
             raise UserError(f"{path}: row {lineno}: not a number in {','.join(row)!r}") from None
         if not all(math.isfinite(v) for v in values):
             raise UserError(f"{path}: row {lineno}: non-finite value in {','.join(row)!r}")
-        points.append(values)
-    if not points:
+        if n_col == 7 and values[6] <= 0:
+            raise UserError(f"{path}: row {lineno}: obstacle radius must be > 0, got {values[6]}")
+        values_all.append(values)
+    if not values_all:
         raise UserError(f"{path}: no target rows after the header")
-    return np.asarray(points, dtype=np.float64)
+    data = np.asarray(values_all, dtype=np.float64)
+    return data[:, :3], (data[:, None, 3:] if n_col == 7 else None)
+
+
+def read_targets_csv(path: str | Path) -> np.ndarray:
+    """Targets (n, 3) m from a CSV with header ``x,y,z`` (or a scenario file: its targets)."""
+    return read_scenarios_csv(path)[0]
 
 
 def write_targets_csv(path: str | Path, points: np.ndarray) -> None:
@@ -99,3 +114,14 @@ def write_targets_csv(path: str | Path, points: np.ndarray) -> None:
         writer.writerow(["x", "y", "z"])
         for p in np.asarray(points):
             writer.writerow([f"{v:.6f}" for v in p])
+
+
+def write_scenarios_csv(path: str | Path, targets: np.ndarray, obstacles: np.ndarray) -> None:
+    """Targets (n, 3) and one sphere per target (n, 1, 4) as ``x,y,z,ox,oy,oz,radius``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(SCENARIO_COLUMNS)
+        for t, o in zip(np.asarray(targets), np.asarray(obstacles)[:, 0]):
+            writer.writerow([f"{v:.6f}" for v in (*t, *o)])

@@ -22,14 +22,19 @@ def _read_metrics(path: Path) -> dict[str, np.ndarray]:
     return {k: np.array([r[k] for r in rows]) for k in rows[0]}
 
 
-def plot_convergence(metrics: dict[str, np.ndarray], path: Path) -> None:
+def plot_convergence(metrics: dict[str, np.ndarray], path: Path, objective: str = "distance") -> None:
+    """Cost per generation: distance in cm (log scale), the report's fitness (= -cost), or the imitation MSE."""
+    sign, scale, label = {"distance": (1, 100, "training cost: mean final distance (cm)"),
+                          "report": (-1, 1, "training fitness: mean 0.6 TDR + 0.4 PLR"),
+                          "imitation": (1, 1, "training cost: imitation MSE (rad²)")}[objective]
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(metrics["evals"], metrics["best_so_far"] * 100, label="best so far")
-    ax.plot(metrics["evals"], metrics["best"] * 100, alpha=0.5, lw=0.8, label="best of generation")
-    ax.plot(metrics["evals"], metrics["mean"] * 100, alpha=0.5, lw=0.8, label="mean of generation")
-    ax.set_yscale("log")
+    ax.plot(metrics["evals"], sign * metrics["best_so_far"] * scale, label="best so far")
+    ax.plot(metrics["evals"], sign * metrics["best"] * scale, alpha=0.5, lw=0.8, label="best of generation")
+    ax.plot(metrics["evals"], sign * metrics["mean"] * scale, alpha=0.5, lw=0.8, label="mean of generation")
+    if sign > 0:
+        ax.set_yscale("log")
     ax.set_xlabel("evaluations")
-    ax.set_ylabel("training cost: mean final distance (cm)")
+    ax.set_ylabel(label)
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -88,12 +93,17 @@ def write_report(run_dir: str | Path, n_paths: int = 6) -> Path:
     summary = json.loads(summary_path.read_text())
     figs = run_dir / "figures"
     figs.mkdir(exist_ok=True)
-    plot_convergence(_read_metrics(run_dir / "metrics.jsonl"), figs / "convergence.png")
+    from neuroarm.experiments.protocols import PROTOCOLS
+
+    proto = PROTOCOLS.get(summary["protocol"])
+    plot_convergence(_read_metrics(run_dir / "metrics.jsonl"), figs / "convergence.png",
+                     proto.objective if proto else "distance")
     with np.load(run_dir / "evaluation.npz") as ev:
         test_d, test_targets = ev["test_final_distance"], ev["test_targets"]
+        test_obstacles = ev["test_obstacles"] if "test_obstacles" in ev.files else None
     plot_histogram(test_d, figs / "distance_hist.png")
     pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
-    task, _, tools, qs = paths_for(run_dir, test_targets[pick])
+    task, _, tools, qs = paths_for(run_dir, test_targets[pick], None if test_obstacles is None else test_obstacles[pick])
     plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
     te, tr = summary["test"], summary["train"]
     lines = [

@@ -1,0 +1,52 @@
+"""Sphere obstacles against the whole arm (report §3.2): capsule collisions and range sensors.
+
+Each link is the segment between consecutive chain points (frame origins up to the tool frame,
+then the tool point) swollen by ``link_radius``: a capsule. A sphere (centre c, radius r) hits
+the link when the segment-to-centre distance is below ``link_radius + r``. Segment distance:
+t = clip(((c - a).(b - a)) / |b - a|^2, 0, 1), distance = |a + t (b - a) - c| (zero-length links
+are spheres). Layout: points (M, 3, ...), obstacles (K, 4, ...) as x, y, z, radius; batch last.
+
+Sensors (report Fig. 3.7): at chosen chain points, the offset v from the sensor to the nearest
+point of the nearest obstacle surface. Within ``sensor_range`` of that surface each component
+reads 0.5 + 0.5 v_i / range (in 0..1, 0.5 = no offset along that axis); out of range all three
+read 1. (1, 1, 1) cannot occur in range (|v| <= range), so it means "nothing near".
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def _expand(x: jax.Array, axis: int) -> jax.Array:
+    return jnp.expand_dims(x, axis)
+
+
+def link_distances(points: jax.Array, obstacles: jax.Array) -> jax.Array:
+    """Distance (M-1, K, ...) from every link segment to every obstacle centre, metres."""
+    a, b = _expand(points[:-1], 1), _expand(points[1:], 1)  # (M-1, 1, 3, ...)
+    c = _expand(obstacles[:, :3], 0)  # (1, K, 3, ...)
+    ab = b - a
+    t = jnp.clip(((c - a) * ab).sum(axis=2) / jnp.maximum((ab * ab).sum(axis=2), 1e-12), 0.0, 1.0)
+    nearest = a + _expand(t, 2) * ab
+    return jnp.sqrt(((nearest - c) ** 2).sum(axis=2))
+
+
+def collides(points: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
+    """Whether any link capsule touches any obstacle sphere, (...) bool."""
+    clearance = link_distances(points, obstacles) - link_radius - _expand(obstacles[:, 3], 0)
+    return (clearance < 0.0).any(axis=(0, 1))
+
+
+def sensor_readings(sensors: jax.Array, obstacles: jax.Array, sensor_range: float) -> jax.Array:
+    """Readings (3 S, ...) in 0..1 of the sensors at points (S, 3, ...) (module docstring)."""
+    v = _expand(obstacles[:, :3], 0) - _expand(sensors, 1)  # (S, K, 3, ...) sensor -> centre
+    dist = jnp.sqrt((v * v).sum(axis=2))
+    surface = dist - _expand(obstacles[:, 3], 0)  # (S, K, ...)
+    k = jnp.argmin(surface, axis=1)  # nearest obstacle per sensor
+    pick = lambda x: jnp.take_along_axis(x, _expand(k, 1), axis=1)[:, 0]  # noqa: E731
+    vk = jnp.take_along_axis(v, _expand(_expand(k, 1), 2), axis=1)[:, 0]  # (S, 3, ...)
+    dk, sk = pick(dist), pick(surface)
+    offset = vk * _expand(sk / jnp.maximum(dk, 1e-12), 1)  # to the surface point along the centre line
+    reading = jnp.where(_expand(sk <= sensor_range, 1), 0.5 + 0.5 * offset / sensor_range, 1.0)
+    return reading.reshape((-1,) + reading.shape[2:])
