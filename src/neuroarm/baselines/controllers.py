@@ -71,3 +71,83 @@ class PotentialField:
         delta, stop = jax.vmap(step)(q, target)
         batch = state.q.shape[1:]
         return _with_stop(delta.T.reshape((-1,) + batch), stop.reshape(batch))
+
+
+def _clearances(task: ReachTask, q_full: jax.Array, obstacles: jax.Array) -> jax.Array:
+    """Clearance (links, K) m between every link capsule and every sphere, for one pose (J,)."""
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.tasks.obstacles import link_distances
+
+    pts = chain_points_jf(task.arm, q_full[:, None])  # (M, 3, 1)
+    return link_distances(pts, obstacles[..., None])[..., 0] - task.link_radius - obstacles[None, :, 3]
+
+
+def _repulsive_potential(task: ReachTask, q_full: jax.Array, obstacles: jax.Array, eta: float, rho0: float) -> jax.Array:
+    """Khatib's FIRAS potential summed over links: eta/2 (1/rho - 1/rho0)^2 within rho0 of an obstacle,
+    rho = clearance between the link capsule and the sphere (report eq. 2.14: repulsion within 10 cm)."""
+    rho = jnp.maximum(_clearances(task, q_full, obstacles), 1e-3)
+    return jnp.sum(jnp.where(rho < rho0, 0.5 * eta * (1.0 / rho - 1.0 / rho0) ** 2, 0.0))
+
+
+def _clip_max(v: jax.Array, m: float) -> jax.Array:
+    """Scale ``v`` so its largest component is at most ``m`` (keeps the direction)."""
+    return v * jnp.minimum(1.0, m / jnp.maximum(jnp.max(jnp.abs(v)), 1e-12))
+
+
+@dataclasses.dataclass(frozen=True)
+class PathPlanner:
+    """Potential-field path planning (report §2.3).
+
+    Each step: the attractive Jacobian-transpose step (as :class:`PotentialField`) plus the
+    repulsive gradient of every obstacle within ``rho0`` of a link (Khatib's FIRAS potential), scaled
+    to at most ``max_step`` per joint. Where that step would bring a link within ``margin`` of an
+    obstacle, or the joint step falls below ``stuck`` while the tool is far from the target (a local
+    minimum: the forces cancel), it takes the best of ``n_random`` random joint moves of
+    ``max_step`` instead: the one ending nearest the target among those keeping the margin (the
+    report's "random movement away from the obstacle"). The randomness is a hash of the step
+    number and the target, so episodes are reproducible and the controller keeps no state.
+    """
+
+    eta: float = 1e-3
+    rho0: float = 0.10
+    margin: float = 0.01  # m
+    stuck: float = 2e-3  # rad
+    max_step: float = 0.0873  # rad (5 deg)
+    n_random: int = 16
+    tol: float = 1e-3
+    seed: int = 0
+
+    def _keys(self, state: ReachState, target: jax.Array) -> jax.Array:
+        base = jax.random.PRNGKey(self.seed)
+        ids = jnp.sum(jnp.abs(target) * 1e4, axis=1).astype(jnp.int32)
+        return jax.vmap(lambda t, i: jax.random.fold_in(jax.random.fold_in(base, t), i))(state.t.reshape(-1), ids)
+
+    def __call__(self, task: ReachTask, state: ReachState) -> jax.Array:
+        idx = jnp.asarray(task.arm.active_indices)
+        q, target = _flat(state.q), _flat(state.target)
+        obs = jnp.moveaxis(state.obstacles.reshape(state.obstacles.shape[:2] + (-1,)), -1, 0)  # (N, K, 4)
+
+        def step(qi, ti, oi, key):
+            full = lambda qa: qi.at[idx].set(qa)  # noqa: E731
+            tool = lambda qa: tool_position(task.arm, full(qa))  # noqa: E731
+            clear = lambda qa: jnp.min(_clearances(task, full(qa), oi))  # noqa: E731
+            qa = qi[idx]
+            e = ti - tool(qa)
+            jac = jax.jacfwd(tool)(qa)
+            g = jac.T @ e
+            jg = jac @ g
+            attract = _clip_max((e @ jg) / jnp.maximum(jg @ jg, 1e-12) * g, self.max_step)
+            push = -jax.grad(lambda x: _repulsive_potential(task, full(x), oi, self.eta, self.rho0))(qa)
+            dq = _clip_max(attract + _clip_max(push, self.max_step), self.max_step)
+            cand = jax.random.normal(key, (self.n_random, idx.shape[0]))
+            cand = jax.vmap(lambda c: _clip_max(c, self.max_step))(cand)
+            dist = jax.vmap(lambda c: jnp.linalg.norm(ti - tool(qa + c)))(cand)
+            safe = jax.vmap(lambda c: clear(qa + c))(cand) > self.margin
+            best = cand[jnp.argmin(jnp.where(safe, dist, jnp.inf) + jnp.where(safe.any(), 0.0, -dist))]
+            far = jnp.linalg.norm(e) > 0.02
+            blocked = (clear(qa + dq) < self.margin) | (far & (jnp.max(jnp.abs(dq)) < self.stuck))
+            return jnp.where(blocked, best, dq), jnp.linalg.norm(e) < self.tol
+
+        delta, stop = jax.vmap(step)(q, target, obs, self._keys(state, target))
+        batch = state.q.shape[1:]
+        return _with_stop(delta.T.reshape((-1,) + batch), stop.reshape(batch))
