@@ -263,7 +263,7 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
-STUDIES = ("thesis",)
+STUDIES = ("thesis", "report")
 
 
 @app.command()
@@ -279,11 +279,15 @@ def reproduce(
     """Run every experiment of a study (resumable: finished runs are kept) and write results beside the published numbers."""
     if study not in STUDIES:
         raise UserError(f"unknown study {study!r}; available: {', '.join(STUDIES)}")
-    from neuroarm.reproduce.thesis import reproduce_thesis
+    if study == "thesis":
+        from neuroarm.reproduce.thesis import reproduce_thesis as run
+    else:
+        from neuroarm.reproduce.report import reproduce_report as run
 
-    results = reproduce_thesis(out, budget=budget, runs=runs, scale=scale, progress=progress)
-    met = sum(g["met"] for g in results["goals"])
-    typer.echo(f"{study} reproduction ({budget}): {met}/{len(results['goals'])} goals met; "
+    results = run(out, budget=budget, runs=runs, scale=scale, progress=progress)
+    checked = [g for g in results["goals"] if g["met"] is not None]
+    met = sum(g["met"] for g in checked)
+    typer.echo(f"{study} reproduction ({budget}): {met}/{len(checked)} goals met; "
                f"{results['wall_s']:.0f} s -> {out / 'results.md'}")
 
 

@@ -25,7 +25,7 @@ from neuroarm.experiments.checkpoint import save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import arm_dict, write_controller_files
 from neuroarm.experiments.objectives import episode_cost
-from neuroarm.experiments.progress import RunProgress
+from neuroarm.experiments.progress import RunProgress, unit_for
 from neuroarm.experiments.runner import CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, write_summary
 from neuroarm.experiments.setup import Setup, build
 from neuroarm.optimizers.neat import NeatSearch, genome_to_dict
@@ -83,7 +83,8 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
     # the state at the last generation boundary: a signal can land inside neat-python's breeding,
     # whose half-bred population must never reach a checkpoint
     committed = (gen, search.dumps())
-    with RunProgress(total_gens * pop_size, gen * pop_size, enabled=progress, label=f"{config.protocol} neat") as bar, \
+    with RunProgress(total_gens * pop_size, gen * pop_size, enabled=progress, label=f"{config.protocol} neat",
+                     unit=unit_for(setup.protocol.objective)) as bar, \
             (out / "metrics.jsonl").open("a") as fh:
         try:
             while gen < total_gens:

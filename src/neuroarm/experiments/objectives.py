@@ -2,7 +2,9 @@
 
 ``distance`` (the thesis's movement tasks): mean final tool-target distance over the training
 targets, metres. ``report`` (report eq. 3.1): minus the mean of 0.6 TargetDistanceRatio +
-0.4 PathLengthRatio, 0 for an episode that hit an obstacle. ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
+0.4 PathLengthRatio, 0 for an episode that hit an obstacle. ``report-improved``: mean final
+distance + 0.05 x the path beyond the straight line + 1 m per collision (metres; the report's
+PathLengthRatio is 1 for any path shorter than the straight line, so it rewards barely moving). ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
 joint angles and the IK expert's on the training targets; each generation's best is also scored
 on the single-step task itself (``task_cost``, m) and on held-out expert demonstrations
 (``imitation_test``, rad²), the two curves of thesis Fig. 5.6.
@@ -20,7 +22,8 @@ from neuroarm.evaluate.metrics import report_fitness
 from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.tasks import ReachTask
 
-N_HELD_OUT_DEMOS = 200  # test targets whose expert angles measure imitation generalisation
+N_HELD_OUT_DEMOS = 200
+PATH_WEIGHT = 0.05  # report-improved: metres of cost per metre of path beyond the straight line  # test targets whose expert angles measure imitation generalisation
 
 
 def expert_angles(task: ReachTask, targets: np.ndarray) -> np.ndarray:
@@ -49,6 +52,9 @@ def episode_cost(objective: str, ep) -> jax.Array:
         return ep.final_distance.mean(axis=1)
     if objective == "report":
         return -report_fitness(ep.d_start, ep.final_distance, ep.path_length, ep.collided).mean(axis=1)
+    if objective == "report-improved":  # metres: distance, + path beyond the straight line, + 1 m per hit
+        excess = jnp.maximum(ep.path_length - ep.d_start, 0.0)
+        return (ep.final_distance + PATH_WEIGHT * excess + ep.collided.astype(ep.final_distance.dtype)).mean(axis=1)
     raise ValueError(f"objective {objective!r} is not computed from episodes")
 
 
@@ -56,7 +62,7 @@ def make_objective(setup, popsize: int):
     """``(cost, extras)``: ``cost(theta (P, n)) -> (P,)``; ``extras(best (n,)) -> dict of scalars``."""
     task, mlp = setup.task, setup.mlp
     train = jnp.asarray(setup.train_targets, jnp.float32)
-    if setup.protocol.objective in ("distance", "report"):
+    if setup.protocol.objective in ("distance", "report", "report-improved"):
         evaluate = population_evaluator(task, mlp, train, popsize, obstacles=setup.train_obstacles)
         return (lambda theta: episode_cost(setup.protocol.objective, evaluate(theta))), (lambda best: {})
     if setup.protocol.objective != "imitation":

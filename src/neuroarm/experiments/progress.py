@@ -34,5 +34,10 @@ class RunProgress:
     def update(self, done: int, best: float) -> None:
         elapsed = max(time.perf_counter() - self.t0, 1e-9)
         rate = (done - self.start_done) / elapsed
-        best_text = f"{best * 100:.2f} cm" if self.unit == "cm" else f"{best:.3g} {self.unit}"
+        best_text = {"cm": f"{best * 100:.2f} cm", "fitness": f"fitness {-best:.3f}"}.get(self.unit, f"{best:.3g} {self.unit}")
         self.progress.update(self.task, completed=done, rate=f"{rate:,.0f}", best=best_text)
+
+
+def unit_for(objective: str) -> str:
+    """How a run's cost is shown: cm (distance costs), fitness (the report's, = -cost) or rad² (imitation)."""
+    return {"distance": "cm", "report-improved": "cm", "report": "fitness"}.get(objective, "rad²")

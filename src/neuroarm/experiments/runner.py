@@ -28,7 +28,7 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint,
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import save_controller
 from neuroarm.experiments.objectives import make_objective
-from neuroarm.experiments.progress import RunProgress
+from neuroarm.experiments.progress import RunProgress, unit_for
 from neuroarm.experiments.setup import Setup, build
 
 CHECKPOINT = "checkpoint.pkl"
@@ -162,7 +162,7 @@ def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int,
         save_checkpoint(out / CHECKPOINT, generation=committed[0], carry=committed[1], wall_s=wall(), config=cfg)
 
     last_ckpt = time.perf_counter()
-    unit = "cm" if setup.protocol.objective == "distance" else "rad²"
+    unit = unit_for(setup.protocol.objective)
     with RunProgress(total_gens * lam, state[0] * lam, enabled=progress, label=f"{config.protocol} {config.algo}",
                      unit=unit) as bar, \
             (out / "metrics.jsonl").open("a") as metrics_fh:

@@ -19,7 +19,9 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+from neuroarm.errors import UserError
 from neuroarm.experiments.config import make_config
+from neuroarm.reproduce.stats import mean_std
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,3 +103,28 @@ def run_all(specs: list[RunSpec], root: Path, progress: bool = True) -> dict[str
             eta.add(spec, time.perf_counter() - t0)
             bar.update(task, advance=1, eta=_fmt(eta.seconds(todo[k + 1:])))
     return summaries
+
+
+def check_plan(out: Path, plan_info: dict) -> None:
+    """A directory holds one reproduction: refuse to mix budgets (finished runs would be reused)."""
+    path = out / "plan.json"
+    if path.is_file():
+        saved = json.loads(path.read_text())
+        if saved != plan_info:
+            diff = next(k for k in plan_info if saved.get(k) != plan_info[k])
+            raise UserError(f"{out}: holds a reproduction with {diff}={saved.get(diff)!r}, not {plan_info[diff]!r}; "
+                            f"use another --out")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(plan_info, indent=2) + "\n")
+
+
+def train_test_distances(out: Path, names: list[str]) -> tuple[list[float], list[float]]:
+    """Train and test mean distances (m) of finished runs."""
+    sums = [load_summary(out, n) for n in names]
+    return [s["train_mean_distance_m"] for s in sums], [s["test_mean_distance_m"] for s in sums]
+
+
+def setting(out: Path, names: list[str]) -> dict:
+    train, test = train_test_distances(out, names)
+    return {"runs": names, "train": mean_std(train), "test": mean_std(test)}

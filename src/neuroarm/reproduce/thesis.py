@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, load_summary, run_all, run_dir
+from neuroarm.reproduce.runs import RunSpec, check_plan, run_all, run_dir, setting
 from neuroarm.reproduce.stats import mean_std, rank_sum
 
 BUDGETS = {"paper": 1.0, "quick": 0.06}  # fraction of the thesis's evaluation budgets
@@ -70,37 +70,12 @@ def reproduce_thesis(out: str | Path, budget: str = "quick", runs: int = 5, scal
     """Run (or resume) the whole reproduction into ``out``; writes results.md/json and figures."""
     out = Path(out)
     specs = plan(budget, runs, scale)
-    _check_plan(out, {"study": "thesis", "budget": budget, "runs": runs, "scale": scale})
+    check_plan(out, {"study": "thesis", "budget": budget, "runs": runs, "scale": scale})
     t0 = time.perf_counter()
     run_all(specs, out, progress=progress)
     from neuroarm.reproduce.thesis_results import write_results
 
     return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
-
-
-def _check_plan(out: Path, plan_info: dict) -> None:
-    """A directory holds one reproduction: refuse to mix budgets (finished runs would be reused)."""
-    path = out / "plan.json"
-    if path.is_file():
-        saved = json.loads(path.read_text())
-        if saved != plan_info:
-            diff = next(k for k in plan_info if saved.get(k) != plan_info[k])
-            raise UserError(f"{out}: holds a reproduction with {diff}={saved.get(diff)!r}, not {plan_info[diff]!r}; "
-                            f"use another --out")
-        return
-    out.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(plan_info, indent=2) + "\n")
-
-
-def test_costs(out: Path, names: list[str]) -> tuple[list[float], list[float]]:
-    """Train and test mean distances (m) of finished runs."""
-    sums = [load_summary(out, n) for n in names]
-    return [s["train_mean_distance_m"] for s in sums], [s["test_mean_distance_m"] for s in sums]
-
-
-def setting(out: Path, names: list[str]) -> dict:
-    train, test = test_costs(out, names)
-    return {"runs": names, "train": mean_std(train), "test": mean_std(test)}
 
 
 def disabled_joint_costs(out: Path, names: list[str], n_joints: int = 6) -> dict[str, dict]:

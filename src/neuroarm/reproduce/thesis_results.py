@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from neuroarm.experiments.checkpoint import atomic_write_bytes
-from neuroarm.reproduce import thesis_figures as figs
+from neuroarm.reproduce import figures as figs
 from neuroarm.reproduce.stats import describe
 from neuroarm.reproduce.thesis import PUBLISHED, comparisons
 

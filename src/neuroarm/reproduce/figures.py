@@ -1,4 +1,4 @@
-"""Figures of the thesis reproduction (thesis Figs. 5.1-5.11), from run directories."""
+"""Figures of the reproductions (thesis Figs. 5.1-5.11, report Figs. 3.3-3.11), from run directories."""
 
 from __future__ import annotations
 
@@ -103,3 +103,58 @@ def imitation_vs_singlestep(out: Path, im: list[str], ss: list[str], path: Path)
     _band(ax, out, ss, "single-step (environment cost)")
     _band(ax, out, im, "imitation (expert demonstrations)", key="task_cost")
     _finish(fig, ax, path, "single-step training cost (cm)")
+
+
+def fitness_curves(out: Path, groups: dict[str, list[str]], path: Path, ylabel: str = "best fitness (0.6 TDR + 0.4 PLR)") -> None:
+    """Report Figs. 3.3 / 3.9: best fitness so far (= minus the cost), mean over runs with min/max."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, names in groups.items():
+        _band(ax, out, names, label, scale=-1.0)
+    _finish(fig, ax, path, ylabel, log=False)
+
+
+def fitness_map(targets: np.ndarray, fitness: np.ndarray, path: Path, title: str) -> None:
+    """Report Figs. 3.4 / 3.10: training targets in 3D coloured red (< 0.2) to yellow (> 0.8)."""
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    sc = ax.scatter(*targets.T, c=np.clip(fitness, 0.2, 0.8), cmap="autumn", vmin=0.2, vmax=0.8, s=18)
+    fig.colorbar(sc, ax=ax, shrink=0.7, label="fitness (red < 0.2, yellow > 0.8)")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def joint_traces(qs: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """Report Fig. 3.5: joint angles 1-3 over time for one target, one line style per controller."""
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for (label, q), style in zip(qs.items(), ("-", "--", ":")):
+        for j in range(3):
+            ax.plot(np.degrees(q[:, j]), style, color=f"C{j}", label=f"{label} joint {j + 1}")
+    ax.set_title(title, fontsize=10)
+    _finish(fig, ax, path, "joint angle (deg)", log=False, xlabel="time step")
+
+
+def paths_3d(paths: dict[str, np.ndarray], target: np.ndarray, path: Path, title: str, obstacle=None) -> None:
+    """Report Figs. 3.6 / 3.11: tool paths (T+1, 3) of several controllers to one target, with the sphere."""
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    for label, p in paths.items():
+        ax.plot(*p.T, marker=".", ms=3, label=label)
+    ax.scatter(*target, color="r", s=40, label="target")
+    if obstacle is not None:
+        u, v = np.mgrid[0:2 * np.pi:20j, 0:np.pi:10j]
+        c, r = obstacle[:3], obstacle[3]
+        ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v), c[2] + r * np.cos(v),
+                          color="gray", alpha=0.4, lw=0.5)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,151 @@
+"""``neuroarm reproduce report``: the obstacle report's experiments (chapters 2-3), 5 runs per setting.
+
+Runs under ``DIR/runs``: NEAT for 400 generations of 150 (report §3.1, §3.2) on ``report-reach``
+(``neat-reach-<k>``) and ``report-obstacles`` (``neat-obst-<k>``); the MLP + CMA-ES at the same
+budget (``cma-reach-<k>``, ``cma-obst-<k>``); and the improved protocols (``imp-reach-<k>``,
+``imp-obst-<k>``). The baselines (analytical IK, potential field, path planner) run batched on
+the same task and targets. The report compares its *best* network with the baselines on the
+training set; so do we, and give mean ± std over runs beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.errors import UserError
+from neuroarm.reproduce.runs import RunSpec, check_plan, load_summary, run_all, run_dir
+from neuroarm.reproduce.stats import mean_std, rank_sum
+
+BUDGETS = {"paper": 1.0, "quick": 0.05}
+NEAT_GENERATIONS, NEAT_POP = 400, 150
+FRESH_SCENARIO_SEED = 777
+PUBLISHED = {  # report Tables 3.1-3.3, §3.1, §3.2, chapter 4
+    "reach": {"fitness": 0.78, "distance_cm": 4.43, "path_cm": 50.81},
+    "obstacles": {"fitness": 0.70, "distance_cm": 10.43, "path_cm": 48.49, "reached": 59},
+    "potential_field": {"distance_cm": 0.84, "path_cm": 31.04},
+    "path_planner": {"distance_cm": 2.83, "path_cm": 69.45},
+    "ik_joint_distance_deg": {"L1": [6.97, 5.19, 4.90], "L2": [8.49, 6.47, 6.14], "Linf": [15.49, 12.20, 11.75]},
+}
+SETTINGS = {"neat-reach": ("report-reach", "neat"), "cma-reach": ("report-reach", "cmaes"),
+            "neat-obst": ("report-obstacles", "neat"), "cma-obst": ("report-obstacles", "cmaes"),
+            "imp-reach": ("report-reach-improved", "cmaes"), "imp-obst": ("report-obstacles-improved", "cmaes")}
+
+
+def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
+    if budget not in BUDGETS:
+        raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    from neuroarm.experiments.protocols import get_protocol
+
+    f = BUDGETS[budget] * scale
+    specs = []
+    for k in range(runs):
+        for name, (protocol, algo) in SETTINGS.items():
+            base = get_protocol(protocol).default_evals if name.startswith("imp") else NEAT_GENERATIONS * NEAT_POP
+            evals = max(2 * NEAT_POP, int(base * f))
+            specs.append(RunSpec(f"{name}-{k}", f"{protocol} {algo}", {"protocol": protocol, "algo": algo,
+                                                                         "evals": evals, "seed": k}))
+    return specs
+
+
+def reproduce_report(out: str | Path, budget: str = "quick", runs: int = 5, scale: float = 1.0,
+                     progress: bool = True) -> dict:
+    out = Path(out)
+    specs = plan(budget, runs, scale)
+    check_plan(out, {"study": "report", "budget": budget, "runs": runs, "scale": scale})
+    t0 = time.perf_counter()
+    run_all(specs, out, progress=progress)
+    from neuroarm.reproduce.report_results import write_results
+
+    return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
+
+
+def setting_metrics(out: Path, names: list[str], split: str = "train") -> dict:
+    """Mean ± std over runs of the episode metrics of each run's best network."""
+    rows = [load_summary(out, n)[split] for n in names]
+    keys = ("mean_fitness", "mean_distance_m", "mean_path_length_m", "path_to_straight_ratio", "collisions",
+            "reached_without_collision")
+    return {k: mean_std([r[k] for r in rows]) for k in keys} | {"runs": names}
+
+
+def best_run(out: Path, names: list[str]) -> str:
+    """The run whose best network has the highest training fitness (the report's "best network")."""
+    return max(names, key=lambda n: load_summary(out, n)["train"]["mean_fitness"])
+
+
+def episodes_of(out: Path, protocol_name: str, controller) -> dict:
+    """Training-set episodes of a run directory's network or a baseline policy: metrics, tool and joint paths."""
+    from neuroarm.evaluate import episode_metrics, rollout_policy
+    from neuroarm.experiments.evaluation import paths_for
+    from neuroarm.experiments.protocols import get_protocol
+
+    proto = get_protocol(protocol_name)
+    targets = proto.train_targets()
+    obstacles = proto.obstacles_for(targets)
+    if isinstance(controller, (str, Path)):
+        _, ep, tools, qs = paths_for(controller, targets, obstacles)
+    else:
+        ep, tools, qs = rollout_policy(proto.make_task(), controller, jnp.asarray(targets, jnp.float32),
+                                       None if obstacles is None else jnp.asarray(obstacles, jnp.float32))
+        tools, qs = np.asarray(tools[:, 0]), np.asarray(qs[:, 0])
+    from neuroarm.evaluate.metrics import report_fitness
+
+    fit = np.asarray(report_fitness(np.asarray(ep.d_start[0], np.float64), np.asarray(ep.final_distance[0]),
+                                    np.asarray(ep.path_length[0]), np.asarray(ep.collided[0])))
+    return {"metrics": episode_metrics(ep), "tools": np.asarray(tools), "qs": np.asarray(qs), "fitness": fit,
+            "targets": targets, "obstacles": obstacles}
+
+
+def joint_distances(qs_nn: np.ndarray, qs_ik: np.ndarray) -> dict:
+    """Report Table 3.1: per joint (1-3), the mean over targets of the mean / RMS / max absolute
+    difference (degrees) between the two joint trajectories over the episode's time steps."""
+    d = np.degrees(np.abs(qs_nn[..., :3] - qs_ik[..., :3]))  # (T+1, E, 3)
+    return {"L1": d.mean(axis=0).mean(axis=0).tolist(), "L2": np.sqrt((d ** 2).mean(axis=0)).mean(axis=0).tolist(),
+            "Linf": d.max(axis=0).mean(axis=0).tolist()}
+
+
+def fresh_scenarios(out: Path, names: list[str], protocol_name: str) -> dict:
+    """Improved runs on a scenario file drawn with another seed (``neuroarm targets --seed``)."""
+    from neuroarm.experiments.evaluation import evaluate_run
+    from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
+    from neuroarm.tasks import write_scenarios_csv, write_targets_csv
+
+    proto = get_protocol(protocol_name)
+    csv = out / "evals" / f"fresh-{protocol_name}-seed{FRESH_SCENARIO_SEED}.csv"
+    if not csv.is_file():
+        csv.parent.mkdir(exist_ok=True)
+        pts = TARGET_FAMILIES[proto.targets](np.random.default_rng(FRESH_SCENARIO_SEED), proto.n_train)
+        if proto.n_obstacles:
+            write_scenarios_csv(csv, pts, proto.obstacles_for(pts))
+        else:
+            write_targets_csv(csv, pts)
+    rows = [evaluate_run(run_dir(out, n), csv) for n in names]
+    keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m")
+    return {"targets_seed": FRESH_SCENARIO_SEED, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
+
+
+def comparisons(out: Path, runs: int) -> dict:
+    from neuroarm.baselines.controllers import IKController, PathPlanner, PotentialField
+
+    names = {s: [f"{s}-{k}" for k in range(runs)] for s in SETTINGS}
+    res = {s: {"train": setting_metrics(out, n), "test": setting_metrics(out, n, "test")} for s, n in names.items()}
+    best = {s: best_run(out, names[s]) for s in ("neat-reach", "neat-obst", "cma-reach", "cma-obst")}
+    ep = {"nn-reach": episodes_of(out, "report-reach", run_dir(out, best["neat-reach"])),
+          "nn-obst": episodes_of(out, "report-obstacles", run_dir(out, best["neat-obst"])),
+          "ik": episodes_of(out, "report-reach", IKController()),
+          "pf": episodes_of(out, "report-reach", PotentialField()),
+          "planner": episodes_of(out, "report-obstacles", PathPlanner())}
+    res["best"] = best
+    res["baselines"] = {k: ep[k]["metrics"] for k in ("ik", "pf", "planner")}
+    res["best_metrics"] = {k: ep[k]["metrics"] for k in ("nn-reach", "nn-obst")}
+    res["ik_joint_distance_deg"] = joint_distances(ep["nn-reach"]["qs"], ep["ik"]["qs"])
+    fit = lambda s: [load_summary(out, n)["train"]["mean_fitness"] for n in names[s]]  # noqa: E731
+    res["tests"] = {"cma-es > neat fitness (no obstacles)": rank_sum([-v for v in fit("cma-reach")], [-v for v in fit("neat-reach")]),
+                    "cma-es > neat fitness (obstacles)": rank_sum([-v for v in fit("cma-obst")], [-v for v in fit("neat-obst")])}
+    res["fresh"] = {"imp-reach": fresh_scenarios(out, names["imp-reach"], "report-reach-improved"),
+                    "imp-obst": fresh_scenarios(out, names["imp-obst"], "report-obstacles-improved")}
+    return res, ep

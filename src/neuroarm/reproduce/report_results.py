@@ -1,0 +1,136 @@
+"""results.md, results.json and figures of the report reproduction (layout of report chapter 3)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.reproduce import figures as figs
+from neuroarm.reproduce.report import PUBLISHED, comparisons
+from neuroarm.reproduce.stats import describe
+
+
+def _ms(stat: dict, scale: float = 100.0, digits: int = 2) -> str:
+    return f"{stat['mean'] * scale:.{digits}f} ± {stat['std'] * scale:.{digits}f}"
+
+
+def _table(header, rows) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
+def make_figures(out: Path, res: dict, ep: dict, runs: int) -> list[str]:
+    d = out / "figures"
+    d.mkdir(exist_ok=True)
+    n = lambda s: [f"{s}-{k}" for k in range(runs)]  # noqa: E731
+    figs.fitness_curves(out, {"NEAT": n("neat-reach"), "MLP + CMA-ES": n("cma-reach")}, d / "fig3_3_fitness_reach.png")
+    figs.fitness_curves(out, {"NEAT": n("neat-obst"), "MLP + CMA-ES": n("cma-obst")}, d / "fig3_9_fitness_obstacles.png")
+    figs.fitness_map(ep["nn-reach"]["targets"], ep["nn-reach"]["fitness"], d / "fig3_4_fitness_map_reach.png",
+                     f"best NEAT network, no obstacles ({res['best']['neat-reach']})")
+    figs.fitness_map(ep["nn-obst"]["targets"], ep["nn-obst"]["fitness"], d / "fig3_10_fitness_map_obstacles.png",
+                     f"best NEAT network, obstacles ({res['best']['neat-obst']})")
+    k = int(np.argsort(ep["nn-reach"]["fitness"])[len(ep["nn-reach"]["fitness"]) // 2])  # median target
+    figs.joint_traces({"NN": ep["nn-reach"]["qs"][:, k], "IK": ep["ik"]["qs"][:, k]}, d / "fig3_5_joint_traces.png",
+                      f"training target {k}: best NEAT network vs analytical IK")
+    figs.paths_3d({"NN": ep["nn-reach"]["tools"][:, k], "potential field": ep["pf"]["tools"][:, k]},
+                  ep["nn-reach"]["targets"][k], d / "fig3_6_paths_nn_vs_potential_field.png", f"training target {k}")
+    k = int(np.argsort(ep["nn-obst"]["fitness"])[len(ep["nn-obst"]["fitness"]) // 2])
+    figs.paths_3d({"NN": ep["nn-obst"]["tools"][:, k], "path planner": ep["planner"]["tools"][:, k]},
+                  ep["nn-obst"]["targets"][k], d / "fig3_11_paths_nn_vs_path_planner.png", f"obstacle scenario {k}",
+                  obstacle=ep["nn-obst"]["obstacles"][k, 0])
+    return sorted(p.name for p in d.glob("*.png"))
+
+
+def goals(res: dict) -> list[dict]:
+    bm, b = res["best_metrics"], res["baselines"]
+    ir, io = res["imp-reach"]["train"], res["imp-obst"]["train"]
+    rows = [
+        ("best network, no obstacles: final distance <= 4.43 cm", bm["nn-reach"]["mean_distance_m"] * 100, 4.43, "le"),
+        ("best network, obstacles: final distance <= 10.43 cm", bm["nn-obst"]["mean_distance_m"] * 100, 10.43, "le"),
+        ("best network, obstacles: >= 59/96 reached without collision", bm["nn-obst"]["reached_without_collision"], 59, "ge"),
+        ("potential field about 0.84 cm (ours, cm)", b["pf"]["mean_distance_m"] * 100, None, None),
+        ("path planner about 2.83 cm (ours, cm)", b["planner"]["mean_distance_m"] * 100, None, None),
+        ("improved, no obstacles: mean final distance <= 1.0 cm", ir["mean_distance_m"]["mean"] * 100, 1.0, "le"),
+        ("improved, no obstacles: path within 10% of the straight line", ir["path_to_straight_ratio"]["mean"], 1.10, "le"),
+        ("improved, obstacles: mean final distance <= 2.0 cm", io["mean_distance_m"]["mean"] * 100, 2.0, "le"),
+        ("improved, obstacles: >= 94/96 reached without collision", io["reached_without_collision"]["mean"], 94, "ge"),
+        ("improved, obstacles: mean path shorter than the path planner's (cm)", io["mean_path_length_m"]["mean"] * 100,
+         b["planner"]["mean_path_length_m"] * 100, "le"),
+        ("improved, fresh scenarios, no obstacles: <= 1.0 cm", res["fresh"]["imp-reach"]["mean_distance_m"]["mean"] * 100, 1.0, "le"),
+        ("improved, fresh scenarios, obstacles: <= 2.0 cm", res["fresh"]["imp-obst"]["mean_distance_m"]["mean"] * 100, 2.0, "le"),
+        ("improved, fresh scenarios, obstacles: >= 94/96 without collision",
+         res["fresh"]["imp-obst"]["reached_without_collision"]["mean"], 94, "ge"),
+    ]
+    out = []
+    for goal, value, limit, how in rows:
+        met = None if how is None else bool(value <= limit if how == "le" else value >= limit)
+        out.append({"goal": goal, "measured": float(value), "limit": limit, "met": met})
+    return out
+
+
+def _markdown(res: dict, info: dict, figures: list[str]) -> str:
+    bm, b, P = res["best_metrics"], res["baselines"], PUBLISHED
+    md = [f"# Report reproduction ({info['budget']} budget)", "",
+          f"{info['runs']} runs per setting; NEAT {info['neat_generations']} generations of 150 "
+          f"({info['neat_evals']} evaluations), MLP + CMA-ES at the same number of evaluations; "
+          f"{info['wall_s']:.0f} s of wall time in this invocation. Distances and paths in cm on the training "
+          "set (the report's comparisons), fitness = 0.6 TDR + 0.4 PLR (0 on a collision).", "",
+          "## All runs (mean ± std over runs of each run's best network, training set)", ""]
+    rows = []
+    for s, label in (("neat-reach", "NEAT, no obstacles"), ("cma-reach", "MLP + CMA-ES, no obstacles"),
+                     ("neat-obst", "NEAT, obstacles"), ("cma-obst", "MLP + CMA-ES, obstacles")):
+        m = res[s]["train"]
+        rows.append([label, _ms(m["mean_fitness"], 1, 3), _ms(m["mean_distance_m"]), _ms(m["mean_path_length_m"]),
+                     _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1)])
+    md += _table(["setting", "fitness", "final distance", "path length", "reached (5 cm, no hit)", "collisions"], rows)
+    md += ["", f"- CMA-ES fitness > NEAT fitness, no obstacles: {describe(res['tests']['cma-es > neat fitness (no obstacles)'])}",
+           f"- CMA-ES fitness > NEAT fitness, obstacles: {describe(res['tests']['cma-es > neat fitness (obstacles)'])}",
+           "", "## §3.1 No obstacles: best network vs IK and potential field (Tables 3.1, 3.2; Figs. 3.3-3.6)", ""]
+    jd = res["ik_joint_distance_deg"]
+    md += _table(["distance (deg)", "joint 1 (report / ours)", "joint 2", "joint 3"],
+                 [[k, *(f"{P['ik_joint_distance_deg'][k][j]:.2f} / {jd[k][j]:.2f}" for j in range(3))] for k in ("L1", "L2", "Linf")])
+    md += [""] + _table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)", "fitness (ours)"],
+                        [["best network (NEAT)", f"{P['reach']['path_cm']:.2f}", f"{bm['nn-reach']['mean_path_length_m'] * 100:.2f}",
+                          f"{P['reach']['distance_cm']:.2f}", f"{bm['nn-reach']['mean_distance_m'] * 100:.2f}", f"{bm['nn-reach']['mean_fitness']:.3f}"],
+                         ["potential field", f"{P['potential_field']['path_cm']:.2f}", f"{b['pf']['mean_path_length_m'] * 100:.2f}",
+                          f"{P['potential_field']['distance_cm']:.2f}", f"{b['pf']['mean_distance_m'] * 100:.2f}", f"{b['pf']['mean_fitness']:.3f}"],
+                         ["analytical IK", "—", f"{b['ik']['mean_path_length_m'] * 100:.2f}", "—",
+                          f"{b['ik']['mean_distance_m'] * 100:.2f}", f"{b['ik']['mean_fitness']:.3f}"]])
+    md += ["", "## §3.2 Obstacles: best network vs path planner (Table 3.3; Figs. 3.9-3.11)", ""]
+    md += _table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)",
+                  "reached without collision /96 (report / ours)", "collisions (ours)"],
+                 [["best network (NEAT)", f"{P['obstacles']['path_cm']:.2f}", f"{bm['nn-obst']['mean_path_length_m'] * 100:.2f}",
+                   f"{P['obstacles']['distance_cm']:.2f}", f"{bm['nn-obst']['mean_distance_m'] * 100:.2f}",
+                   f"{P['obstacles']['reached']} / {bm['nn-obst']['reached_without_collision']}", str(bm["nn-obst"]["collisions"])],
+                  ["path planner", f"{P['path_planner']['path_cm']:.2f}", f"{b['planner']['mean_path_length_m'] * 100:.2f}",
+                   f"{P['path_planner']['distance_cm']:.2f}", f"{b['planner']['mean_distance_m'] * 100:.2f}",
+                   f"— / {b['planner']['reached_without_collision']}", str(b["planner"]["collisions"])]])
+    md += ["", "## Beyond the report: improved protocols (MLP + CMA-ES, mean ± std over runs)", ""]
+    rows = []
+    for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
+        m, f = res[s]["train"], res["fresh"][s]
+        rows.append([proto, _ms(m["mean_distance_m"]), _ms(m["path_to_straight_ratio"], 1, 3),
+                     _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1),
+                     f"{_ms(f['mean_distance_m'])} / {_ms(f['reached_without_collision'], 1, 1)}"])
+    md += _table(["protocol", "final distance", "path / straight line", "path", "reached (5 cm, no hit)", "collisions",
+                  f"fresh scenarios (seed {res['fresh']['imp-reach']['targets_seed']}): distance / reached"], rows)
+    md += ["", "## Goals", ""] + _table(["goal", "measured", "met"],
+                                        [[g["goal"], f"{g['measured']:.2f}", "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
+                                         for g in info["goals"]])
+    md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
+    return "\n".join(md) + "\n"
+
+
+def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
+    res, ep = comparisons(out, runs)
+    figures = make_figures(out, res, ep, runs)
+    evals = {s.name: s.config["evals"] for s in specs}
+    info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs,
+            "neat_evals": evals["neat-reach-0"], "neat_generations": evals["neat-reach-0"] // 150, "wall_s": wall_s}
+    info["goals"] = goals(res)
+    results = {**info, "results": res, "figures": figures, "run_evals": evals}
+    atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())
+    atomic_write_bytes(out / "results.md", _markdown(res, info, figures).encode())
+    return results
