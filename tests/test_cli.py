@@ -105,3 +105,19 @@ def test_optimizer_option_errors_exit_2(toy_run, tmp_path, args, match):
     args = [a.format(run=toy_run) for a in args]
     proc = cli("evolve", *args, "--out", tmp_path / "r", "--evals", "100", check_code=2)
     assert match in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_report_obstacle_scenarios_file_and_evaluate_counts_collisions(tmp_path, toy_run):
+    f = tmp_path / "obst.csv"
+    cli("targets", "--protocol", "report-obstacles", "--n", "12", "--seed", "3", "--out", f)
+    lines = f.read_text().splitlines()
+    assert lines[0] == "x,y,z,ox,oy,oz,radius" and len(lines) == 13
+    run = tmp_path / "obst-run"
+    cli("evolve", "--protocol", "report-obstacles", "--evals", "60", "--popsize", "6", "--out", run, "--no-progress",
+        "--no-report")
+    m = json.loads(cli("evaluate", run, "--targets", f, "--json").stdout)
+    assert m["n_targets"] == 12 and 0 <= m["collisions"] <= 12
+    assert 0 <= m["reached_without_collision"] <= 12 - m["collisions"]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,z,ox,oy,oz,radius\n0.5,0.1,0.5,0.3,0.0,0.5,0\n")
+    assert "radius must be > 0" in cli("evaluate", run, "--targets", bad, check_code=2).stderr

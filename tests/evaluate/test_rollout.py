@@ -66,3 +66,12 @@ def test_population_sharded_over_two_host_devices_matches_one_device():
     proc = subprocess.run([sys.executable, "-c", SHARDED_CHECK], env=env, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "ok (7, 10)" in proc.stdout
+
+
+def test_report_fitness_by_hand():
+    from neuroarm.evaluate.metrics import report_fitness
+
+    d0, d1, path = np.array([0.5, 0.5, 0.4, 0.4]), np.array([0.25, 0.1, 0.2, 0.1]), np.array([0.5, 0.8, 0.0, 0.3])
+    hit = np.array([False, False, False, True])
+    f = report_fitness(d0, d1, path, hit)
+    np.testing.assert_allclose(f, [0.6 * 0.5 + 0.4 * 1.0, 0.6 * 0.8 + 0.4 * 0.5 / 0.8, 0.6 * 0.5 + 0.0, 0.0])

@@ -1,0 +1,53 @@
+"""The report reproduction: plan, Table 3.1's trajectory distances, and the command end to end."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from neuroarm.errors import UserError
+from neuroarm.reproduce.report import SETTINGS, joint_distances, plan
+
+
+def test_plan_runs_neat_for_400_generations_and_every_setting_five_times():
+    specs = plan("paper")
+    names = {s.name for s in specs}
+    assert len(specs) == len(names) == 5 * len(SETTINGS)
+    neat = [s for s in specs if s.config["algo"] == "neat"]
+    assert neat and all(s.config["evals"] == 400 * 150 for s in neat)
+    cma = [s for s in specs if s.name.startswith("cma-")]
+    assert all(s.config["evals"] == 400 * 150 for s in cma)
+    with pytest.raises(UserError):
+        plan("slow")
+
+
+def test_joint_distances_are_mean_rms_and_max_over_time_in_degrees():
+    t = np.linspace(0, 1, 31)
+    nn = np.zeros((31, 2, 3))
+    ik = np.zeros((31, 2, 3))
+    nn[:, :, 0] = np.radians(10.0) * t[:, None]  # joint 1 lags by 10 t degrees
+    d = joint_distances(nn, ik)
+    assert d["L1"][0] == pytest.approx(5.0, rel=1e-6)
+    assert d["L2"][0] == pytest.approx(10.0 * np.sqrt(np.mean(t ** 2)), rel=1e-6)
+    assert d["Linf"][0] == pytest.approx(10.0)
+    assert d["L1"][1] == d["Linf"][2] == 0.0
+
+
+def test_reproduce_report_end_to_end(tmp_path):
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", "reproduce", "report", "--budget", "quick",
+                           "--scale", "0.02", "--runs", "2", "--out", str(out), "--no-progress"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    md = (out / "results.md").read_text()
+    for heading in ("§3.1", "§3.2", "Table 3.3", "improved protocols", "## Goals", "6.97 /"):
+        assert heading in md, heading
+    res = json.loads((out / "results.json").read_text())
+    r = res["results"]
+    assert r["baselines"]["ik"]["mean_distance_m"] < 1e-3 and r["baselines"]["planner"]["collisions"] >= 0
+    s = json.loads((out / "runs" / "neat-obst-0" / "summary.json").read_text())
+    assert r["neat-obst"]["train"]["collisions"]["values"][0] == s["train"]["collisions"]
+    for fig in ("fig3_3_fitness_reach.png", "fig3_10_fitness_map_obstacles.png", "fig3_11_paths_nn_vs_path_planner.png"):
+        assert (out / "figures" / fig).stat().st_size > 1000
