@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import matplotlib
@@ -12,6 +13,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from neuroarm.reproduce.runs import run_dir  # noqa: E402
+
+
+def figure_order(name: str) -> tuple:
+    """Sort ``fig5_10_x.png`` after ``fig5_9_y.png``: by chapter and figure number, then the name."""
+    return tuple(int(n) for n in re.findall(r"\d+", name)[:2]), name
 
 
 def curves(out: Path, names: list[str], key: str = "best_so_far") -> tuple[np.ndarray, np.ndarray]:

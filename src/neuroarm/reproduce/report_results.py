@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import numpy as np
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.reproduce import figures as figs
 from neuroarm.reproduce.report import PUBLISHED, comparisons
+from neuroarm.reproduce.runs import load_summary
 from neuroarm.reproduce.stats import describe
 
 
@@ -40,7 +42,7 @@ def make_figures(out: Path, res: dict, ep: dict, runs: int) -> list[str]:
     figs.paths_3d({"NN": ep["nn-obst"]["tools"][:, k], "path planner": ep["planner"]["tools"][:, k]},
                   ep["nn-obst"]["targets"][k], d / "fig3_11_paths_nn_vs_path_planner.png", f"obstacle scenario {k}",
                   obstacle=ep["nn-obst"]["obstacles"][k, 0])
-    return sorted(p.name for p in d.glob("*.png"))
+    return sorted((p.name for p in d.glob("*.png")), key=figs.figure_order)
 
 
 def goals(res: dict) -> list[dict]:
@@ -75,7 +77,8 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     md = [f"# Report reproduction ({info['budget']} budget)", "",
           f"{info['runs']} runs per setting; NEAT {info['neat_generations']} generations of 150 "
           f"({info['neat_evals']} evaluations), MLP + CMA-ES at the same number of evaluations; "
-          f"{info['wall_s']:.0f} s of wall time in this invocation. Distances and paths in cm on the training "
+          f"{info['runs_wall_s']:.0f} s of evolution in all ({info['n_runs']} runs), {info['wall_s']:.0f} s of wall "
+          "time in the invocation that wrote this file. Distances and paths in cm on the training "
           "set (the report's comparisons), fitness = 0.6 TDR + 0.4 PLR (0 on a collision).", "",
           "## All runs (mean ± std over runs of each run's best network, training set)", ""]
     rows = []
@@ -124,11 +127,14 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
 
 
 def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
+    t0 = time.perf_counter()
     res, ep = comparisons(out, runs)
     figures = make_figures(out, res, ep, runs)
     evals = {s.name: s.config["evals"] for s in specs}
     info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs,
-            "neat_evals": evals["neat-reach-0"], "neat_generations": evals["neat-reach-0"] // 150, "wall_s": wall_s}
+            "neat_evals": evals["neat-reach-0"], "neat_generations": evals["neat-reach-0"] // 150, "n_runs": len(specs),
+            "runs_wall_s": sum(load_summary(out, s.name)["wall_s"] for s in specs),
+            "wall_s": wall_s + time.perf_counter() - t0}
     info["goals"] = goals(res)
     results = {**info, "results": res, "figures": figures, "run_evals": evals}
     atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.reproduce import figures as figs
+from neuroarm.reproduce.runs import load_summary
 from neuroarm.reproduce.stats import describe
 from neuroarm.reproduce.thesis import PUBLISHED, comparisons
 
@@ -49,7 +51,7 @@ def make_figures(out: Path, res: dict, runs: int) -> list[str]:
         base = ss["cmaes"] if key == "singlestep" else res["multistep"]
         figs.boxplot({"I: all joints": base["test"]["values"], "II: joint 6\ndisabled at test": res["disabled"][key]["6"]["values"],
                       "III: trained\nwithout joint 6": res[f"{key}-noj6"]["test"]["values"]}, d / fig, title=key)
-    return sorted(p.name for p in d.glob("*.png"))
+    return sorted((p.name for p in d.glob("*.png")), key=figs.figure_order)
 
 
 def goals(res: dict) -> list[dict]:
@@ -75,7 +77,8 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     t = res["tests"]
     md = [f"# Thesis reproduction ({info['budget']} budget)", "",
           f"{info['runs']} runs per setting; {info['evals']} evaluations per run ({info['final_evals']} for §5.5); "
-          f"whole reproduction {info['wall_s']:.0f} s of wall time in this invocation. Costs are mean tool–target "
+          f"{info['runs_wall_s']:.0f} s of evolution in all (the runs' own wall times, {info['n_runs']} runs), "
+          f"{info['wall_s']:.0f} s of wall time in the invocation that wrote this file. Costs are mean tool–target "
           "distances in cm (mean ± std over runs; test = 1000 unseen targets). Published values: thesis Table 5.2 and §5.5; "
           "Table 5.1's DE / PSO figures are not in the thesis text.", "",
           "## §5.1 Single-step: CMA-ES vs DE vs PSO (Table 5.1, Figs. 5.1, 5.2)", ""]
@@ -123,11 +126,14 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
 
 
 def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
+    t0 = time.perf_counter()
     res = comparisons(out, runs)
     figures = make_figures(out, res, runs)
     evals = {s.name: s.config["evals"] for s in specs}
     info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs,
-            "evals": evals["ss-cmaes-0"], "final_evals": evals["final-ms-0"], "wall_s": wall_s}
+            "evals": evals["ss-cmaes-0"], "final_evals": evals["final-ms-0"], "n_runs": len(specs),
+            "runs_wall_s": sum(load_summary(out, s.name)["wall_s"] for s in specs),
+            "wall_s": wall_s + time.perf_counter() - t0}
     info["goals"] = goals(res)
     results = {**info, "results": res, "figures": figures, "run_evals": evals}
     atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())
