@@ -10,7 +10,6 @@ import functools
 import json
 import math
 import os
-import sys
 from pathlib import Path
 from typing import Optional
 

@@ -58,6 +58,7 @@ class Controller:
             "target_xyz": lambda: target,
             "target_polar": lambda: np.array([np.hypot(target[0], target[1]), np.arctan2(target[1], target[0])]),
             "relative": lambda: np.asarray(target, np.float32) - np.asarray(tool, np.float32),
+            "relative_scaled": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.1,
         }
         blocks = [np.asarray(parts[b["block"]](), np.float32).reshape(-1) for b in self.layout["observation"]]
         return np.concatenate(blocks)

@@ -10,15 +10,13 @@ training set; so do we, and give mean ± std over runs beside it.
 
 from __future__ import annotations
 
-import json
-import time
 from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 
 from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, check_plan, load_summary, run_all, run_dir
+from neuroarm.reproduce.runs import RunSpec, load_summary, reproduce_study, run_dir
 from neuroarm.reproduce.stats import mean_std, rank_sum
 
 BUDGETS = {"paper": 1.0, "quick": 0.05}
@@ -54,14 +52,10 @@ def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
 
 def reproduce_report(out: str | Path, budget: str = "quick", runs: int = 5, scale: float = 1.0,
                      progress: bool = True) -> dict:
-    out = Path(out)
-    specs = plan(budget, runs, scale)
-    check_plan(out, {"study": "report", "budget": budget, "runs": runs, "scale": scale})
-    t0 = time.perf_counter()
-    run_all(specs, out, progress=progress)
+    """Run (or resume) the whole report reproduction into ``out``; writes results.md/json and figures."""
     from neuroarm.reproduce.report_results import write_results
 
-    return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
+    return reproduce_study("report", plan(budget, runs, scale), out, budget, runs, scale, progress, write_results)
 
 
 def setting_metrics(out: Path, names: list[str], split: str = "train") -> dict:

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.reproduce import figures as figs
 from neuroarm.reproduce.report import PUBLISHED, comparisons
-from neuroarm.reproduce.runs import load_summary
+from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.stats import describe
 
 
@@ -130,13 +128,6 @@ def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
     t0 = time.perf_counter()
     res, ep = comparisons(out, runs)
     figures = make_figures(out, res, ep, runs)
-    evals = {s.name: s.config["evals"] for s in specs}
-    info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs,
-            "neat_evals": evals["neat-reach-0"], "neat_generations": evals["neat-reach-0"] // 150, "n_runs": len(specs),
-            "runs_wall_s": sum(load_summary(out, s.name)["wall_s"] for s in specs),
-            "wall_s": wall_s + time.perf_counter() - t0}
-    info["goals"] = goals(res)
-    results = {**info, "results": res, "figures": figures, "run_evals": evals}
-    atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())
-    atomic_write_bytes(out / "results.md", _markdown(res, info, figures).encode())
-    return results
+    neat = next(s.config["evals"] for s in specs if s.name == "neat-reach-0")
+    return save_results(out, specs, runs, wall_s + time.perf_counter() - t0,
+                        {"neat_evals": neat, "neat_generations": neat // 150}, res, figures, goals, _markdown)

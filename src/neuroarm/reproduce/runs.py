@@ -128,3 +128,27 @@ def train_test_distances(out: Path, names: list[str]) -> tuple[list[float], list
 def setting(out: Path, names: list[str]) -> dict:
     train, test = train_test_distances(out, names)
     return {"runs": names, "train": mean_std(train), "test": mean_std(test)}
+
+
+def reproduce_study(study: str, specs: list[RunSpec], out: str | Path, budget: str, runs: int, scale: float,
+                    progress: bool, write_results) -> dict:
+    """Check the directory's plan, run (or resume) every spec, then ``write_results(out, specs, runs, wall_s)``."""
+    out = Path(out)
+    check_plan(out, {"study": study, "budget": budget, "runs": runs, "scale": scale})
+    t0 = time.perf_counter()
+    run_all(specs, out, progress=progress)
+    return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
+
+
+def save_results(out: Path, specs: list[RunSpec], runs: int, wall_s: float, info: dict, res: dict,
+                 figures: list[str], goals, markdown) -> dict:
+    """Complete ``info`` (budget, run counts and times, goals) and write results.json and results.md."""
+    from neuroarm.experiments.checkpoint import atomic_write_bytes
+
+    info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs, "n_runs": len(specs),
+            "runs_wall_s": sum(load_summary(out, s.name)["wall_s"] for s in specs), **info, "wall_s": wall_s}
+    info["goals"] = goals(res)
+    results = {**info, "results": res, "figures": figures, "run_evals": {s.name: s.config["evals"] for s in specs}}
+    atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())
+    atomic_write_bytes(out / "results.md", markdown(res, info, figures).encode())
+    return results

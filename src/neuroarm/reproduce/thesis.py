@@ -12,13 +12,12 @@ tests being evaluations of the §5.1/§5.2 networks; §5.5 final networks at 500
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 
 from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, check_plan, run_all, run_dir, setting
+from neuroarm.reproduce.runs import RunSpec, reproduce_study, run_dir, setting
 from neuroarm.reproduce.stats import mean_std, rank_sum
 
 BUDGETS = {"paper": 1.0, "quick": 0.06}  # fraction of the thesis's evaluation budgets
@@ -68,14 +67,9 @@ def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
 def reproduce_thesis(out: str | Path, budget: str = "quick", runs: int = 5, scale: float = 1.0,
                      progress: bool = True) -> dict:
     """Run (or resume) the whole reproduction into ``out``; writes results.md/json and figures."""
-    out = Path(out)
-    specs = plan(budget, runs, scale)
-    check_plan(out, {"study": "thesis", "budget": budget, "runs": runs, "scale": scale})
-    t0 = time.perf_counter()
-    run_all(specs, out, progress=progress)
     from neuroarm.reproduce.thesis_results import write_results
 
-    return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
+    return reproduce_study("thesis", plan(budget, runs, scale), out, budget, runs, scale, progress, write_results)
 
 
 def disabled_joint_costs(out: Path, names: list[str], n_joints: int = 6) -> dict[str, dict]:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
-from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.reproduce import figures as figs
-from neuroarm.reproduce.runs import load_summary
+from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.stats import describe
 from neuroarm.reproduce.thesis import PUBLISHED, comparisons
 
@@ -130,12 +128,5 @@ def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
     res = comparisons(out, runs)
     figures = make_figures(out, res, runs)
     evals = {s.name: s.config["evals"] for s in specs}
-    info = {"budget": json.loads((out / "plan.json").read_text())["budget"], "runs": runs,
-            "evals": evals["ss-cmaes-0"], "final_evals": evals["final-ms-0"], "n_runs": len(specs),
-            "runs_wall_s": sum(load_summary(out, s.name)["wall_s"] for s in specs),
-            "wall_s": wall_s + time.perf_counter() - t0}
-    info["goals"] = goals(res)
-    results = {**info, "results": res, "figures": figures, "run_evals": evals}
-    atomic_write_bytes(out / "results.json", (json.dumps(results, indent=2) + "\n").encode())
-    atomic_write_bytes(out / "results.md", _markdown(res, info, figures).encode())
-    return results
+    return save_results(out, specs, runs, wall_s + time.perf_counter() - t0,
+                        {"evals": evals["ss-cmaes-0"], "final_evals": evals["final-ms-0"]}, res, figures, goals, _markdown)

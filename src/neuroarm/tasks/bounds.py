@@ -27,6 +27,8 @@ def observation_bounds(task: ReachTask) -> tuple[np.ndarray, np.ndarray]:
         "target_xyz": (np.full(3, -r), np.full(3, r)),
         "target_polar": (np.array([0.0, -np.pi]), np.array([r, np.pi])),
         "relative": (np.full(3, -2 * r), np.full(3, 2 * r)),
+        "relative_scaled": (np.full(3, -20 * r), np.full(3, 20 * r)),
+        "obstacle_sensors": (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
     }
     low = np.concatenate([blocks[k][0] for k in task.inputs]).astype(np.float32)
     high = np.concatenate([blocks[k][1] for k in task.inputs]).astype(np.float32)

@@ -29,7 +29,8 @@ from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import chain_points_jf, tool_position_jf
 from neuroarm.tasks.obstacles import collides, sensor_readings
 
-INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3,
+RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
+INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute")
 
@@ -66,7 +67,8 @@ class ReachTask:
         max_delta: largest joint change per step, radians (5 degrees in both studies).
         inputs: observation blocks, in order: ``joints`` (active joint angles, rad),
             ``target_xy`` / ``target_xyz`` (target, m), ``target_polar`` (target's horizontal
-            distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m).
+            distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m),
+            ``relative_scaled`` (the same in units of 10 cm: larger signals near the target).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
         mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
@@ -157,6 +159,7 @@ class ReachTask:
             "target_xyz": lambda: state.target,
             "target_polar": lambda: jnp.stack([_norm(state.target[:2]), jnp.arctan2(state.target[1], state.target[0])]),
             "relative": lambda: state.target - state.tool,
+            "relative_scaled": lambda: (state.target - state.tool) / RELATIVE_SCALE,
             "obstacle_sensors": lambda: self._sensors(state),
         }
         return jnp.concatenate([blocks[k]() for k in self.inputs])
