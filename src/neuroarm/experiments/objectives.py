@@ -3,7 +3,7 @@
 ``distance`` (the thesis's movement tasks): mean final tool-target distance over the training
 targets, metres. ``report`` (report eq. 3.1): minus the mean of 0.6 TargetDistanceRatio +
 0.4 PathLengthRatio, 0 for an episode that hit an obstacle. ``report-improved``: mean final
-distance + 0.05 x the path beyond the straight line + 1 m per collision (metres; the report's
+distance + 0.3 x the path beyond the straight line + 1 m per collision (metres; the report's
 PathLengthRatio is 1 for any path shorter than the straight line, so it rewards barely moving). ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
 joint angles and the IK expert's on the training targets; each generation's best is also scored
 on the single-step task itself (``task_cost``, m) and on held-out expert demonstrations
@@ -23,7 +23,7 @@ from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.tasks import ReachTask
 
 N_HELD_OUT_DEMOS = 200
-PATH_WEIGHT = 0.05  # report-improved: metres of cost per metre of path beyond the straight line  # test targets whose expert angles measure imitation generalisation
+PATH_WEIGHT = 0.3  # report-improved: metres of cost per metre of path beyond the straight line  # test targets whose expert angles measure imitation generalisation
 
 
 def expert_angles(task: ReachTask, targets: np.ndarray) -> np.ndarray:

@@ -166,12 +166,13 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              "collisions along the arm, 3 obstacle sensors (15 inputs)", objective="report", n_obstacles=1,
              **dict(_REPORT, inputs=("joints", "relative", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
     Protocol("report-reach-improved", "beyond the report: report-reach with the cost distance + path beyond the "
-             "straight line, target xyz added to the inputs (9-20-4), CMA-ES", objective="report-improved",
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative"), default_evals=150_000)),
+             "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
+             objective="report-improved",
+             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), default_evals=150_000)),
     Protocol("report-obstacles-improved", "beyond the report: report-obstacles with the improved cost "
-             "(1 m per collision), target xyz added to the inputs (18-20-4)", objective="report-improved", n_obstacles=1,
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative", "obstacle_sensors"), targets="report-obstacles",
-                    n_train=96, default_evals=150_000)),
+             "(1 m per collision), inputs as report-reach-improved + sensors (18-20-4)", objective="report-improved",
+             n_obstacles=1, **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled", "obstacle_sensors"),
+                                   targets="report-obstacles", n_train=96, default_evals=100_000)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
