@@ -72,3 +72,16 @@ def test_scenario_csv_round_trip_and_row_errors(tmp_path):
     f.write_text(f.read_text() + "0.1,0.1,0.1,0.2,0.2,0.2,-1\n")
     with pytest.raises(UserError, match="row 4: obstacle radius"):
         read_scenarios_csv(f)
+
+
+def test_obstacle_relative_and_scaled_relative_inputs():
+    arm = get_arm("oscar6-wrist")
+    task = ReachTask(arm, inputs=("relative_scaled", "obstacle_relative"), start=tuple(np.radians([0, -30, -90, 0, 0, 0])),
+                     n_obstacles=1)
+    target, sphere = np.array([0.5, 0.2, 0.3]), np.array([0.6, 0.1, 0.7, 0.08])
+    s = task.reset(None, jnp.asarray(target), jnp.asarray(sphere[None]))
+    obs = np.asarray(task.observe(s))
+    tool = np.asarray(s.tool)
+    np.testing.assert_allclose(obs[:3], (target - tool) / 0.1, rtol=1e-5)
+    np.testing.assert_allclose(obs[3:6], (sphere[:3] - tool) / 0.1, rtol=1e-5)
+    assert obs[6] == pytest.approx(0.8)

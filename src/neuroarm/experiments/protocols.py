@@ -170,8 +170,9 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              objective="report-improved",
              **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), default_evals=150_000)),
     Protocol("report-obstacles-improved", "beyond the report: report-obstacles with the improved cost "
-             "(1 m per collision), inputs as report-reach-improved + sensors (18-20-4)", objective="report-improved",
-             n_obstacles=1, **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled", "obstacle_sensors"),
+             "(1 m per collision), inputs as report-reach-improved + the sphere's centre - tool and radius (13-20-4)",
+             objective="report-improved",
+             n_obstacles=1, **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled", "obstacle_relative"),
                                    targets="report-obstacles", n_train=96, default_evals=100_000)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),

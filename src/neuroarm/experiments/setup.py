@@ -77,7 +77,7 @@ def build(config: EvolveConfig) -> Setup:
     mlp = protocol.make_mlp(task, config.hidden)
     train, train_obs = _scenarios(protocol, arm, config.train_targets, None if config.train_targets else protocol.train_targets())
     test, test_obs = _scenarios(protocol, arm, config.test_targets, None if config.test_targets else protocol.test_targets())
-    x0 = seed_parameters(config.seed_from, mlp) if config.seed_from else None
+    x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
         return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs)
     cls = get_optimizer(config.algo)
@@ -103,15 +103,27 @@ def disable_joints(arm: Arm, joints: tuple[int, ...]) -> Arm:
     return arm.with_active(active)
 
 
-def seed_parameters(run_dir: str, mlp: MLP) -> np.ndarray:
-    """The controller of another run, which must have this run's network shape."""
+def seed_parameters(run_dir: str, mlp: MLP, inputs: tuple[str, ...] | None = None) -> np.ndarray:
+    """The controller of another run, which must have this run's network shape, or fewer inputs
+    that are a prefix of this run's ``inputs`` blocks: then the extra inputs get zero weights, so
+    the seed behaves as before until evolution gives them weight (e.g. a reach network seeding an
+    obstacle network whose inputs add the sensors)."""
     from neuroarm.experiments.controller_io import load_controller
 
     meta, theta = load_controller(run_dir)
     sizes = tuple(meta["network"]["sizes"])
+    seed_inputs = tuple(b["block"] for b in meta.get("inputs", []))
     if sizes != mlp.sizes:
-        raise UserError(f"--seed-from {run_dir}: its network is {'-'.join(map(str, sizes))}, "
-                        f"this run needs {'-'.join(map(str, mlp.sizes))}")
+        prefix = inputs is not None and inputs[:len(seed_inputs)] == seed_inputs and sizes[1:] == mlp.sizes[1:]
+        if not prefix or sizes[0] > mlp.sizes[0]:
+            raise UserError(f"--seed-from {run_dir}: its network is {'-'.join(map(str, sizes))}, "
+                            f"this run needs {'-'.join(map(str, mlp.sizes))}")
+        seed_mlp = MLP(sizes[0], tuple(sizes[1:-1]), sizes[-1])
+        layers = [(np.asarray(w), np.asarray(b)) for w, b in seed_mlp.unflatten(np.asarray(theta, np.float32))]
+        w0 = np.zeros((mlp.sizes[0], sizes[1]), np.float32)
+        w0[:sizes[0]] = layers[0][0]
+        layers[0] = (w0, layers[0][1])
+        theta = np.concatenate([np.concatenate([w.ravel(), b.ravel()]) for w, b in layers])
     return np.asarray(theta, np.float32)
 
 

@@ -29,6 +29,7 @@ def observation_bounds(task: ReachTask) -> tuple[np.ndarray, np.ndarray]:
         "relative": (np.full(3, -2 * r), np.full(3, 2 * r)),
         "relative_scaled": (np.full(3, -20 * r), np.full(3, 20 * r)),
         "obstacle_sensors": (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
+        "obstacle_relative": (np.full(4 * task.n_obstacles, -20 * r), np.full(4 * task.n_obstacles, 20 * r)),
     }
     low = np.concatenate([blocks[k][0] for k in task.inputs]).astype(np.float32)
     high = np.concatenate([blocks[k][1] for k in task.inputs]).astype(np.float32)

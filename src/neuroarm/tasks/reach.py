@@ -31,6 +31,7 @@ from neuroarm.tasks.obstacles import collides, sensor_readings
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
+               "obstacle_relative": None,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute")
 
@@ -68,7 +69,8 @@ class ReachTask:
         inputs: observation blocks, in order: ``joints`` (active joint angles, rad),
             ``target_xy`` / ``target_xyz`` (target, m), ``target_polar`` (target's horizontal
             distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m),
-            ``relative_scaled`` (the same in units of 10 cm: larger signals near the target).
+            ``relative_scaled`` (the same in units of 10 cm: larger signals near the target),
+            ``obstacle_relative`` (each obstacle's centre - tool and radius, in units of 10 cm).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
         mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
@@ -109,7 +111,8 @@ class ReachTask:
 
     @property
     def obs_size(self) -> int:
-        sizes = {"joints": self.arm.n_active, "obstacle_sensors": 3 * len(self.sensor_points)}
+        sizes = {"joints": self.arm.n_active, "obstacle_sensors": 3 * len(self.sensor_points),
+                 "obstacle_relative": 4 * self.n_obstacles}
         return sum(sizes.get(k) or INPUT_SIZES[k] for k in self.inputs)
 
     @property
@@ -161,6 +164,9 @@ class ReachTask:
             "relative": lambda: state.target - state.tool,
             "relative_scaled": lambda: (state.target - state.tool) / RELATIVE_SCALE,
             "obstacle_sensors": lambda: self._sensors(state),
+            "obstacle_relative": lambda: jnp.concatenate(
+                [state.obstacles[:, :3] - state.tool[None], state.obstacles[:, 3:]], axis=1).reshape(
+                (-1,) + state.tool.shape[1:]) / RELATIVE_SCALE,
         }
         return jnp.concatenate([blocks[k]() for k in self.inputs])
 
