@@ -14,6 +14,8 @@ Workloads:
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import os
 import platform
@@ -94,7 +96,9 @@ def bench_report_reach(repeats: int = 5) -> dict:
     from neuroarm.experiments.protocols import get_protocol
 
     proto = get_protocol("report-reach")
-    task = proto.make_task()
+    # The workload is fixed (oscar6 joints 1-3, 30 steps, 168 targets, MLP 9-20-4) so that figures
+    # stay comparable across commits: the protocol itself now feeds 6 inputs (joints + relative).
+    task = dataclasses.replace(proto.make_task(), inputs=("joints", "target_xyz", "relative"))
     mlp = proto.make_mlp(task)
     assert mlp.sizes == (9, 20, 4), mlp.sizes
     P = 200
