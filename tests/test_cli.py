@@ -117,7 +117,7 @@ def test_report_obstacle_scenarios_file_and_evaluate_counts_collisions(tmp_path,
         "--no-report")
     m = json.loads(cli("evaluate", run, "--targets", f, "--json").stdout)
     assert m["n_targets"] == 12 and 0 <= m["collisions"] <= 12
-    assert 0 <= m["reached_without_collision"] <= 12 - m["collisions"]
+    assert 0 <= m["reached_without_collision"] <= 12 - m["collisions"] == m["avoided"]
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y,z,ox,oy,oz,radius\n0.5,0.1,0.5,0.3,0.0,0.5,0\n")
     assert "radius must be > 0" in cli("evaluate", run, "--targets", bad, check_code=2).stderr

@@ -85,3 +85,18 @@ def test_obstacle_relative_and_scaled_relative_inputs():
     np.testing.assert_allclose(obs[:3], (target - tool) / 0.1, rtol=1e-5)
     np.testing.assert_allclose(obs[3:6], (sphere[:3] - tool) / 0.1, rtol=1e-5)
     assert obs[6] == pytest.approx(0.8)
+
+
+def test_collision_is_checked_halfway_through_a_step():
+    arm = get_arm("oscar6-wrist")
+    start = np.radians([0, -30, -90, 0, 0, 0])
+    mid = start.copy()
+    mid[0] += np.radians(2.5)
+    centre = np.asarray(chain_points(arm, jnp.asarray(mid[None], jnp.float32)))[0, -1]
+    sphere = jnp.asarray(np.r_[centre, 0.005][None], jnp.float32)  # on the wrist's arc, half a step away
+    action = jnp.array([np.radians(5), 0.0, 0.0, 0.0])
+    for substeps, expected in ((1, False), (2, True)):
+        task = ReachTask(arm, n_steps=30, inputs=("joints", "relative"), start=tuple(start), n_obstacles=1,
+                         collision_substeps=substeps)
+        s = task.step(task.reset(None, jnp.array([0.5, 0.5, 0.5]), sphere), action)
+        assert bool(s.collided) is expected, substeps

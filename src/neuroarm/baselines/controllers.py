@@ -142,8 +142,10 @@ class PathPlanner:
             cand = jax.random.normal(key, (self.n_random, idx.shape[0]))
             cand = jax.vmap(lambda c: _clip_max(c, self.max_step))(cand)
             dist = jax.vmap(lambda c: jnp.linalg.norm(ti - tool(qa + c)))(cand)
-            safe = jax.vmap(lambda c: clear(qa + c))(cand) > self.margin
-            best = cand[jnp.argmin(jnp.where(safe, dist, jnp.inf) + jnp.where(safe.any(), 0.0, -dist))]
+            clearance = jax.vmap(lambda c: clear(qa + c))(cand)
+            safe = clearance > self.margin
+            # nearest the target among the safe moves; with none safe, the move with the most clearance
+            best = cand[jnp.where(safe.any(), jnp.argmin(jnp.where(safe, dist, jnp.inf)), jnp.argmax(clearance))]
             far = jnp.linalg.norm(e) > 0.02
             blocked = (clear(qa + dq) < self.margin) | (far & (jnp.max(jnp.abs(dq)) < self.stuck))
             return jnp.where(blocked, best, dq), jnp.linalg.norm(e) < self.tol

@@ -47,16 +47,21 @@ def report_fitness(d_start, final_distance, path_length, collided, a: float = 0.
 
 
 def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
-    """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness, path
-    length ratio to the straight line, and the obstacle counts (``collisions``: episodes that hit an
-    obstacle; ``reached_without_collision``: within 5 cm and no hit)."""
+    """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness, the
+    path length over the straight line (ratio of the means, over the episodes without a collision),
+    and the obstacle counts (``collisions``: episodes that hit an obstacle; ``avoided``: episodes
+    that did not; ``reached_without_collision``: within 5 cm and no hit)."""
     row = {f: np.asarray(getattr(ep, f)[k]) for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped")}
     out = distance_metrics(row["final_distance"], row["path_length"])
     out["mean_fitness"] = float(np.mean(report_fitness(row["d_start"].astype(np.float64), row["final_distance"],
                                                        row["path_length"], row["collided"])))
-    out["mean_straight_line_m"] = float(row["d_start"].mean())
-    out["path_to_straight_ratio"] = float(row["path_length"].mean() / max(row["d_start"].mean(), 1e-12))
+    free = ~row["collided"]  # path figures over the episodes that did not hit (a hit stops the arm early)
+    out["mean_straight_line_m"] = float(row["d_start"][free].mean()) if free.any() else float("nan")
+    out["mean_path_length_no_collision_m"] = float(row["path_length"][free].mean()) if free.any() else float("nan")
+    out["path_to_straight_ratio"] = (float(row["path_length"][free].sum() / max(row["d_start"][free].sum(), 1e-12))
+                                     if free.any() else float("nan"))  # ratio of the means
     out["collisions"] = int(row["collided"].sum())
+    out["avoided"] = int(free.sum())
     out["reached_without_collision"] = int(((row["final_distance"] <= 0.05) & ~row["collided"]).sum())
     out["mean_steps"] = float(row["steps"].mean())
     out["stopped_fraction"] = float(row["stopped"].mean())

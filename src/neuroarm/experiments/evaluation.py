@@ -50,10 +50,10 @@ def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
     protocol = get_protocol(meta["protocol"])
     if targets is None:
         points = protocol.test_targets()
-        return points, protocol.obstacles_for(points, task.arm)
+        return points, protocol.obstacles_for(points, task.arm, task.start_pose)
     points, obstacles = load_scenarios(targets, task.arm)
     if obstacles is None and protocol.n_obstacles:
-        obstacles = protocol.obstacles_for(points, task.arm)
+        obstacles = protocol.obstacles_for(points, task.arm, task.start_pose)
     return points, obstacles
 
 
@@ -75,6 +75,6 @@ def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | N
     (obstacles (E, K, 4): default, the protocol's rule for these targets)."""
     meta, task, controller, params = controller_from_run(run_dir)
     if obstacles is None and task.n_obstacles:
-        obstacles = get_protocol(meta["protocol"]).obstacles_for(points, task.arm)
+        obstacles = get_protocol(meta["protocol"]).obstacles_for(points, task.arm, task.start_pose)
     ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
     return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])

@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from neuroarm.arms import Arm, frames, get_arm
+from neuroarm.arms import Arm, frames, get_arm, tool_position
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.tasks import FloorSector, ReachTask
@@ -58,7 +58,7 @@ MIN_OBSTACLE_START_DISTANCE = 0.30  # m: closer targets leave no room for a sphe
 
 def midpoint_obstacles(arm: Arm, start, targets: np.ndarray, radius: float = OBSTACLE_RADIUS) -> np.ndarray:
     """One sphere per target at the midpoint between the start tool position and the target, (E, 1, 4)."""
-    tool = np.asarray(frames(arm, np.asarray(start, np.float32)[None], upto=arm.tool_frame)[0, -1], np.float64)
+    tool = np.asarray(tool_position(arm, np.asarray(start, np.float32)[None])[0], np.float64)
     centre = 0.5 * (tool + np.asarray(targets, np.float64))
     return np.concatenate([centre, np.full((len(centre), 1), radius)], axis=1)[:, None, :]
 
@@ -119,11 +119,12 @@ class Protocol:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles)
 
-    def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None) -> np.ndarray | None:
-        """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles."""
+    def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
+        """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles
+        (``start``: the start pose actually used, default the protocol's)."""
         if not self.n_obstacles:
             return None
-        return midpoint_obstacles(arm or get_arm(self.arm), self.start, targets)
+        return midpoint_obstacles(arm or get_arm(self.arm), self.start if start is None else start, targets)
 
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)

@@ -60,7 +60,7 @@ def _scenarios(protocol: Protocol, arm: Arm, path: str | None, default: np.ndarr
     """A target set and its obstacles: a file's own obstacles, else the protocol's rule."""
     targets, obstacles = load_scenarios(path, arm) if path else (default, None)
     if protocol.n_obstacles and obstacles is None:
-        obstacles = protocol.obstacles_for(targets, arm)
+        obstacles = protocol.obstacles_for(targets, arm, protocol.start)
     if obstacles is not None and obstacles.shape[1] != protocol.n_obstacles:
         raise UserError(f"{path}: has {obstacles.shape[1]} obstacle(s) per target; protocol {protocol.name!r} "
                         f"uses {protocol.n_obstacles} (choose an obstacle protocol, e.g. report-obstacles)")

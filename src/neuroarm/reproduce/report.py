@@ -23,7 +23,7 @@ BUDGETS = {"paper": 1.0, "quick": 0.05}
 NEAT_GENERATIONS, NEAT_POP = 400, 150
 FRESH_SCENARIO_SEED = 777
 PUBLISHED = {  # report Tables 3.1-3.3, §3.1, §3.2, chapter 4
-    "reach": {"fitness": 0.78, "distance_cm": 4.43, "path_cm": 50.81},
+    "reach": {"fitness": 0.78, "distance_cm": 4.45, "path_cm": 50.81},  # Table 3.2 (chapter 4 says 4.43)
     "obstacles": {"fitness": 0.70, "distance_cm": 10.43, "path_cm": 48.49, "reached": 59},
     "potential_field": {"distance_cm": 0.84, "path_cm": 31.04},
     "path_planner": {"distance_cm": 2.83, "path_cm": 69.45},
@@ -61,8 +61,8 @@ def reproduce_report(out: str | Path, budget: str = "quick", runs: int = 5, scal
 def setting_metrics(out: Path, names: list[str], split: str = "train") -> dict:
     """Mean ± std over runs of the episode metrics of each run's best network."""
     rows = [load_summary(out, n)[split] for n in names]
-    keys = ("mean_fitness", "mean_distance_m", "mean_path_length_m", "path_to_straight_ratio", "collisions",
-            "reached_without_collision")
+    keys = ("mean_fitness", "mean_distance_m", "mean_path_length_m", "mean_path_length_no_collision_m",
+            "path_to_straight_ratio", "collisions", "avoided", "reached_without_collision")
     return {k: mean_std([r[k] for r in rows]) for k in keys} | {"runs": names}
 
 
@@ -118,7 +118,8 @@ def fresh_scenarios(out: Path, names: list[str], protocol_name: str) -> dict:
         else:
             write_targets_csv(csv, pts)
     rows = [evaluate_run(run_dir(out, n), csv) for n in names]
-    keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m")
+    keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m",
+            "mean_path_length_no_collision_m")
     return {"targets_seed": FRESH_SCENARIO_SEED, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
 
 

@@ -94,13 +94,14 @@ def run_all(specs: list[RunSpec], root: Path, progress: bool = True) -> dict[str
             bar.update(task, description=f"{spec.experiment}: {spec.name}", eta=_fmt(eta.seconds(todo[k:])))
             cfg = dict(spec.config)
             if cfg.get("seed_from"):
-                cfg["seed_from"] = str(run_dir(root, cfg["seed_from"]))
+                cfg["seed_from"] = str(run_dir(root.resolve(), cfg["seed_from"]))  # the same however --out is spelled
             out = run_dir(root, spec.name)
             resume = (out / "checkpoint.pkl").is_file()
             t0 = time.perf_counter()
             summaries[spec.name] = run_evolution(make_config(cfg), out, resume=resume, overwrite=not resume,
                                                  progress=False)
-            eta.add(spec, time.perf_counter() - t0)
+            if not resume:  # a resumed run's time covers only its remaining part
+                eta.add(spec, time.perf_counter() - t0)
             bar.update(task, advance=1, eta=_fmt(eta.seconds(todo[k + 1:])))
     return summaries
 

@@ -74,7 +74,7 @@ def reproduce_thesis(out: str | Path, budget: str = "quick", runs: int = 5, scal
 
 def disabled_joint_costs(out: Path, names: list[str], n_joints: int = 6) -> dict[str, dict]:
     """Test mean distance of each run's network with each joint disabled in turn (thesis §5.4),
-    cached in ``DIR/evals/<run>.json``."""
+    cached in ``DIR/evals/<run>-disabled.json``."""
     from neuroarm.experiments.evaluation import evaluate_run
 
     result: dict[str, list[float]] = {"none": []} | {str(j): [] for j in range(1, n_joints + 1)}

@@ -80,6 +80,9 @@ class ReachTask:
             ``link_radius``, m) touching one ends the episode as a collision (report §3.2).
         sensor_range, sensor_points: the ``obstacle_sensors`` input block, three readings per
             chain point (indices into ``chain_points``: joint 2, joint 3 and the tool by default).
+        collision_substeps: poses checked for collisions per step, evenly along the joint-space
+            move (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
+            end-only check could let a link pass through the edge of a sphere).
     """
 
     arm: Arm
@@ -94,10 +97,13 @@ class ReachTask:
     link_radius: float = 0.03
     sensor_range: float = 0.10
     sensor_points: tuple[int, ...] = (1, 2, -1)
+    collision_substeps: int = 2
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
+            raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
         if bad:
             raise ValueError(f"locked joint index {bad[0]} outside 0..{self.arm.n_joints - 1}")
@@ -205,7 +211,7 @@ class ReachTask:
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)
         t = state.t + jnp.where(state.done, 0, 1)
-        hit = ~state.done & self._collides(q, state.obstacles)  # the trial stops where the arm hit
+        hit = ~state.done & self._collides(state.q, q, state.obstacles)  # the trial stops where the arm hit
         return ReachState(
             q=q, tool=tool, target=state.target, t=t,
             done=state.done | stop | hit | (t >= self.n_steps),
@@ -214,10 +220,14 @@ class ReachTask:
             d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit,
         )
 
-    def _collides(self, q: jax.Array, obstacles: jax.Array) -> jax.Array:
+    def _collides(self, q_from: jax.Array, q_to: jax.Array, obstacles: jax.Array) -> jax.Array:
         if not self.n_obstacles:
-            return jnp.zeros(q.shape[1:], bool)
-        return collides(chain_points_jf(self.arm, q), obstacles, self.link_radius)
+            return jnp.zeros(q_to.shape[1:], bool)
+        hit = jnp.zeros(q_to.shape[1:], bool)
+        for k in range(1, self.collision_substeps + 1):
+            q = q_from + (q_to - q_from) * (k / self.collision_substeps)
+            hit = hit | collides(chain_points_jf(self.arm, q), obstacles, self.link_radius)
+        return hit
 
 
 def _norm(v: jax.Array) -> jax.Array:
