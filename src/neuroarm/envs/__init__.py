@@ -28,9 +28,10 @@ Units and rules:
   env's ``np_random``, so ``reset(seed=...)`` is reproducible.
 - other protocols: ``gymnasium.make("neuroarm/Reach-v0", protocol="toy-reach", max_episode_steps=10)``.
 
-Not built yet: ``neuroarm/ReachObstacles-v0`` (issue 8 part 1) needs an obstacle task
-(``neuroarm.tasks.obstacles``: collision-aware reset/step, terminate on collision), which does
-not exist yet; register it here, on that task's reset/step, once it does.
+``neuroarm/ReachObstacles-v0``: the report's obstacle task (protocol ``report-obstacles``, 30
+steps): a sphere between start and target, collisions along the whole arm terminate the episode
+with an extra reward of -1 (``info["reward_collision"]``), observation = the protocol's 15 inputs
+(joints, target - tool, range sensors); see :class:`~neuroarm.envs.reach.ReachObstaclesEnv`.
 
 >>> import gymnasium as gym
 >>> env = gym.make("neuroarm/Reach-v0")
@@ -43,20 +44,23 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from neuroarm.envs.reach import ReachEnv, ReachGoalEnv
+from neuroarm.envs.reach import ReachEnv, ReachGoalEnv, ReachObstaclesEnv
 from neuroarm.envs.vector import ReachVectorEnv
 
-__all__ = ["ENV_IDS", "ReachEnv", "ReachGoalEnv", "ReachVectorEnv"]
+__all__ = ["ENV_IDS", "ReachEnv", "ReachGoalEnv", "ReachObstaclesEnv", "ReachVectorEnv"]
 
 MAX_EPISODE_STEPS = 20  # thesis §3.2.3: 20 steps per reach
+REPORT_EPISODE_STEPS = 30  # report §3.1-3.2: at most 30 steps
 
 _REGISTRATIONS = {
     "neuroarm/Reach-v0": dict(entry_point="neuroarm.envs.reach:ReachEnv",
                               vector_entry_point="neuroarm.envs.vector:ReachVectorEnv"),
     "neuroarm/ReachGoal-v0": dict(entry_point="neuroarm.envs.reach:ReachGoalEnv"),
+    "neuroarm/ReachObstacles-v0": dict(entry_point="neuroarm.envs.reach:ReachObstaclesEnv",
+                                       max_episode_steps=REPORT_EPISODE_STEPS),
 }
 ENV_IDS = tuple(_REGISTRATIONS)
 
 for _id, _kw in _REGISTRATIONS.items():
     if _id not in gym.registry:  # re-importing (e.g. importlib.reload) must not warn about overriding
-        gym.register(_id, max_episode_steps=MAX_EPISODE_STEPS, **_kw)
+        gym.register(_id, **{"max_episode_steps": MAX_EPISODE_STEPS, **_kw})

@@ -71,9 +71,10 @@ def action_box(task: ReachTask) -> spaces.Box:
 
 
 @partial(jax.jit, static_argnums=0)
-def reset(task: ReachTask, target: jax.Array) -> tuple[ReachState, jax.Array, jax.Array]:
-    """Episodes at the start pose for ``target`` (3, ...); returns (state, observation (F, ...), distance (...))."""
-    state = task.reset(None, target)
+def reset(task: ReachTask, target: jax.Array, obstacles: jax.Array | None = None) -> tuple[ReachState, jax.Array, jax.Array]:
+    """Episodes at the start pose for ``target`` (3, ...) and ``obstacles`` (K, 4, ...) when the task
+    has them; returns (state, observation (F, ...), distance (...))."""
+    state = task.reset(None, target, obstacles)
     return state, task.observe(state), distance(state)
 
 

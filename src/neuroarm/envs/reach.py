@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from neuroarm.envs import core
+from neuroarm.experiments.protocols import get_protocol
 
 
 class ReachEnv(gym.Env):
@@ -73,6 +74,53 @@ class ReachEnv(gym.Env):
     def _reward(self, observation, d: float) -> tuple[float, dict[str, Any]]:
         # dense reward = -distance (metres); its single term is reported by name, as brax does
         return -d, {"distance": d, "reward_distance": -d, "is_success": d < self.tolerance}
+
+
+class ReachObstaclesEnv(ReachEnv):
+    """The report's obstacle task (§3.2): a sphere between the start tool position and the target,
+    collisions along the whole arm (link capsules), the protocol's inputs (``report-obstacles``: 3
+    joint angles, target - tool, 9 range-sensor readings; docs/protocols.md).
+
+    reward: minus the distance (m), and ``collision_penalty`` once on the step that hits
+    (``info["reward_collision"]``); ``terminated`` on reaching within ``tolerance`` or on a
+    collision (``info["collided"]``). Reset: ``options={"target": ..., "obstacle": (x, y, z, r)}``,
+    or a target drawn from the protocol's family with the sphere at the midpoint.
+
+    >>> env = ReachObstaclesEnv()
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, env.action_space.shape, info["obstacle"].shape
+    ((15,), (3,), (4,))
+    """
+
+    def __init__(self, protocol: str = "report-obstacles", tolerance: float = core.DEFAULT_TOLERANCE,
+                 terminate_on_success: bool = True, inputs: tuple[str, ...] | None = None,
+                 collision_penalty: float = 1.0) -> None:
+        super().__init__(protocol, tolerance, terminate_on_success, inputs)
+        if self.task.n_obstacles != 1:
+            raise ValueError(f"protocol {protocol!r} has no obstacle; choose an obstacle protocol (report-obstacles)")
+        self.collision_penalty = float(collision_penalty)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        gym.Env.reset(self, seed=seed)
+        options = options or {}
+        target = (core.check_target(options["target"]) if "target" in options
+                  else core.sample_targets(self.protocol, self.np_random, 1)[0])
+        if "obstacle" in options:
+            sphere = np.asarray(options["obstacle"], np.float64)
+            if sphere.shape != (4,) or not np.isfinite(sphere).all() or sphere[3] <= 0:
+                raise ValueError(f"options obstacle must be finite (x, y, z, radius > 0) metres, got {options['obstacle']!r}")
+        else:
+            sphere = get_protocol(self.protocol).obstacles_for(target[None], self.task.arm, self.task.start_pose)[0, 0]
+        self._state, obs, d = core.reset(self.task, jnp.asarray(target, jnp.float32), jnp.asarray(sphere[None], jnp.float32))
+        return self._observation(obs), {"distance": float(d), "obstacle": sphere.astype(np.float32)}
+
+    def step(self, action):
+        was_hit = bool(self._state.collided) if self._state is not None else False
+        observation, reward, terminated, truncated, info = super().step(action)
+        hit = bool(self._state.collided)
+        info["collided"] = hit
+        info["reward_collision"] = -self.collision_penalty if hit and not was_hit else 0.0
+        return observation, reward + info["reward_collision"], terminated or hit, truncated, info
 
 
 class ReachGoalEnv(ReachEnv):
