@@ -100,3 +100,17 @@ def test_collision_is_checked_halfway_through_a_step():
                          collision_substeps=substeps)
         s = task.step(task.reset(None, jnp.array([0.5, 0.5, 0.5]), sphere), action)
         assert bool(s.collided) is expected, substeps
+
+
+def test_unrolled_collision_check_matches_the_array_version():
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.tasks.obstacles import collides_chain
+
+    arm = get_arm("oscar6-wrist")
+    rng = np.random.default_rng(5)
+    q = jnp.asarray(rng.uniform(-2, 2, (6, 4, 50)), jnp.float32)  # (J, P, E)
+    obs = jnp.asarray(np.concatenate([rng.uniform(-0.9, 0.9, (2, 3, 4, 50)), rng.uniform(0.02, 0.3, (2, 1, 4, 50))], 1),
+                      jnp.float32)  # (K, 4, P, E)
+    ref = np.asarray(collides(chain_points_jf(arm, q), obs, 0.03))
+    got = np.asarray(collides_chain(arm, q, obs, 0.03))
+    assert np.array_equal(got, ref) and 0 < ref.sum() < ref.size

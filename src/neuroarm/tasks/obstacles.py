@@ -50,3 +50,28 @@ def sensor_readings(sensors: jax.Array, obstacles: jax.Array, sensor_range: floa
     offset = vk * _expand(sk / jnp.maximum(dk, 1e-12), 1)  # to the surface point along the centre line
     reading = jnp.where(_expand(sk <= sensor_range, 1), 0.5 + 0.5 * offset / sensor_range, 1.0)
     return reading.reshape((-1,) + reading.shape[2:])
+
+
+def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
+    """:func:`collides` for joint-first ``q`` (J, ...), written as unrolled per-coordinate array
+    arithmetic on the chain's points (structure of arrays, as the forward kinematics): XLA on CPU
+    fuses it into one loop instead of materialising (links, K, 3, ...) broadcasts (measured: the
+    stacked version made an obstacle rollout 13x slower than a plain one)."""
+    from neuroarm.arms.kinematics import _chain, _tool_point
+
+    origins, r = _chain(arm, q, arm.tool_frame)
+    pts = origins + [_tool_point(arm, origins, r)]
+    batch = q.shape[1:]
+    pts = [tuple(jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in p) for p in pts]
+    hit = jnp.zeros(batch, bool)
+    for k in range(obstacles.shape[0]):
+        c = (obstacles[k, 0], obstacles[k, 1], obstacles[k, 2])
+        reach2 = (obstacles[k, 3] + link_radius) ** 2
+        for a, b in zip(pts[:-1], pts[1:]):
+            ab = [b[i] - a[i] for i in range(3)]
+            ac = [c[i] - a[i] for i in range(3)]
+            den = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]
+            t = jnp.clip((ac[0] * ab[0] + ac[1] * ab[1] + ac[2] * ab[2]) / jnp.maximum(den, 1e-12), 0.0, 1.0)
+            d2 = sum((ac[i] - t * ab[i]) ** 2 for i in range(3))
+            hit = hit | (d2 < reach2)
+    return hit

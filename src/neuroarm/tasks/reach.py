@@ -27,7 +27,7 @@ import jax.numpy as jnp
 
 from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import chain_points_jf, tool_position_jf
-from neuroarm.tasks.obstacles import collides, sensor_readings
+from neuroarm.tasks.obstacles import collides_chain, sensor_readings
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
@@ -226,7 +226,7 @@ class ReachTask:
         hit = jnp.zeros(q_to.shape[1:], bool)
         for k in range(1, self.collision_substeps + 1):
             q = q_from + (q_to - q_from) * (k / self.collision_substeps)
-            hit = hit | collides(chain_points_jf(self.arm, q), obstacles, self.link_radius)
+            hit = hit | collides_chain(self.arm, q, obstacles, self.link_radius)
         return hit
 
 
