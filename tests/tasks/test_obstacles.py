@@ -114,3 +114,18 @@ def test_unrolled_collision_check_matches_the_array_version():
     ref = np.asarray(collides(chain_points_jf(arm, q), obs, 0.03))
     got = np.asarray(collides_chain(arm, q, obs, 0.03))
     assert np.array_equal(got, ref) and 0 < ref.sum() < ref.size
+
+
+def test_unrolled_sensors_match_the_array_version():
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.tasks.obstacles import sensor_readings_chain
+
+    arm = get_arm("oscar6-wrist")
+    rng = np.random.default_rng(6)
+    q = jnp.asarray(rng.uniform(-2, 2, (6, 3, 40)), jnp.float32)
+    obs = jnp.asarray(np.concatenate([rng.uniform(-0.9, 0.9, (2, 3, 3, 40)), rng.uniform(0.02, 0.3, (2, 1, 3, 40))], 1),
+                      jnp.float32)
+    ref = np.asarray(sensor_readings(chain_points_jf(arm, q)[jnp.asarray([1, 2, -1])], obs, 0.10))
+    got = np.asarray(sensor_readings_chain(arm, q, obs, 0.10, (1, 2, -1)))
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+    assert (ref < 1).any() and (ref == 1).any()

@@ -75,3 +75,33 @@ def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) 
             d2 = sum((ac[i] - t * ab[i]) ** 2 for i in range(3))
             hit = hit | (d2 < reach2)
     return hit
+
+
+def sensor_readings_chain(arm, q: jax.Array, obstacles: jax.Array, sensor_range: float,
+                          sensor_points: tuple[int, ...]) -> jax.Array:
+    """:func:`sensor_readings` at the chain points ``sensor_points`` for joint-first ``q`` (J, ...),
+    unrolled per coordinate like :func:`collides_chain`; returns (3 S, ...)."""
+    from neuroarm.arms.kinematics import _chain, _tool_point
+
+    origins, r = _chain(arm, q, arm.tool_frame)
+    pts = origins + [_tool_point(arm, origins, r)]
+    batch = q.shape[1:]
+    rows = []
+    for s in sensor_points:
+        p = [jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in pts[s]]
+        best_surface, best_v = None, None
+        for k in range(obstacles.shape[0]):
+            v = [obstacles[k, i] - p[i] for i in range(3)]
+            dist = jnp.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+            surface = dist - obstacles[k, 3]
+            scale = surface / jnp.maximum(dist, 1e-12)  # centre line -> surface point
+            off = [vi * scale for vi in v]
+            if best_surface is None:
+                best_surface, best_v = surface, off
+            else:
+                nearer = surface < best_surface
+                best_v = [jnp.where(nearer, o, b) for o, b in zip(off, best_v)]
+                best_surface = jnp.where(nearer, surface, best_surface)
+        inside = best_surface <= sensor_range
+        rows += [jnp.where(inside, 0.5 + 0.5 * o / sensor_range, 1.0) for o in best_v]
+    return jnp.stack(rows)

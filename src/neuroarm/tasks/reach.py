@@ -26,8 +26,8 @@ import jax
 import jax.numpy as jnp
 
 from neuroarm.arms import Arm
-from neuroarm.arms.kinematics import chain_points_jf, tool_position_jf
-from neuroarm.tasks.obstacles import collides_chain, sensor_readings
+from neuroarm.arms.kinematics import tool_position_jf
+from neuroarm.tasks.obstacles import collides_chain, sensor_readings_chain
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
@@ -189,8 +189,7 @@ class ReachTask:
     def _sensors(self, state: ReachState) -> jax.Array:
         if not self.n_obstacles:
             raise ValueError("the obstacle_sensors input needs n_obstacles > 0")
-        points = chain_points_jf(self.arm, state.q)[jnp.asarray(self.sensor_points)]
-        return sensor_readings(points, state.obstacles, self.sensor_range)
+        return sensor_readings_chain(self.arm, state.q, state.obstacles, self.sensor_range, self.sensor_points)
 
     def step(self, state: ReachState, action: jax.Array) -> ReachState:
         """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value,
