@@ -52,18 +52,24 @@ def sensor_readings(sensors: jax.Array, obstacles: jax.Array, sensor_range: floa
     return reading.reshape((-1,) + reading.shape[2:])
 
 
+def _point_coordinates(arm, q: jax.Array) -> list[tuple[jax.Array, jax.Array, jax.Array]]:
+    """The chain points (frame origins to the tool frame, then the tool) of joint-first ``q``
+    (J, ...) as (x, y, z) arrays of the batch shape: the unrolled layout of the forward kinematics."""
+    from neuroarm.arms.kinematics import _chain, _tool_point
+
+    origins, r = _chain(arm, q, arm.tool_frame)
+    batch = q.shape[1:]
+    return [tuple(jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in p)
+            for p in origins + [_tool_point(arm, origins, r)]]
+
+
 def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
     """:func:`collides` for joint-first ``q`` (J, ...), written as unrolled per-coordinate array
     arithmetic on the chain's points (structure of arrays, as the forward kinematics): XLA on CPU
     fuses it into one loop instead of materialising (links, K, 3, ...) broadcasts (measured: the
     stacked version made an obstacle rollout 13x slower than a plain one)."""
-    from neuroarm.arms.kinematics import _chain, _tool_point
-
-    origins, r = _chain(arm, q, arm.tool_frame)
-    pts = origins + [_tool_point(arm, origins, r)]
-    batch = q.shape[1:]
-    pts = [tuple(jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in p) for p in pts]
-    hit = jnp.zeros(batch, bool)
+    pts = _point_coordinates(arm, q)
+    hit = jnp.zeros(q.shape[1:], bool)
     for k in range(obstacles.shape[0]):
         c = (obstacles[k, 0], obstacles[k, 1], obstacles[k, 2])
         reach2 = (obstacles[k, 3] + link_radius) ** 2
@@ -81,14 +87,10 @@ def sensor_readings_chain(arm, q: jax.Array, obstacles: jax.Array, sensor_range:
                           sensor_points: tuple[int, ...]) -> jax.Array:
     """:func:`sensor_readings` at the chain points ``sensor_points`` for joint-first ``q`` (J, ...),
     unrolled per coordinate like :func:`collides_chain`; returns (3 S, ...)."""
-    from neuroarm.arms.kinematics import _chain, _tool_point
-
-    origins, r = _chain(arm, q, arm.tool_frame)
-    pts = origins + [_tool_point(arm, origins, r)]
-    batch = q.shape[1:]
+    pts = _point_coordinates(arm, q)
     rows = []
     for s in sensor_points:
-        p = [jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in pts[s]]
+        p = pts[s]
         best_surface, best_v = None, None
         for k in range(obstacles.shape[0]):
             v = [obstacles[k, i] - p[i] for i in range(3)]
