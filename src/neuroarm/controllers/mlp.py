@@ -25,6 +25,9 @@ def _batched_affine(x: jax.Array, w: jax.Array, b: jax.Array) -> jax.Array:
     return out
 
 
+OUTPUTS = {"sigmoid": jax.nn.sigmoid, "softmax": lambda h: jax.nn.softmax(h, axis=0)}
+
+
 @dataclasses.dataclass(frozen=True)
 class MLP:
     """Layer sizes fix the parameter count; apply() is batched over a population axis.
@@ -38,6 +41,11 @@ class MLP:
     n_in: int
     hidden: tuple[int, ...]
     n_out: int
+    output: str = "sigmoid"  # output activation: "sigmoid" (each in (0, 1)) or "softmax" (over the outputs)
+
+    def __post_init__(self) -> None:
+        if self.output not in OUTPUTS:
+            raise ValueError(f"output must be one of {sorted(OUTPUTS)}, got {self.output!r}")
 
     @property
     def sizes(self) -> tuple[int, ...]:
@@ -60,7 +68,7 @@ class MLP:
         return layers
 
     def apply(self, theta: jax.Array, x: jax.Array) -> jax.Array:
-        """Outputs in (0, 1).
+        """Outputs in (0, 1) (``softmax``: summing to 1 over the output axis).
 
         Args:
             theta: (P, n_params) one network per population member.
@@ -73,5 +81,5 @@ class MLP:
         h = x
         for k, (w, b) in enumerate(layers):
             h = _batched_affine(h, w, b)
-            h = jax.nn.relu(h) if k < len(layers) - 1 else jax.nn.sigmoid(h)
+            h = jax.nn.relu(h) if k < len(layers) - 1 else OUTPUTS[self.output](h)
         return h

@@ -34,16 +34,19 @@ def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
     return task.action_from_unit(y)
 
 
-def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax.Array | None = None) -> ReachState:
+def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax.Array | None = None,
+                   starts: jax.Array | None = None) -> ReachState:
     """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3),
-    ``obstacles`` (E, K, 4) spheres x, y, z, radius per episode (m) or ``None``."""
+    ``obstacles`` (E, K, 4) spheres x, y, z, radius per episode (m) or ``None``, ``starts`` (E, J)
+    start pose of each episode (rad) or ``None`` (the task's start pose)."""
     e = targets.shape[0]
     tgt = jnp.broadcast_to(targets.T[:, None, :], (3, pop, e))
     obs = None
     if obstacles is not None:
         obs = jnp.broadcast_to(jnp.transpose(obstacles.astype(jnp.float32), (1, 2, 0))[:, :, None, :],
                                (obstacles.shape[1], 4, pop, e))
-    return task.reset(None, tgt, obs)
+    q0 = None if starts is None else jnp.asarray(starts, jnp.float32).T[:, None, :]
+    return task.reset(None, tgt, obs, q0)
 
 
 def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState) -> ReachState:
@@ -62,27 +65,37 @@ def _pop_size(theta) -> int:
     return jax.tree.leaves(theta)[0].shape[0]
 
 
+def final_states(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
+                 starts: jax.Array | None = None) -> ReachState:
+    """The state after ``task.n_steps`` of every network in ``theta`` on every target (leaves (F, P, E)).
+
+    Arguments as :func:`rollout`; traceable (call it inside ``jit``)."""
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts)
+    state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
+    return state
+
+
 @partial(jax.jit, static_argnums=(0, 1))
-def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None) -> Episodes:
+def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
+            starts: jax.Array | None = None) -> Episodes:
     """Run every network in ``theta`` on every target (E, 3) for ``task.n_steps``.
 
     ``mlp`` is any controller with ``apply(theta, x (n_in, P, E)) -> (n_out, P, E)``: an
     :class:`MLP` with ``theta`` (P, n_params), or a compiled NEAT population (a pytree of
-    padded arrays with leading axis P). ``obstacles`` (E, K, 4): the spheres of each episode.
+    padded arrays with leading axis P). ``obstacles`` (E, K, 4): the spheres of each episode;
+    ``starts`` (E, J): each episode's start pose, rad (``None``: the task's start pose).
 
     Returns:
         :class:`Episodes` with arrays of shape (P, E).
     """
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles)
-    state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
-    return _episodes(state)
+    return _episodes(final_states(task, mlp, theta, targets, obstacles, starts))
 
 
 @partial(jax.jit, static_argnums=(0, 1))
 def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array,
-                  obstacles: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
+                  obstacles: jax.Array | None = None, starts: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
     """Like :func:`rollout`, also returning tool paths (T+1, P, E, 3) and joint paths (T+1, P, E, J), joint last."""
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles)
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts)
 
     def body(s, _):
         s = _policy_step(task, mlp, theta, s)
@@ -95,7 +108,8 @@ def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Arra
 
 
 def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize: int,
-                         min_episodes_per_device: int = 8192, obstacles: jax.Array | None = None):
+                         min_episodes_per_device: int = 8192, obstacles: jax.Array | None = None,
+                         starts: jax.Array | None = None):
     """``theta (P, n) -> Episodes (P, E)`` on fixed targets, split over the host's devices.
 
     With several devices (on CPU: ``--xla_force_host_platform_device_count``, set by the CLI
@@ -109,9 +123,10 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
     devices = jax.devices()
     targets = jnp.asarray(targets)
     obstacles = None if obstacles is None else jnp.asarray(obstacles, jnp.float32)
+    starts = None if starts is None else jnp.asarray(starts, jnp.float32)
 
     def local(theta: jax.Array) -> Episodes:
-        return rollout(task, mlp, theta, targets, obstacles)
+        return rollout(task, mlp, theta, targets, obstacles, starts)
 
     if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local

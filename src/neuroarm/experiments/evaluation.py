@@ -13,7 +13,7 @@ from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout, rollout_paths
 from neuroarm.experiments.controller_io import load_controller
-from neuroarm.experiments.protocols import get_protocol
+from neuroarm.experiments.protocols import TEST_SEED, get_protocol
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
 
@@ -66,7 +66,8 @@ def evaluate_run(run_dir: str | Path, targets: str | Path | None = None, locked:
         if "obstacle_sensors" in task.inputs:
             raise UserError(f"{targets}: {obstacles.shape[1]} obstacles per target; the controller senses {task.n_obstacles}")
         task = dataclasses.replace(task, n_obstacles=obstacles.shape[1])
-    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
+    starts = get_protocol(meta["protocol"]).starts_for(points, TEST_SEED + 1, task.arm)  # the run's own test starts
+    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts)
     return episode_metrics(ep)
 
 

@@ -63,7 +63,8 @@ def make_objective(setup, popsize: int):
     task, mlp = setup.task, setup.mlp
     train = jnp.asarray(setup.train_targets, jnp.float32)
     if setup.protocol.objective in ("distance", "report", "report-improved"):
-        evaluate = population_evaluator(task, mlp, train, popsize, obstacles=setup.train_obstacles)
+        evaluate = population_evaluator(task, mlp, train, popsize, obstacles=setup.train_obstacles,
+                                        starts=setup.train_starts)
         return (lambda theta: episode_cost(setup.protocol.objective, evaluate(theta))), (lambda best: {})
     if setup.protocol.objective != "imitation":
         raise ValueError(f"unknown objective {setup.protocol.objective!r}")

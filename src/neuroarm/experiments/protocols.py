@@ -10,6 +10,9 @@ issue): oscar6 joints 1-3, tool at the wrist centre, 9 inputs, 30 steps, 168 tar
 ``thesis-imitation`` (§3.2.4): the same net fitted to IK expert angles (MSE).
 ``thesis-singlestep-improved`` / ``thesis-multistep-improved``: more training targets, longer
 default budgets (docs/protocols.md).
+``thesis-multistep-anystart`` (beyond the thesis, pick-and-place §3.3): episodes start from
+random poses (the IK pose over a random floor point, jittered, or the thesis start pose), so the
+arm need not return to the start pose between sub-tasks; the tool position is an input.
 ``toy-reach``: a two-link planar arm, tiny and fast, for tests.
 """
 
@@ -87,6 +90,25 @@ def toy_targets(rng: np.random.Generator, n: int) -> np.ndarray:
     return FloorSector(0.3, 0.8, -math.pi / 2, math.pi / 2).uniform(rng, n)
 
 
+START_JITTER = 15 * DEG  # floor-pose starts: uniform +-15 deg on every joint around the IK pose
+START_POSE_SHARE = 0.25  # floor-pose starts: this share of episodes starts at the protocol's start pose
+
+
+def floor_pose_starts(rng: np.random.Generator, n: int, arm: Arm, start) -> np.ndarray:
+    """Start poses (n, J) rad where a pick-and-place move begins: the arm over an object on the floor
+    (IK approach from above to a uniform floor-sector point, each joint jittered by up to
+    ``START_JITTER``, clipped to the limits) or, for a ``START_POSE_SHARE`` of episodes, ``start``."""
+    from neuroarm.baselines import expert_demonstrations
+
+    points = thesis_targets(rng, n)
+    q = expert_demonstrations(arm, points, start)["q"] + rng.uniform(-START_JITTER, START_JITTER, (n, arm.n_joints))
+    q = np.clip(q, arm.lower, arm.upper)
+    q[rng.random(n) < START_POSE_SHARE] = start
+    return q
+
+
+START_FAMILIES = {"floor-poses": floor_pose_starts}
+
 TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
     "thesis": thesis_targets, "report": report_targets, "report-obstacles": report_obstacle_targets,
     "toy": toy_targets,
@@ -114,6 +136,7 @@ class Protocol:
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
+    starts: str | None = None  # start-pose family (START_FAMILIES) per episode; None: every episode at ``start``
 
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
@@ -125,6 +148,12 @@ class Protocol:
         if not self.n_obstacles:
             return None
         return midpoint_obstacles(arm or get_arm(self.arm), self.start if start is None else start, targets)
+
+    def starts_for(self, targets: np.ndarray, seed: int, arm: Arm | None = None) -> np.ndarray | None:
+        """Each episode's start pose (E, J) rad, drawn with ``seed``, or ``None`` (all at ``start``)."""
+        if self.starts is None:
+            return None
+        return START_FAMILIES[self.starts](np.random.default_rng(seed), len(targets), arm or get_arm(self.arm), self.start)
 
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
@@ -161,6 +190,11 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
     Protocol("thesis-multistep-improved",
              "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 300k evaluations by default",
              inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=300_000)),
+    Protocol("thesis-multistep-anystart",
+             "beyond the thesis: multi-step from random start poses (over the floor or the start pose), "
+             "tool position in (14-20-7), 30 steps, 200 stratified targets, 300k evaluations by default",
+             inputs=("joints", "tool_xyz", "target_xy", "relative"),
+             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000, starts="floor-poses")),
     Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target in (6), "
              "3 deltas + stop out, 30 steps, fitness 0.6 TDR + 0.4 PLR", objective="report", **_REPORT),
     Protocol("report-obstacles", "report §3.2: report-reach plus a sphere between start and target, "

@@ -27,6 +27,7 @@ from neuroarm.evaluate import episode_metrics, rollout
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import save_controller
+from neuroarm.experiments.minimize import generation_step
 from neuroarm.experiments.objectives import make_objective
 from neuroarm.experiments.progress import RunProgress, unit_for
 from neuroarm.experiments.setup import Setup, build
@@ -42,20 +43,7 @@ def _make_chunk(setup: Setup, total_gens: int):
     """
     opt, params = setup.optimizer, setup.opt_params
     objective, extras = make_objective(setup, opt.popsize)
-
-    def generation(carry):
-        key, state, best_x, best_cost = carry
-        key, k_ask = jax.random.split(key)
-        x, state = opt.ask(k_ask, state, params)
-        cost = objective(x)  # thesis cost: mean final distance (m), or the imitation MSE
-        cost = jnp.where(jnp.isfinite(cost), cost, jnp.inf)
-        state, opt_metrics = opt.tell(state, x, cost, params)
-        i = jnp.argmin(cost)
-        better = cost[i] < best_cost
-        best_x = jnp.where(better, x[i], best_x)
-        best_cost = jnp.where(better, cost[i], best_cost)
-        stats = {"best": cost.min(), "mean": cost.mean(), **opt_metrics, **extras(x[i])}
-        return (key, state, best_x, best_cost), {k: jnp.asarray(v, jnp.float32) for k, v in stats.items()}
+    generation = generation_step(opt, params, objective, extras)  # cost: mean final distance (m), or the imitation MSE
 
     def skip(carry):
         _, shapes = jax.eval_shape(generation, carry)
@@ -213,14 +201,17 @@ def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, par
                   extra: dict) -> dict:
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
     test sets; write ``evaluation.npz`` and ``summary.json``."""
-    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), setup.train_obstacles)
-    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), setup.test_obstacles)
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), setup.train_obstacles,
+                    setup.train_starts)
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), setup.test_obstacles,
+                   setup.test_starts)
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
              test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
              test_collided=np.asarray(test.collided[0]), train_final_distance=np.asarray(train.final_distance[0]),
-             **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}))
+             **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}),
+             **({"test_starts": setup.test_starts} if setup.test_starts is not None else {}))
     atomic_write_bytes(out / "evaluation.npz", buf.getvalue())
     train_m, test_m = episode_metrics(train), episode_metrics(test)
     summary = {

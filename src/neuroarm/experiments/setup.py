@@ -12,7 +12,7 @@ from neuroarm.arms import Arm, get_arm
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.experiments.config import EvolveConfig
-from neuroarm.experiments.protocols import Protocol, get_protocol
+from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
 from neuroarm.optimizers import Optimizer, get_optimizer
 from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
 
@@ -29,6 +29,8 @@ class Setup:
     x0: np.ndarray | None = None  # seed network (--seed-from), or None
     train_obstacles: np.ndarray | None = None  # (E, K, 4) spheres per training episode, or None
     test_obstacles: np.ndarray | None = None
+    train_starts: np.ndarray | None = None  # (E, J) start pose of each training episode (rad), or None
+    test_starts: np.ndarray | None = None
 
 
 def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
@@ -78,8 +80,10 @@ def build(config: EvolveConfig) -> Setup:
     train, train_obs = _scenarios(protocol, arm, config.train_targets, None if config.train_targets else protocol.train_targets())
     test, test_obs = _scenarios(protocol, arm, config.test_targets, None if config.test_targets else protocol.test_targets())
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
+    starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
+                  test_starts=protocol.starts_for(test, TEST_SEED + 1, arm))
     if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
-        return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs)
+        return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs, **starts)
     cls = get_optimizer(config.algo)
     try:
         optimizer = cls(mlp.n_params, config.popsize)
@@ -87,7 +91,7 @@ def build(config: EvolveConfig) -> Setup:
         raise UserError(f"field 'popsize': {exc}") from None
     params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
                              config.algo_params)
-    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs)
+    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts)
 
 
 def disable_joints(arm: Arm, joints: tuple[int, ...]) -> Arm:

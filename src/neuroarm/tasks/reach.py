@@ -30,7 +30,7 @@ from neuroarm.arms.kinematics import tool_position_jf
 from neuroarm.tasks.obstacles import collides_chain, sensor_readings_chain
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
-INPUT_SIZES = {"joints": None, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
+INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
                "obstacle_relative": None,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute")
@@ -67,6 +67,7 @@ class ReachTask:
         n_steps: step limit (thesis 20, report 30).
         max_delta: largest joint change per step, radians (5 degrees in both studies).
         inputs: observation blocks, in order: ``joints`` (active joint angles, rad),
+            ``tool_xyz`` (the tool point, m),
             ``target_xy`` / ``target_xyz`` (target, m), ``target_polar`` (target's horizontal
             distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m),
             ``relative_scaled`` (the same in units of 10 cm: larger signals near the target),
@@ -139,9 +140,11 @@ class ReachTask:
     def start_pose(self) -> tuple[float, ...]:
         return self.arm.fixed if self.start is None else self.start
 
-    def reset(self, key: jax.Array | None, target: jax.Array, obstacles: jax.Array | None = None) -> ReachState:
-        """Start episodes at the start pose; ``target`` (3, ...) metres, ``obstacles`` (K, 4, ...)
-        (required when ``n_obstacles`` > 0). ``key`` is unused (deterministic reset)."""
+    def reset(self, key: jax.Array | None, target: jax.Array, obstacles: jax.Array | None = None,
+              q0: jax.Array | None = None) -> ReachState:
+        """Start episodes at the start pose, or at ``q0`` (J, ...) radians, one pose per episode;
+        ``target`` (3, ...) metres, ``obstacles`` (K, 4, ...) (required when ``n_obstacles`` > 0).
+        ``key`` is unused (deterministic reset)."""
         del key
         target = jnp.asarray(target)
         batch = target.shape[1:]
@@ -151,7 +154,11 @@ class ReachTask:
             obstacles = jnp.zeros((0, 4) + batch, target.dtype)
         elif obstacles.shape[:2] != (self.n_obstacles, 4):
             raise ValueError(f"obstacles must be ({self.n_obstacles}, 4, ...), got {tuple(obstacles.shape)}")
-        q = jnp.broadcast_to(_column(self.start_pose, target), (self.arm.n_joints,) + batch)
+        if q0 is None:
+            q0 = _column(self.start_pose, target)
+        elif q0.shape[0] != self.arm.n_joints:
+            raise ValueError(f"q0 must be ({self.arm.n_joints}, ...), got {tuple(q0.shape)}")
+        q = jnp.broadcast_to(jnp.asarray(q0, target.dtype), (self.arm.n_joints,) + batch)
         tool = tool_position_jf(self.arm, q)
         zero = jnp.zeros(batch, target.dtype)
         return ReachState(
@@ -164,6 +171,7 @@ class ReachTask:
         """Observation (obs_size, ...) in the order of ``inputs``."""
         blocks = {
             "joints": lambda: state.q[jnp.asarray(self.arm.active_indices)] if self.arm.n_active < self.arm.n_joints else state.q,
+            "tool_xyz": lambda: state.tool,
             "target_xy": lambda: state.target[:2],
             "target_xyz": lambda: state.target,
             "target_polar": lambda: jnp.stack([_norm(state.target[:2]), jnp.arctan2(state.target[1], state.target[0])]),
