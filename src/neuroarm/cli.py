@@ -80,6 +80,11 @@ def protocols() -> None:
         sizes = "-".join(map(str, mlp.sizes))
         typer.echo(f"{p.name:24s} arm={p.arm:13s} net={sizes:9s} ({mlp.n_params} params) steps={p.n_steps:2d} "
                    f"train={p.n_train} test={p.n_test}  {p.description}")
+    from neuroarm.experiments.pickplace import PIPELINES
+
+    for name, p in PIPELINES.items():
+        typer.echo(f"{name:24s} pipeline: movement={p['movement_protocol']} -> supervisor 12-20-4 (softmax)  "
+                   f"{p['description']}")
 
 
 @app.command()
@@ -141,8 +146,22 @@ def evolve(
     report: bool = typer.Option(True, help="write report.md and figures when done"),
     progress: bool = typer.Option(True, help="show a progress bar"),
 ) -> None:
-    """Evolve a controller; writes metrics, checkpoints, the best controller and a summary to --out."""
+    """Evolve a controller; writes metrics, checkpoints, the best controller and a summary to --out.
+
+    A pick-and-place protocol (thesis-pickplace, thesis-pickplace-anystart) runs its stages one by
+    one: movement network, data set, supervisor, evaluation (resumable stage by stage)."""
     from neuroarm.experiments.config import config_from_yaml, make_config
+    from neuroarm.experiments.pickplace import PIPELINES
+
+    if protocol in PIPELINES:
+        others = dict(algo=algo, popsize=popsize, sigma0=sigma0, hidden=hidden, arm=arm, train_targets=train_targets,
+                      test_targets=test_targets, config=config, seed_from=seed_from)
+        given = [k for k, v in others.items() if v is not None] + (["set"] if set_ else []) + \
+            (["disable-joint"] if disable_joint else [])
+        if given:
+            raise UserError(f"--{given[0].replace('_', '-')}: not an option of the pick-and-place protocol {protocol!r} "
+                            f"(it takes --evals for the movement network, --seed, --out, --overwrite)")
+        return _pick_place(protocol, evals, seed, out, overwrite, progress)
 
     layers = None
     if hidden is not None:
@@ -169,6 +188,18 @@ def evolve(
     typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; train mean distance "
                f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
+
+
+def _pick_place(protocol: str, evals: Optional[int], seed: Optional[int], out: Path, overwrite: bool,
+                progress: bool) -> None:
+    from neuroarm.experiments.pickplace import PickPlaceConfig, run_pick_place
+
+    cfg = PickPlaceConfig.for_pipeline(protocol, movement_evals=evals, seed=seed)
+    s = run_pick_place(cfg, out, overwrite=overwrite, progress=progress)
+    ev, sup = s["evaluation"], s["supervisor"]
+    typer.echo(f"supervisor test accuracy {sup['test_accuracy'] * 100:.2f}% on {sup['n_test_pairs']} unseen pairs; "
+               f"{ev['success']}/{ev['n_episodes']} episodes succeeded ({ev['wrong_subtask']} wrong sub-task, "
+               f"{ev['failed_grasp']} failed grasp, {ev['inaccurate_release']} inaccurate release) -> {out}")
 
 
 def _parse_sets(items: list[str], algo: str) -> dict:

@@ -1,0 +1,189 @@
+"""Pick-and-place pipeline (thesis §3.3, §5.6): movement network -> data set -> supervisor -> 1000 episodes.
+
+``neuroarm evolve --protocol thesis-pickplace --out DIR`` runs the stages one by one, each
+written to DIR as it finishes, so a killed pipeline resumes at the stage it was in:
+
+- ``movement/``: a reach run of the movement protocol (or ``movement_run``, an existing one);
+- ``dataset.npz``: (state, sub-task) pairs of scripted episodes, training and unseen test pairs;
+- ``supervisor/``: ``supervisor.npz`` (weights), ``metrics.jsonl``, ``summary.json``;
+- ``evaluation.json`` / ``summary.json``: the pick-and-place episodes and their outcomes.
+
+``thesis-pickplace-anystart`` (beyond the thesis) moves with a network evolved from random start
+poses and does not return to the start pose after grasping; ``supervisor: success`` evolves the
+supervisor on whole episodes instead of labelled pairs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import time
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from neuroarm.errors import UserError
+from neuroarm.experiments.checkpoint import atomic_write_bytes
+
+PIPELINES = {
+    "thesis-pickplace": dict(movement_protocol="thesis-multistep", return_to_start=True,
+                             description="thesis §3.3/§5.6: multi-step movement network (500k evaluations), "
+                                         "supervisor 12-20-4 fitted to 20,000 scripted pairs (400k), 1000 episodes"),
+    "thesis-pickplace-anystart": dict(movement_protocol="thesis-multistep-anystart", return_to_start=False,
+                                      description="beyond the thesis: a movement network from random start poses, "
+                                                  "no return to the start pose after grasping"),
+}
+
+
+class PickPlaceConfig(BaseModel):
+    """One pick-and-place pipeline; every field is written to ``config.json``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    pipeline: str = Field("thesis-pickplace", description="thesis-pickplace | thesis-pickplace-anystart")
+    movement_protocol: str = Field("thesis-multistep", description="reach protocol of the movement network")
+    movement_evals: int | None = Field(500_000, ge=1, description="movement budget (None: the protocol's default)")
+    movement_run: str | None = Field(None, description="existing movement run directory (skips training it)")
+    return_to_start: bool = Field(True, description="the arm returns to the start pose after grasping (thesis)")
+    supervisor: Literal["labels", "success"] = Field("labels", description="fit to scripted pairs, or on episode success")
+    supervisor_evals: int = Field(400_000, ge=1, description="supervisor budget (thesis 400k)")
+    n_dataset_episodes: int = Field(5000, ge=1, description="scripted training episodes (4 pairs each)")
+    n_test_episodes: int = Field(1000, ge=1, description="scripted episodes of unseen test pairs")
+    n_success_episodes: int = Field(200, ge=1, description="episodes scoring each supervisor (supervisor: success)")
+    n_eval_episodes: int = Field(1000, ge=1, description="pick-and-place episodes of the final evaluation")
+    seed: int = Field(0, ge=0, description="seed of every stage (episodes use fixed offsets of it)")
+
+    @classmethod
+    def for_pipeline(cls, name: str, **fields) -> "PickPlaceConfig":
+        if name not in PIPELINES:
+            raise UserError(f"unknown pick-and-place protocol {name!r}; available: {', '.join(PIPELINES)}")
+        base = {k: v for k, v in PIPELINES[name].items() if k != "description"}
+        try:
+            return cls(pipeline=name, **{**base, **{k: v for k, v in fields.items() if v is not None}})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise UserError(f"field {'.'.join(map(str, err['loc']))!r}: {err['msg']}") from None
+
+
+def _write_json(path: Path, data: dict) -> None:
+    atomic_write_bytes(path, (json.dumps(data, indent=2) + "\n").encode())
+
+
+def _movement(cfg: PickPlaceConfig, out: Path, progress: bool) -> Path:
+    """Stage 1: the movement network's run directory (trained here unless given)."""
+    if cfg.movement_run:
+        return Path(cfg.movement_run)
+    run = out / "movement"
+    if (run / "summary.json").exists():
+        return run
+    from neuroarm.experiments.config import make_config
+    from neuroarm.experiments.runner import run_evolution
+
+    fields = {"protocol": cfg.movement_protocol, "seed": cfg.seed}
+    if cfg.movement_evals is not None:
+        fields["evals"] = cfg.movement_evals
+    run_evolution(make_config(fields), run, resume=run.exists(), progress=progress)
+    return run
+
+
+def world(cfg: PickPlaceConfig, movement_run: Path):
+    """The :class:`PickPlace` world with the movement run's network as its move routine."""
+    from neuroarm.experiments.supervisor import mover_from_run
+    from neuroarm.tasks.pick_place import PickPlace
+
+    mover = mover_from_run(movement_run)
+    arm = mover.task.arm
+    if arm.gripper is None:  # controller.json records the chain only: the gripper comes from the preset
+        from neuroarm.arms import PRESETS
+
+        arm = dataclasses.replace(arm, gripper=getattr(PRESETS.get(arm.name), "gripper", None))
+        if arm.gripper is None:
+            raise UserError(f"{movement_run}: arm {arm.name!r} has no gripper (pick-and-place needs thesis6's)")
+    return PickPlace(arm, mover.task.start_pose, mover, return_to_start=cfg.return_to_start)
+
+
+def _dataset(cfg: PickPlaceConfig, pp, out: Path) -> dict[str, np.ndarray]:
+    """Stage 2: scripted training and unseen test pairs (thesis: 20,000 and 4000)."""
+    from neuroarm.experiments.supervisor import scripted_dataset
+
+    path = out / "dataset.npz"
+    if path.exists():
+        with np.load(path) as d:
+            return {k: d[k] for k in d.files}
+    train = scripted_dataset(pp, cfg.n_dataset_episodes, cfg.seed + 10)
+    test = scripted_dataset(pp, cfg.n_test_episodes, cfg.seed + 20)
+    data = {"train_x": train["x"], "train_y": train["y"], "train_outcome": train["outcome"],
+            "test_x": test["x"], "test_y": test["y"], "test_outcome": test["outcome"]}
+    buf = io.BytesIO()
+    np.savez(buf, **data)
+    atomic_write_bytes(path, buf.getvalue())
+    return data
+
+
+def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool) -> tuple[np.ndarray, dict]:
+    """Stage 3: evolve the supervisor by CMA-ES (on the labelled pairs, or on episode success)."""
+    from neuroarm.experiments.minimize import minimize
+    from neuroarm.experiments.supervisor import SUPERVISOR, accuracy, label_cost, sample_episodes, success_cost
+
+    run = out / "supervisor"
+    if (run / "summary.json").exists():
+        with np.load(run / "supervisor.npz") as d:
+            return d["theta"], json.loads((run / "summary.json").read_text())
+    if cfg.supervisor == "labels":
+        cost, unit = label_cost(SUPERVISOR, data["train_x"], data["train_y"]), "MSE"
+    else:
+        obj, target = sample_episodes(np.random.default_rng(cfg.seed + 30), cfg.n_success_episodes)
+        cost, unit = success_cost(pp, SUPERVISOR, obj, target), "failure rate"
+    res = minimize(cost, SUPERVISOR.n_params, cfg.supervisor_evals, cfg.seed, progress=progress,
+                   label=f"supervisor ({cfg.supervisor})", unit=unit)
+    run.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    np.savez(buf, theta=res.best_x, sizes=np.asarray(SUPERVISOR.sizes))
+    atomic_write_bytes(run / "supervisor.npz", buf.getvalue())
+    atomic_write_bytes(run / "metrics.jsonl", "".join(json.dumps(h) + "\n" for h in res.history).encode())
+    summary = {"objective": cfg.supervisor, "cost_unit": unit, "best_cost": res.best_cost, "evals": res.evals,
+               "network_sizes": list(SUPERVISOR.sizes), "output_activation": "softmax", "wall_s": round(res.wall_s, 2),
+               "train_accuracy": accuracy(SUPERVISOR, res.best_x, data["train_x"], data["train_y"]),
+               "test_accuracy": accuracy(SUPERVISOR, res.best_x, data["test_x"], data["test_y"]),
+               "n_train_pairs": int(len(data["train_y"])), "n_test_pairs": int(len(data["test_y"]))}
+    _write_json(run / "summary.json", summary)
+    return res.best_x, summary
+
+
+def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
+    """Run (or resume) the pipeline; returns the summary written to ``summary.json``."""
+    from neuroarm.experiments.supervisor import evaluate_supervisor
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    saved = out / "config.json"
+    if saved.exists() and not overwrite:
+        if json.loads(saved.read_text()) != cfg.model_dump(mode="json"):
+            raise UserError(f"{out}: holds a pick-and-place run with another config; pass --overwrite to replace it")
+    elif out.exists() and any(out.iterdir()) and not overwrite:
+        raise UserError(f"{out}: directory exists and is not a pick-and-place run; pass --overwrite to replace it")
+    if overwrite and out.exists():
+        import shutil
+
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(saved, cfg.model_dump(mode="json"))
+    movement = _movement(cfg, out, progress)
+    pp = world(cfg, movement)
+    data = _dataset(cfg, pp, out)
+    theta, sup = _supervisor(cfg, pp, data, out, progress)
+    ev = evaluate_supervisor(pp, theta, cfg.n_eval_episodes, cfg.seed + 40)
+    episodes = ev.pop("episodes")
+    buf = io.BytesIO()
+    np.savez(buf, **episodes)
+    atomic_write_bytes(out / "episodes.npz", buf.getvalue())
+    move = json.loads((movement / "summary.json").read_text())
+    summary = {"pipeline": cfg.pipeline, "movement_run": str(movement),
+               "movement_test_mean_distance_m": move["test_mean_distance_m"],
+               "scripted_success": int((data["test_outcome"] == 0).sum()), "scripted_episodes": int(len(data["test_outcome"])),
+               "supervisor": sup, "evaluation": ev, "wall_s": round(time.perf_counter() - t0, 2)}
+    _write_json(out / "summary.json", summary)
+    return summary
