@@ -45,3 +45,17 @@ def test_bad_arm_files_name_the_problem(tmp_path, text, match):
 def test_unknown_arm():
     with pytest.raises(UserError, match="unknown arm"):
         get_arm("nope")
+
+
+def test_base_pose_in_arm_file_moves_frame_0(tmp_path):
+    f = tmp_path / "based.yaml"
+    f.write_text("angles: degrees\nbase: {xyz: [1, 2, 3], rpy: [0, 0, 90]}\njoints:\n  - {a: 0.5}\n")
+    arm = load_arm_file(f)
+    assert arm.base_xyz == (1.0, 2.0, 3.0) and math.isclose(arm.base_rpy[2], math.pi / 2)
+    p = np.asarray(frame_positions(arm, np.zeros((1, 1))))[0]
+    np.testing.assert_allclose(p, [[1, 2, 3], [1, 2.5, 3]], atol=1e-6)  # x of frame 0 is world y
+    assert math.isclose(arm.reach(), 0.5 + math.sqrt(14))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("base: {xyz: [1, 2]}\njoints:\n  - {a: 0.5}\n")
+    with pytest.raises(UserError, match="base.xyz must have 3 numbers"):
+        load_arm_file(bad)

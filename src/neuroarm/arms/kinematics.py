@@ -1,7 +1,8 @@
 """Batched forward kinematics in JAX (standard DH).
 
 Frame i from frame i-1: ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, so
-``p_i = p_{i-1} + R_{i-1} (a_i cos theta_i, a_i sin theta_i, d_i)`` and ``R_i = R_{i-1} Rot(A_i)``.
+``p_i = p_{i-1} + R_{i-1} (a_i cos theta_i, a_i sin theta_i, d_i)`` and ``R_i = R_{i-1} Rot(A_i)``,
+starting from the arm's fixed base pose ``(p_0, R_0)`` (the origin and identity for the presets).
 
 The chain is unrolled element by element (structure of arrays): every rotation entry is its
 own batch-shaped array or a Python constant, so products with the constant zeros and ones of
@@ -17,7 +18,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.spec import Arm
+from neuroarm.arms.spec import Arm, rpy_matrix
 
 Scalar = float | jax.Array
 
@@ -32,12 +33,15 @@ def sincos(x: jax.Array) -> tuple[jax.Array, jax.Array]:
     One range reduction to [-pi/4, pi/4] around the nearest multiple k of pi/2, Cephes'
     single-precision minimax polynomials for sin and cos there, and a quadrant swap by k mod 4.
     Max error 1e-7 for |x| <= 20 rad (joint angles are bounded by their limits); accuracy
-    degrades for |x| beyond ~1e4 rad.
+    degrades for |x| beyond ~1e4 rad. Float64 input (with ``jax_enable_x64``) goes to ``jnp.sin``/``jnp.cos``.
 
     >>> s, c = sincos(jnp.asarray([0.0, 1.0, -3.0]))
     >>> bool(jnp.allclose(s, jnp.sin(jnp.asarray([0.0, 1.0, -3.0])), atol=1e-6))
     True
     """
+    x = jnp.asarray(x)
+    if x.dtype == jnp.float64:  # the polynomials are single precision; float64 (x64) callers get float64
+        return jnp.sin(x), jnp.cos(x)
     k = jnp.round(x * (2 / math.pi))
     r = ((x - k * _PIO2[0]) - k * _PIO2[1]) - k * _PIO2[2]
     r2 = r * r
@@ -76,13 +80,20 @@ def _add(*terms: Scalar) -> Scalar:
     return out
 
 
+def _base_rotation(arm: Arm) -> list[list[Scalar]]:
+    """Rotation of DH frame 0 as Python constants (the literal identity for the presets)."""
+    if not any(arm.base_rpy):
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    return [[_const(float(v)) for v in row] for row in rpy_matrix(arm.base_rpy)]
+
+
 def _chain(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:
     """Frame origins 0..upto (each a 3-tuple) and the rotation of frame ``upto`` (3x3 nested list).
 
     ``qs`` is indexable by joint: ``qs[i]`` is the batch of angles of joint i (any shape).
     """
-    r: list[list[Scalar]] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-    p: tuple[Scalar, Scalar, Scalar] = (0.0, 0.0, 0.0)
+    r = _base_rotation(arm)
+    p: tuple[Scalar, Scalar, Scalar] = tuple(float(v) for v in arm.base_xyz)  # type: ignore[assignment]
     origins = [p]
     for i in range(upto):
         theta = qs[i] + arm.theta_offset[i]

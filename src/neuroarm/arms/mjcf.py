@@ -2,7 +2,8 @@
 
 Body ``joint{i}`` sits at frame i-1 rotated by ``Rz(theta_offset_i)`` and carries the hinge about
 its z axis; body ``frame{i}`` inside it is offset by ``(a_i, 0, d_i)`` and rotated by
-``Rx(alpha_i)``, so its origin is DH frame i. Used for the dynamics replay and, in tests, as an
+``Rx(alpha_i)``, so its origin is DH frame i. A body ``base`` at the arm's base pose (if it has
+one) holds the chain. Used for the dynamics replay and, in tests, as an
 independent reference for our forward kinematics.
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from neuroarm.arms.spec import Arm
+from neuroarm.arms.spec import Arm, rpy_matrix
 
 
 def _quat_z(phi: float) -> str:
@@ -34,5 +35,10 @@ def arm_to_mjcf(arm: Arm) -> str:
         )
         closed.append("</body></body>")
     body = "".join(opened) + "".join(reversed(closed))
+    if any(arm.base_xyz) or any(arm.base_rpy):  # DH frame 0 at the arm's base pose
+        r = rpy_matrix(arm.base_rpy)
+        axes = " ".join(f"{v:.17g}" for v in (*r[:, 0], *r[:, 1]))
+        pos = " ".join(f"{v:.17g}" for v in arm.base_xyz)
+        body = f'<body name="base" pos="{pos}" xyaxes="{axes}">{body}</body>'
     return (f'<mujoco model="{arm.name}"><compiler angle="radian"/><option gravity="0 0 -9.81"/>'
             f"<worldbody>{body}</worldbody></mujoco>")

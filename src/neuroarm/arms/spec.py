@@ -1,7 +1,9 @@
 """Serial-chain arm description: standard Denavit-Hartenberg rows, limits and a tool point.
 
 A frame i is reached from frame i-1 by ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with
-``theta_i = q_i + theta_offset_i`` (standard DH, Spong & Vidyasagar). Units are metres and radians.
+``theta_i = q_i + theta_offset_i`` (standard DH, Spong & Vidyasagar). Frame 0 sits at an optional
+fixed base pose in the world (identity for the presets; URDF imports need it when the first joint
+axis is not the world z axis through the origin). Units are metres and radians.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ class Arm:
         fixed: value of each joint when inactive (and the default start pose), radians.
         tool_frame: index of the frame (0..J) the tool point is attached to.
         tool_offset: tool point in that frame, metres.
+        base_xyz, base_rpy: pose of DH frame 0 in the world, URDF-style: translation (metres), then
+            fixed-axis roll, pitch, yaw (radians), rotation ``Rz(yaw) Ry(pitch) Rx(roll)``.
         gripper: optional gripper at the tool.
         source: where the table comes from.
     """
@@ -57,6 +61,8 @@ class Arm:
     fixed: tuple[float, ...]
     tool_frame: int
     tool_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    base_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    base_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gripper: Gripper | None = None
     source: str = ""
 
@@ -65,7 +71,11 @@ class Arm:
         for field in ("a", "alpha", "theta_offset", "lower", "upper", "active", "fixed"):
             if len(getattr(self, field)) != n:
                 raise UserError(f"arm {self.name!r}: field {field!r} has {len(getattr(self, field))} entries, expected {n}")
-        values = self.d + self.a + self.alpha + self.theta_offset + self.lower + self.upper + self.fixed + self.tool_offset
+        for field in ("tool_offset", "base_xyz", "base_rpy"):
+            if len(getattr(self, field)) != 3:
+                raise UserError(f"arm {self.name!r}: field {field!r} must have 3 numbers")
+        values = (self.d + self.a + self.alpha + self.theta_offset + self.lower + self.upper + self.fixed
+                  + self.tool_offset + self.base_xyz + self.base_rpy)
         if not all(math.isfinite(v) for v in values):
             raise UserError(f"arm {self.name!r}: non-finite number in the DH table")
         for i, (lo, hi, fx) in enumerate(zip(self.lower, self.upper, self.fixed)):
@@ -90,9 +100,10 @@ class Arm:
         return len(self.active_indices)
 
     def reach(self) -> float:
-        """Upper bound on the base-to-tool distance, metres (sum of link lengths up to the tool)."""
+        """Upper bound on the distance of the tool from the world origin, metres (base offset plus
+        the link lengths up to the tool)."""
         links = sum(math.hypot(d, a) for d, a in zip(self.d[: self.tool_frame], self.a[: self.tool_frame]))
-        return links + float(np.linalg.norm(self.tool_offset))
+        return links + float(np.linalg.norm(self.tool_offset)) + float(np.linalg.norm(self.base_xyz))
 
     def with_active(self, active: tuple[bool, ...]) -> "Arm":
         return dataclasses.replace(self, active=tuple(active))
@@ -134,17 +145,74 @@ def arm_from_dict(data: dict, source: str = "") -> Arm:
         cols["upper"].append(_deg_or_rad(row, "upper", math.pi, degrees))
         cols["active"].append(bool(row.get("active", True)))
         cols["fixed"].append(_deg_or_rad(row, "fixed", 0.0, degrees))
-    tool = data.get("tool", {}) or {}
-    offset = tuple(float(v) for v in tool.get("offset", (0.0, 0.0, 0.0)))
-    if len(offset) != 3:
-        raise UserError(f"{where}: tool.offset must have 3 numbers")
+    tool = _section(data, "tool", where)
+    base = _section(data, "base", where)
+    rpy = _triple(base, "rpy", f"{where}: base")
     return Arm(
         name=str(data.get("name", Path(source).stem if source else "custom")),
         **{k: tuple(v) for k, v in cols.items()},
         tool_frame=int(tool.get("frame", len(rows))),
-        tool_offset=offset,  # type: ignore[arg-type]
+        tool_offset=_triple(tool, "offset", f"{where}: tool"),
+        base_xyz=_triple(base, "xyz", f"{where}: base"),
+        base_rpy=tuple(math.radians(v) for v in rpy) if degrees else rpy,  # type: ignore[arg-type]
         source=str(data.get("source", source)),
     )
+
+
+def _section(data: dict, key: str, where: str) -> dict:
+    value = data.get(key, {}) or {}
+    if not isinstance(value, dict):
+        raise UserError(f"{where}: {key!r} must be a mapping")
+    return value
+
+
+def _triple(section: dict, key: str, where: str) -> tuple[float, float, float]:
+    value = section.get(key, (0.0, 0.0, 0.0))
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        out = ()
+    if len(out) != 3:
+        raise UserError(f"{where}.{key} must have 3 numbers, got {value!r}")
+    return out  # type: ignore[return-value]
+
+
+def arm_to_dict(arm: Arm, joint_names: tuple[str, ...] = ()) -> dict:
+    """The layout :func:`arm_from_dict` reads (radians, metres): ``arm_from_dict(arm_to_dict(arm))``
+    equals ``arm`` (the gripper is not part of the file format). ``joint_names`` label the rows."""
+    rows = []
+    for i in range(arm.n_joints):
+        row = {"d": arm.d[i], "a": arm.a[i], "alpha": arm.alpha[i], "theta_offset": arm.theta_offset[i],
+               "lower": arm.lower[i], "upper": arm.upper[i], "fixed": arm.fixed[i], "active": arm.active[i]}
+        rows.append({"name": joint_names[i], **row} if joint_names else row)
+    data: dict = {"name": arm.name, "angles": "radians", "joints": rows,
+                  "tool": {"frame": arm.tool_frame, "offset": list(arm.tool_offset)}}
+    if any(arm.base_xyz) or any(arm.base_rpy):
+        data["base"] = {"xyz": list(arm.base_xyz), "rpy": list(arm.base_rpy)}
+    if arm.source:
+        data["source"] = arm.source
+    return data
+
+
+def write_arm_file(arm: Arm, path: str | Path, joint_names: tuple[str, ...] = (), comment: str = "") -> None:
+    """Write ``arm`` as a YAML DH file that :func:`load_arm_file` (and ``--arm FILE``) reads back."""
+    path = Path(path)
+    if path.suffix.lower() not in (".yaml", ".yml"):
+        raise UserError(f"{path}: arm files are written as YAML; use a .yaml or .yml name")
+    header = "".join(f"# {line}\n" for line in comment.splitlines())
+    body = yaml.safe_dump(arm_to_dict(arm, joint_names), sort_keys=False, default_flow_style=None, width=200)
+    try:
+        path.write_text(header + body)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write: {exc.strerror}") from None
+
+
+def rpy_matrix(rpy: tuple[float, float, float]) -> np.ndarray:
+    """URDF ``rpy`` (fixed-axis roll, pitch, yaw, radians) as the rotation ``Rz(yaw) Ry(pitch) Rx(roll)``, (3, 3)."""
+    (sr, sp, sy), (cr, cp, cy) = np.sin(rpy), np.cos(rpy)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
 
 def load_arm_file(path: str | Path) -> Arm:

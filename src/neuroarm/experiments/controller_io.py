@@ -21,7 +21,8 @@ INPUT_UNITS = {"joints": "rad", "target_xy": "m", "target_xyz": "m", "target_pol
 
 
 def arm_dict(arm: Arm) -> dict:
-    keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset")
+    keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset",
+            "base_xyz", "base_rpy")
     return {k: getattr(arm, k) for k in keys}
 
 
