@@ -49,11 +49,19 @@ def handles_errors(fn):
 
 @app.command()
 @handles_errors
-def arms() -> None:
-    """List arm presets with joints, limits and reach."""
+def arms(
+    import_: Optional[Path] = typer.Option(None, "--import", help="URDF file: import its serial chain of revolute joints"),
+    tip: Optional[str] = typer.Option(None, help="with --import: the chain's last link (default: the end of an unbranched tree)"),
+    out: Optional[Path] = typer.Option(None, help="with --import: write the DH arm file (.yaml) for `evolve --arm`"),
+) -> None:
+    """List arm presets with joints, limits and reach, or import a URDF chain as a DH arm (--import)."""
     from rich.console import Console
     from rich.table import Table
 
+    if import_ is not None:
+        return _import_arm(import_, tip, out)
+    if tip is not None or out is not None:
+        raise UserError("--tip and --out go with --import ROBOT.urdf")
     from neuroarm.arms import list_arms
 
     table = Table(title="arm presets (angles in degrees, lengths in metres)")
@@ -66,6 +74,35 @@ def arms() -> None:
         table.add_row(arm.name, f"{arm.n_joints}{grip}", active, limits, f"{arm.reach():.2f}",
                       f"frame {arm.tool_frame}", arm.source)
     Console(width=200).print(table)
+
+
+def _import_arm(urdf: Path, tip: Optional[str], out: Optional[Path]) -> None:
+    """``arms --import``: print the DH table fitted to the URDF chain and write it to ``out``."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from neuroarm.arms.spec import write_arm_file
+    from neuroarm.arms.urdf import import_urdf
+
+    imp = import_urdf(urdf, tip)
+    arm, deg = imp.arm, math.degrees
+    table = Table(title=f"{arm.name}: DH table from {urdf} ({imp.chain.root} -> {imp.chain.tip}; metres, degrees)")
+    for col in ("joint", "URDF joint", "d", "a", "alpha", "theta offset", "limits"):
+        table.add_column(col, justify="right")
+    for i, name in enumerate(imp.joint_names):
+        table.add_row(str(i + 1), name, f"{arm.d[i]:.4f}", f"{arm.a[i]:.4f}", f"{deg(arm.alpha[i]):.2f}",
+                      f"{deg(arm.theta_offset[i]):.2f}", f"[{deg(arm.lower[i]):.1f}, {deg(arm.upper[i]):.1f}]")
+    console = Console(width=200)
+    console.print(table)
+    fmt = lambda v, f=1.0: "(" + ", ".join(f"{x * f:.4f}" for x in v) + ")"  # noqa: E731
+    console.print(f"base (DH frame 0): xyz {fmt(arm.base_xyz)} m, rpy {fmt(arm.base_rpy, 180 / math.pi)} deg; "
+                  f"tool point {fmt(arm.tool_offset)} m in frame {arm.tool_frame}; reach {arm.reach():.3f} m")
+    console.print(f"tool point vs the URDF's kinematics, 257 poses: max {imp.max_error_m:.1e} m (float64), "
+                  f"{imp.max_error_f32_m:.1e} m (float32 simulator)", highlight=False)
+    if out is not None:
+        write_arm_file(arm, out, imp.joint_names, comment=f"DH arm imported by `neuroarm arms --import {urdf}` "
+                       f"(chain {imp.chain.root} -> {imp.chain.tip}); radians and metres")
+        console.print(f"wrote {out} (use: neuroarm evolve --arm {out} ...)", highlight=False)
 
 
 @app.command()
