@@ -57,15 +57,22 @@ def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
     return points, obstacles
 
 
+def with_obstacles(task: ReachTask, obstacles: np.ndarray | None, source: str) -> ReachTask:
+    """``task`` resized to the K spheres of ``obstacles`` (E, K, 4): a controller without obstacle
+    inputs can be tested among any number of them; one that senses them needs its own K."""
+    if obstacles is None or task.n_obstacles == obstacles.shape[1]:
+        return task
+    if {"obstacle_sensors", "obstacle_relative"} & set(task.inputs):
+        raise UserError(f"{source}: {obstacles.shape[1]} obstacles per target; the controller senses {task.n_obstacles}")
+    return dataclasses.replace(task, n_obstacles=obstacles.shape[1])
+
+
 def evaluate_run(run_dir: str | Path, targets: str | Path | None = None, locked: tuple[int, ...] = ()) -> dict:
     """Test metrics of a run's controller (default targets: its protocol's test set). A scenario
     file's obstacles are used even for a controller trained without them (it has no sensors)."""
     meta, task, controller, params = controller_from_run(run_dir, locked)
     points, obstacles = run_scenarios(meta, task, targets)
-    if obstacles is not None and task.n_obstacles != obstacles.shape[1]:
-        if "obstacle_sensors" in task.inputs:
-            raise UserError(f"{targets}: {obstacles.shape[1]} obstacles per target; the controller senses {task.n_obstacles}")
-        task = dataclasses.replace(task, n_obstacles=obstacles.shape[1])
+    task = with_obstacles(task, obstacles, str(targets))
     ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
     return episode_metrics(ep)
 
@@ -76,5 +83,6 @@ def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | N
     meta, task, controller, params = controller_from_run(run_dir)
     if obstacles is None and task.n_obstacles:
         obstacles = get_protocol(meta["protocol"]).obstacles_for(points, task.arm, task.start_pose)
+    task = with_obstacles(task, obstacles, str(run_dir))
     ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32), obstacles)
     return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])
