@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | view | bench | reproduce.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -237,10 +237,30 @@ def evaluate(
 @app.command()
 @handles_errors
 def report(run_dir: Path = typer.Argument(..., help="run directory")) -> None:
-    """Write report.md with convergence, final-distance histogram and 3D tool paths."""
+    """Write report.md and a self-contained report.html: convergence, final-distance histogram,
+    3D tool paths (interactive in the HTML) and an animation of a few test episodes."""
     from neuroarm.viz.report import write_report
 
-    typer.echo(f"wrote {write_report(run_dir)}")
+    md = write_report(run_dir)
+    typer.echo(f"wrote {md} and {md.with_suffix('.html')}")
+
+
+@app.command()
+@handles_errors
+def view(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    target: str = typer.Option(..., help="target x,y,z in metres, e.g. 0.5,0.2,0"),
+    obstacle: Optional[str] = typer.Option(None, help="sphere x,y,z,r in metres (default: the protocol's own, if any)"),
+    out: Optional[Path] = typer.Option(None, help="animation file, .gif or .mp4 (needs ffmpeg); default RUN/view.gif"),
+    fps: int = typer.Option(8, min=1, max=60, help="frames per second"),
+) -> None:
+    """Animate one episode of the run's best controller: arm links, tool path, target, obstacle."""
+    from neuroarm.viz.animate import view_episode
+
+    path, frames, outcome = view_episode(run_dir, target, obstacle, out, fps)
+    hit = ", collided" if outcome["collided"] else ""
+    typer.echo(f"wrote {path} ({frames} frames): final distance {outcome['final_distance_m'] * 100:.2f} cm "
+               f"after {outcome['steps']} steps{hit}")
 
 
 @app.command()

@@ -83,9 +83,22 @@ def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, pat
     plt.close(fig)
 
 
-def write_report(run_dir: str | Path, n_paths: int = 6) -> Path:
-    """Write ``report.md`` and ``figures/*.png`` for a finished run; returns the report path."""
+def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
+    """Header and rows (train, test) of the run's headline numbers, formatted."""
+    header = ["set", "targets", "mean (cm)", "median (cm)", "p95 (cm)", "within 1 cm", "within 5 cm", "mean path (cm)"]
+    rows = [[name, str(m["n_targets"]), f"{m['mean_distance_m'] * 100:.2f}", f"{m['median_distance_m'] * 100:.2f}",
+             f"{m['p95_distance_m'] * 100:.2f}", f"{m['success_1cm']:.1%}", f"{m['success_5cm']:.1%}",
+             f"{m['mean_path_length_m'] * 100:.1f}"] for name, m in (("train", summary["train"]), ("test", summary["test"]))]
+    return header, rows
+
+
+def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> Path:
+    """Write ``report.md``, ``report.html`` (self-contained) and ``figures/*`` (PNG, and a GIF of
+    ``n_animated`` of the ``n_paths`` plotted test episodes) for a finished run; returns report.md's path."""
     from neuroarm.experiments.evaluation import paths_for
+    from neuroarm.experiments.protocols import PROTOCOLS
+    from neuroarm.viz.animate import animate_episodes
+    from neuroarm.viz.html import paths_figure, write_html
 
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
@@ -94,8 +107,6 @@ def write_report(run_dir: str | Path, n_paths: int = 6) -> Path:
     summary = json.loads(summary_path.read_text())
     figs = run_dir / "figures"
     figs.mkdir(exist_ok=True)
-    from neuroarm.experiments.protocols import PROTOCOLS
-
     proto = PROTOCOLS.get(summary["protocol"])
     plot_convergence(_read_metrics(run_dir / "metrics.jsonl"), figs / "convergence.png",
                      proto.objective if proto else "distance")
@@ -104,25 +115,26 @@ def write_report(run_dir: str | Path, n_paths: int = 6) -> Path:
         test_obstacles = ev["test_obstacles"] if "test_obstacles" in ev.files else None
     plot_histogram(test_d, figs / "distance_hist.png")
     pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
-    task, _, tools, qs = paths_for(run_dir, test_targets[pick], None if test_obstacles is None else test_obstacles[pick])
+    obstacles = None if test_obstacles is None else test_obstacles[pick]
+    task, ep, tools, qs = paths_for(run_dir, test_targets[pick], obstacles)
     plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
-    te, tr = summary["test"], summary["train"]
-    lines = [
-        f"# Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}",
-        "",
-        f"{summary['evals']} evaluations ({summary['generations']} generations of {summary['popsize']}) in "
-        f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
-        f"network with {summary['n_params']} parameters.",
-        "",
-        "| set | targets | mean (cm) | median (cm) | p95 (cm) | within 1 cm | within 5 cm | mean path (cm) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for name, m in (("train", tr), ("test", te)):
-        lines.append(f"| {name} | {m['n_targets']} | {m['mean_distance_m'] * 100:.2f} | {m['median_distance_m'] * 100:.2f} | "
-                     f"{m['p95_distance_m'] * 100:.2f} | {m['success_1cm']:.1%} | {m['success_5cm']:.1%} | "
-                     f"{m['mean_path_length_m'] * 100:.1f} |")
+    k = min(n_animated, len(pick))
+    animate_episodes(task.arm, qs[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
+                     None if obstacles is None else obstacles[:k], np.asarray(ep.steps)[0, :k])
+    title = f"Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}"
+    intro = (f"{summary['evals']} evaluations ({summary['generations']} generations of {summary['popsize']}) in "
+             f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
+             f"network with {summary['n_params']} parameters.")
+    header, rows = summary_table(summary)
+    lines = [f"# {title}", "", intro, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
-              "![tool paths](figures/paths3d.png)", ""]
+              "![tool paths](figures/paths3d.png)", "", "![episodes](figures/episodes.gif)", "",
+              "Interactive version: [report.html](report.html).", ""]
+    write_html(run_dir / "report.html", title, intro, (header, rows),
+               [("convergence", figs / "convergence.png"), ("final tool-target distances", figs / "distance_hist.png"),
+                ("tool paths", figs / "paths3d.png")],
+               paths_figure(task.arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif")
     out = run_dir / "report.md"
     out.write_text("\n".join(lines))
     return out

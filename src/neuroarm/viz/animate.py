@@ -1,0 +1,155 @@
+"""Episode animations: the arm's links, the tool path so far, the target and the obstacle spheres,
+one frame per step, written as GIF (Pillow) or MP4 (ffmpeg) with matplotlib's animation writers.
+
+The frames are drawn from the joint paths of :func:`neuroarm.evaluate.rollout_paths` (via
+:func:`neuroarm.experiments.evaluation.paths_for`) and the arm's own
+:func:`neuroarm.arms.chain_points`, so an animation shows exactly the simulated episode.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
+
+from neuroarm.arms import Arm, chain_points  # noqa: E402
+from neuroarm.errors import UserError  # noqa: E402
+
+FORMATS = (".gif", ".mp4")
+
+
+def chains(arm: Arm, qs: np.ndarray) -> np.ndarray:
+    """Arm polylines (T+1, E, n_points, 3) m for joint paths ``qs`` (T+1, E, J) rad."""
+    import jax
+    import jax.numpy as jnp
+
+    # jitted: one compilation instead of one per primitive (eager mode cost ~3 s per new shape)
+    return np.asarray(jax.jit(chain_points, static_argnums=0)(arm, jnp.asarray(qs, jnp.float32)))
+
+
+def scene_bounds(points: np.ndarray, obstacles: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Axis limits (lo, hi), each (3,) m, around ``points`` (..., 3) and spheres (E, K, 4), padded by
+    5 % of the largest span so a flat (planar) scene still gets a visible depth."""
+    pts = points.reshape(-1, 3)
+    lo, hi = pts.min(0), pts.max(0)
+    if obstacles is not None and obstacles.size:
+        sph = obstacles.reshape(-1, 4)
+        lo = np.minimum(lo, (sph[:, :3] - sph[:, 3:]).min(0))
+        hi = np.maximum(hi, (sph[:, :3] + sph[:, 3:]).max(0))
+    pad = 0.05 * max(float((hi - lo).max()), 0.1)
+    return lo - pad, hi + pad
+
+
+def sphere_mesh(centre, radius: float, n: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y, z grids (n, n) of a sphere's surface, metres."""
+    u, v = np.meshgrid(np.linspace(0, 2 * math.pi, n), np.linspace(0, math.pi, n))
+    return (centre[0] + radius * np.cos(u) * np.sin(v), centre[1] + radius * np.sin(u) * np.sin(v),
+            centre[2] + radius * np.cos(v))
+
+
+def _writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
+    if path.suffix.lower() not in FORMATS:
+        raise UserError(f"{path}: unknown animation format {path.suffix!r}; use .gif or .mp4")
+    if path.suffix.lower() == ".gif":
+        return animation.PillowWriter(fps=fps)
+    if not animation.FFMpegWriter.isAvailable():
+        raise UserError(f"{path}: writing .mp4 needs ffmpeg on PATH (not found); write a .gif instead")
+    return animation.FFMpegWriter(fps=fps)
+
+
+def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.ndarray, path: str | Path,
+                     obstacles: np.ndarray | None = None, steps: np.ndarray | None = None, fps: int = 8,
+                     hold: int = 4, size: tuple[float, float] = (5.0, 4.2), dpi: int = 80) -> int:
+    """Write an animation of episodes one after another; returns the number of frames.
+
+    ``qs`` (T+1, E, J) rad and ``tools`` (T+1, E, 3) m are joint and tool paths, ``targets`` (E, 3),
+    ``obstacles`` (E, K, 4) spheres or ``None``, ``steps`` (E,) the steps each episode took (frames
+    after it are dropped: a finished episode is frozen); each episode's last frame is held ``hold``
+    extra frames. ``path`` ends in .gif or .mp4 (needs ffmpeg)."""
+    path = Path(path)
+    writer = _writer(path, fps)
+    n_steps, n_ep = qs.shape[0] - 1, qs.shape[1]
+    steps = np.full(n_ep, n_steps) if steps is None else np.minimum(np.asarray(steps, int), n_steps)
+    arms = chains(arm, qs)
+    lo, hi = scene_bounds(np.concatenate([arms.reshape(-1, 3), tools.reshape(-1, 3), targets]), obstacles)
+    fig = plt.figure(figsize=size)
+    ax = fig.add_subplot(projection="3d")
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    ax.set_box_aspect(hi - lo)  # equal scale on all axes: the arm keeps its shape
+    for axis, span in zip((ax.xaxis, ax.yaxis, ax.zaxis), (hi - lo) / (hi - lo).max()):
+        axis.set_major_locator(MaxNLocator(max(1, round(5 * span))))  # a flat axis gets few ticks, not a smear
+    (link,) = ax.plot([], [], [], "o-", color="0.25", lw=3, ms=4, label="arm")
+    (trail,) = ax.plot([], [], [], "-", color="tab:blue", lw=1.5, label="tool path")
+    (goal,) = ax.plot([], [], [], "x", color="tab:red", ms=9, mew=2, label="target")
+    ax.legend(loc="upper left", fontsize=7)
+    frames = 0
+    with writer.saving(fig, str(path), dpi):
+        for e in range(n_ep):
+            spheres = [] if obstacles is None else [
+                ax.plot_surface(*sphere_mesh(o[:3], o[3]), color="tab:orange", alpha=0.35, linewidth=0)
+                for o in obstacles[e]]
+            goal.set_data_3d(*targets[e, :, None])
+            for t in list(range(steps[e] + 1)) + [steps[e]] * hold:
+                link.set_data_3d(*arms[t, e].T)
+                trail.set_data_3d(*tools[: t + 1, e].T)
+                d = np.linalg.norm(tools[t, e] - targets[e]) * 100
+                ax.set_title(f"episode {e + 1}/{n_ep}   step {t}/{n_steps}   distance {d:.1f} cm", fontsize=9)
+                writer.grab_frame()
+                frames += 1
+            for s in spheres:
+                s.remove()
+    plt.close(fig)
+    return frames
+
+
+def parse_numbers(text: str, names: str, option: str) -> np.ndarray:
+    """``"0.5,0.2,0"`` -> array of len(names.split(",")) finite floats, else a one-line UserError."""
+    want = names.split(",")
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = np.array([float(p) for p in parts])
+    except ValueError:
+        values = None
+    if values is None or len(values) != len(want) or not np.isfinite(values).all():
+        raise UserError(f"{option} {text!r}: expected {len(want)} finite numbers {names} (metres), comma-separated")
+    return values
+
+
+def view_episode(run_dir: str | Path, target: str, obstacle: str | None = None, out: str | Path | None = None,
+                 fps: int = 8) -> tuple[Path, int, dict]:
+    """Animate the run's controller reaching ``target`` ("x,y,z" m), optionally among one sphere
+    ``obstacle`` ("x,y,z,r" m; default: the protocol's own obstacle, if it has one). Returns the
+    animation's path (default RUN/view.gif), its frame count and the episode's outcome."""
+    from neuroarm.experiments.evaluation import controller_from_run, paths_for
+    from neuroarm.experiments.protocols import get_protocol
+
+    run_dir = Path(run_dir)
+    out = run_dir / "view.gif" if out is None else Path(out)
+    _writer(out, fps)  # a bad suffix or a missing ffmpeg fails before the rollout
+    point = parse_numbers(target, "x,y,z", "--target")
+    obstacles = None
+    if obstacle is not None:
+        sphere = parse_numbers(obstacle, "x,y,z,r", "--obstacle")
+        if sphere[3] <= 0:
+            raise UserError(f"--obstacle {obstacle!r}: radius must be > 0 m")
+        obstacles = sphere[None, None].astype(np.float32)
+    meta, task, _, _ = controller_from_run(run_dir)
+    arm = task.arm
+    if np.linalg.norm(point) > arm.reach():
+        raise UserError(f"--target {target!r}: {np.linalg.norm(point):.3f} m from the base, outside the reach of "
+                        f"arm {arm.name!r} ({arm.reach():.3f} m)")
+    if obstacles is None:  # the protocol's own sphere (between start and target), if it has one
+        obstacles = get_protocol(meta["protocol"]).obstacles_for(point[None], arm, task.start_pose)
+    task, ep, tools, qs = paths_for(run_dir, point[None].astype(np.float32), obstacles)
+    steps = np.asarray(ep.steps)[0]
+    frames = animate_episodes(task.arm, qs, tools, point[None], out, obstacles, steps, fps=fps)
+    outcome = {"final_distance_m": float(np.asarray(ep.final_distance)[0, 0]), "steps": int(steps[0]),
+               "collided": bool(np.asarray(ep.collided)[0, 0])}
+    return out, frames, outcome
