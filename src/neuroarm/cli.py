@@ -350,7 +350,7 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
-STUDIES = ("thesis", "report")
+STUDIES = ("thesis", "report", "pick-place")
 
 
 @app.command()
@@ -359,7 +359,7 @@ def reproduce(
     study: str = typer.Argument(..., help=f"study to reproduce: {', '.join(STUDIES)}"),
     budget: str = typer.Option("quick", help="quick (reduced budgets, <= 5 min) or paper (the study's budgets)"),
     out: Path = typer.Option(..., help="directory for runs, results.md, results.json and figures/"),
-    runs: int = typer.Option(5, min=2, help="runs per setting"),
+    runs: int = typer.Option(5, min=2, help="runs per setting (pick-place: one system per setting, as the thesis)"),
     scale: float = typer.Option(1.0, min=1e-4, max=100.0, help="extra factor on every evaluation budget (smoke tests)"),
     progress: bool = typer.Option(True, help="show progress and the ETA of the whole reproduction"),
 ) -> None:
@@ -368,8 +368,10 @@ def reproduce(
         raise UserError(f"unknown study {study!r}; available: {', '.join(STUDIES)}")
     if study == "thesis":
         from neuroarm.reproduce.thesis import reproduce_thesis as run
-    else:
+    elif study == "report":
         from neuroarm.reproduce.report import reproduce_report as run
+    else:
+        from neuroarm.reproduce.pick_place import reproduce_pick_place as run
 
     results = run(out, budget=budget, runs=runs, scale=scale, progress=progress)
     checked = [g for g in results["goals"] if g["met"] is not None]

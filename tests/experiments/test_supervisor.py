@@ -11,6 +11,7 @@ from neuroarm.arms import get_arm
 from neuroarm.baselines.controllers import PotentialField
 from neuroarm.experiments.minimize import minimize
 from neuroarm.experiments.protocols import THESIS_SECTOR, THESIS_START
+from neuroarm.experiments.supervisor import _episodes, decision_tree, tree_outcomes
 from neuroarm.experiments.supervisor import (MIN_SEPARATION, SUPERVISOR, PolicyMover, accuracy, evaluate_supervisor,
                                              label_cost, sample_episodes, scripted_dataset, success_cost,
                                              supervisor_probs)
@@ -44,8 +45,8 @@ def test_probabilities_equal_the_mlp():
     x = jax.random.normal(jax.random.PRNGKey(4), (12, 40))
     ours = supervisor_probs(SUPERVISOR, theta, x)
     ref = SUPERVISOR.apply(theta, jnp.broadcast_to(x[:, None], (12, 3, 40)))  # (4, P, N)
-    np.testing.assert_allclose(np.asarray(ours), np.moveaxis(np.asarray(ref), 0, 1), atol=1e-5)
-    np.testing.assert_allclose(np.asarray(ours.sum(axis=1)), 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(ours), np.asarray(ref), atol=1e-5)
+    np.testing.assert_allclose(np.asarray(ours.sum(axis=0)), 1.0, atol=1e-6)
 
 
 def test_scripted_data_set_has_four_ordered_pairs_per_episode(data):
@@ -70,9 +71,17 @@ def test_cma_es_learns_the_supervisor_and_episodes_add_up(world, data):
     ev = evaluate_supervisor(world, res.best_x, 60, seed=5)
     assert sum(ev[k] for k in OUTCOMES) == 60 and ev["success"] >= 57
     assert ev["episodes"]["choices"].shape == (60, 4)
-    cost = success_cost(world, SUPERVISOR, *sample_episodes(np.random.default_rng(6), 40))
+    obj, target = sample_episodes(np.random.default_rng(6), 40)
+    cost = success_cost(world, SUPERVISOR, obj, target)
     assert float(cost(jnp.asarray(res.best_x)[None])[0]) <= 0.05
     assert float(cost(jnp.zeros((1, SUPERVISOR.n_params)))[0]) == 1.0  # uniform outputs: always sub-task 0
+    # the decision tree scores supervisors exactly as simulating their episodes does
+    noisy = jnp.asarray(res.best_x)[None] + 0.5 * jax.random.normal(jax.random.PRNGKey(7), (12, SUPERVISOR.n_params))
+    tree = decision_tree(world, jnp.asarray(obj, jnp.float32), jnp.asarray(target, jnp.float32))
+    walked = tree_outcomes(tree, lambda k, x: SUPERVISOR.apply(noisy, jnp.broadcast_to(x, (12, 12, 40))).argmax(0))
+    simulated = _episodes(world, SUPERVISOR, noisy, jnp.asarray(obj, jnp.float32), jnp.asarray(target, jnp.float32))[0]
+    np.testing.assert_array_equal(np.asarray(walked), np.asarray(simulated))
+    assert len(np.unique(np.asarray(simulated))) >= 2  # the noisy supervisors do not all fail the same way
 
 
 def test_pipeline_writes_stages_and_resumes(tmp_path, monkeypatch):

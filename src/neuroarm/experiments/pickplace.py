@@ -52,7 +52,7 @@ class PickPlaceConfig(BaseModel):
     supervisor_evals: int = Field(400_000, ge=1, description="supervisor budget (thesis 400k)")
     n_dataset_episodes: int = Field(5000, ge=1, description="scripted training episodes (4 pairs each)")
     n_test_episodes: int = Field(1000, ge=1, description="scripted episodes of unseen test pairs")
-    n_success_episodes: int = Field(200, ge=1, description="episodes scoring each supervisor (supervisor: success)")
+    n_success_episodes: int = Field(500, ge=1, description="episodes scoring each supervisor (supervisor: success)")
     n_eval_episodes: int = Field(1000, ge=1, description="pick-and-place episodes of the final evaluation")
     seed: int = Field(0, ge=0, description="seed of every stage (episodes use fixed offsets of it)")
 

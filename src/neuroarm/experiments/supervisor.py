@@ -88,30 +88,30 @@ def scripted_dataset(pp: PickPlace, n_episodes: int, seed: int) -> dict[str, np.
 
 
 def supervisor_probs(mlp: MLP, theta: jax.Array, x: jax.Array) -> jax.Array:
-    """Softmax outputs (P, 4, N) of every network ``theta`` (P, n) on pairs ``x`` (12, N), equal to
-    ``mlp.apply`` (tested). Many pairs, few networks: the first layer of the whole population is one
+    """Softmax outputs (4, P, N) of every network ``theta`` (P, n) on pairs ``x`` (12, N), equal to
+    ``mlp.apply`` on ``x`` broadcast over the population (tested). Many pairs, few networks: the first layer of the whole population is one
     matrix product (P*20, 12) @ (12, N), about 2x faster on CPU than a batched product per network."""
     (w1, b1), *rest = mlp.unflatten(theta)
     p, n_in, n_hidden = w1.shape
     h = (jnp.moveaxis(w1, 2, 1).reshape(p * n_hidden, n_in) @ x + b1.reshape(-1, 1)).reshape(p, n_hidden, -1)
     for k, (w, b) in enumerate(rest):
         h = jnp.einsum("pin,pio->pon", jax.nn.relu(h), w) + b[:, :, None]
-    return jax.nn.softmax(h, axis=1)
+    return jax.nn.softmax(jnp.moveaxis(h, 1, 0), axis=0)
 
 
 def label_cost(mlp: MLP, x: np.ndarray, y: np.ndarray):
     """``theta (P, n) -> (P,)``: mean squared error between the softmax outputs and one-hot labels."""
-    xs, onehot = jnp.asarray(x.T, jnp.float32), jax.nn.one_hot(jnp.asarray(y), mlp.n_out).T
+    xs, onehot = jnp.asarray(x.T, jnp.float32), jax.nn.one_hot(jnp.asarray(y), mlp.n_out).T[:, None, :]
 
     def cost(theta: jax.Array) -> jax.Array:
-        return ((supervisor_probs(mlp, theta, xs) - onehot) ** 2).mean(axis=(1, 2))
+        return ((supervisor_probs(mlp, theta, xs) - onehot) ** 2).mean(axis=(0, 2))
 
     return cost
 
 
 def accuracy(mlp: MLP, theta: np.ndarray, x: np.ndarray, y: np.ndarray) -> float:
     """Share of pairs whose largest output is the label."""
-    p = supervisor_probs(mlp, jnp.asarray(theta, jnp.float32)[None], jnp.asarray(x.T, jnp.float32))[0]
+    p = supervisor_probs(mlp, jnp.asarray(theta, jnp.float32)[None], jnp.asarray(x.T, jnp.float32))[:, 0]
     return float((np.asarray(p.argmax(0)) == y).mean())
 
 
@@ -144,13 +144,59 @@ def evaluate_supervisor(pp: PickPlace, theta: np.ndarray, n_episodes: int, seed:
             "episodes": {"object_xy": obj, "target_xy": target, "outcome": out, "choices": choices.T}}
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class DecisionTree:
+    """Every sub-task sequence of fixed episodes, simulated once: with a deterministic world, an
+    episode's course is fixed by its four choices, so a supervisor is scored by walking the tree.
+
+    Node ``n`` of level k (0..4) is the state after choices c1..ck, ``n = c1 4^(k-1) + ... + ck``.
+    """
+
+    observations: tuple[jax.Array, ...]  # level k: (12, 4^k, E), the supervisor's input at decision k+1
+    outcome: jax.Array  # (256, E) OUTCOMES index of each complete sequence
+
+
+@partial(jax.jit, static_argnums=0)
+def decision_tree(pp: PickPlace, obj: jax.Array, target: jax.Array) -> DecisionTree:
+    """Simulate all 4 + 16 + 64 + 256 routine calls of each episode (``obj``, ``target`` (E, 2) m)."""
+    n = len(SUBTASKS)
+    state = jax.tree.map(lambda a: a[..., None, :], pp.reset(obj.T, target.T))  # batch (1, E)
+    observations, paths = [], jnp.zeros((1, 0), jnp.int32)
+    for _ in range(N_DECISIONS):
+        observations.append(pp.observe(state))
+        width = state.held.shape[0]
+        state = jax.tree.map(lambda a: jnp.repeat(a, n, axis=-2), state)  # node 4m + c holds parent m
+        choice = jnp.tile(jnp.arange(n), width)[:, None]
+        state = pp.apply(state, jnp.broadcast_to(choice, state.held.shape))
+        paths = jnp.concatenate([jnp.repeat(paths, n, axis=0), choice], axis=1)
+    choices = jnp.broadcast_to(paths.T[:, :, None], (N_DECISIONS,) + state.held.shape)
+    return DecisionTree(tuple(observations), outcomes(pp, state, choices))
+
+
+def tree_outcomes(tree: DecisionTree, choose) -> jax.Array:
+    """Outcome (P, E) of the supervisor ``choose(k, x (12, P, E)) -> (P, E)`` on the tree's episodes."""
+    e = tree.outcome.shape[1]
+    node = None
+    for k, obs in enumerate(tree.observations):
+        x = obs if node is None else obs[:, node, jnp.arange(e)]  # (12, 1, E) at the root, then (12, P, E)
+        c = choose(k, x)
+        node = c if node is None else node * len(SUBTASKS) + c
+    return tree.outcome[node, jnp.arange(e)]
+
+
 def success_cost(pp: PickPlace, mlp: MLP, obj: np.ndarray, target: np.ndarray):
     """``theta (P, n) -> (P,)``: 1 - share of successful episodes on fixed (object, target) pairs
-    (beyond the thesis: the supervisor is scored on the task itself, no labels)."""
-    obj, target = jnp.asarray(obj, jnp.float32), jnp.asarray(target, jnp.float32)
+    (beyond the thesis: the supervisor is scored on the task itself, no labels), by a
+    :class:`DecisionTree` simulated once."""
+    tree = decision_tree(pp, jnp.asarray(obj, jnp.float32), jnp.asarray(target, jnp.float32))
 
     def cost(theta: jax.Array) -> jax.Array:
-        out, _, _ = _episodes(pp, mlp, theta, obj, target)
-        return 1.0 - (out == 0).mean(axis=1)
+        p = theta.shape[0]
+
+        def choose(k, x):
+            return mlp.apply(theta, jnp.broadcast_to(x, (x.shape[0], p, x.shape[2]))).argmax(axis=0)
+
+        return 1.0 - (tree_outcomes(tree, choose) == 0).mean(axis=1)
 
     return cost

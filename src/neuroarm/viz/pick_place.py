@@ -1,0 +1,111 @@
+"""Pick-and-place animation: arm, fingers, object and target through the four sub-tasks.
+
+The arm's moves are the movement network's own joint paths (:func:`neuroarm.evaluate.rollout_paths`
+from each episode's pose); grasp and release close and open the fingers over a few frames, the
+return to the start pose (an instant reset in the simulator) is drawn as a straight joint-space
+move, and a released object is drawn falling to the floor.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.arms.kinematics import tool_pose
+from neuroarm.tasks.pick_place import OBJECT_SIZE, SUBTASKS
+from neuroarm.viz.animate import _writer, chains, scene_bounds
+
+TWEEN = 6  # frames for a grasp, a release or a return to the start pose
+
+
+def replay(pp, obj, target, choices) -> list[dict]:
+    """Frames of one episode (object, target (2,) m; choices (4,) sub-task indices): each frame holds
+    ``q`` (J,), ``fingers`` (rad), ``obj`` (3,) m, ``label`` (the sub-task being run)."""
+    from neuroarm.evaluate.rollout import rollout_paths
+
+    mv = pp.move
+    state = pp.reset(jnp.asarray(obj, jnp.float32).reshape(2, 1), jnp.asarray(target, jnp.float32).reshape(2, 1))
+    frames = []
+
+    def add(q, fingers, obj_xyz, label):
+        frames.append({"q": np.asarray(q, np.float64), "fingers": float(fingers), "obj": np.asarray(obj_xyz), "label": label})
+
+    def obj_xyz(s, q):
+        tool = np.asarray(pp.tool(jnp.asarray(q, jnp.float32)[:, None]))[:, 0]
+        return np.r_[tool[:2], tool[2] - OBJECT_SIZE / 2] if bool(s.held[0]) else np.r_[np.asarray(s.obj[:, 0]), OBJECT_SIZE / 2]
+
+    q0 = np.asarray(state.q[:, 0])
+    add(q0, 0.0, obj_xyz(state, q0), "start")
+    for k, c in enumerate(int(v) for v in choices):
+        label = f"decision {k + 1}: {SUBTASKS[c].replace('_', ' ')}"
+        new = pp.apply(state, jnp.asarray([c]))
+        q_from, q_to = np.asarray(state.q[:, 0]), np.asarray(new.q[:, 0])
+        f_from, f_to = float(state.fingers[0, 0]), float(new.fingers[0, 0])
+        if c in (0, 2):
+            goal = np.r_[np.asarray(state.obj if c == 0 else state.target)[:, 0], 0.0]
+            _, _, qs = rollout_paths(mv.task, mv.mlp, mv.theta, jnp.asarray(goal[None], jnp.float32), None,
+                                     jnp.asarray(q_from[None], jnp.float32))
+            for q in np.asarray(qs[:, 0, 0]):
+                add(q, f_from, obj_xyz(state, q), label)
+        else:
+            for a in np.linspace(0, 1, TWEEN):
+                fingers = f_from + a * (f_to - f_from)
+                add(q_from, fingers, obj_xyz(state if a < 1 or c == 3 else new, q_from), label)
+            if c == 1 and not np.allclose(q_from, q_to):
+                for a in np.linspace(0, 1, TWEEN)[1:]:
+                    q = q_from + a * (q_to - q_from)
+                    add(q, f_to, obj_xyz(new, q), label + " (back to start)")
+            if c == 3:
+                dropped = np.r_[np.asarray(new.obj[:, 0]), OBJECT_SIZE / 2]
+                top = frames[-1]["obj"]
+                for a in np.linspace(0, 1, TWEEN)[1:]:
+                    add(q_to, f_to, top + a * (dropped - top), label)
+        state = new
+    return frames
+
+
+def _fingers(arm, q: np.ndarray, phi: float) -> np.ndarray:
+    """Two finger segments (2, 2, 3): hinged at the tool, opening from the approach axis."""
+    tool, rot = tool_pose(arm, jnp.asarray(q, jnp.float32)[None])
+    tool, rot = np.asarray(tool[0]), np.asarray(rot[0])
+    L = arm.gripper.finger_length
+    tips = [tool + L * (np.cos(phi) * s * rot[:, 0] + np.sin(phi) * rot[:, 2]) * 0.5 for s in (1, -1)]
+    return np.array([[tool, t] for t in tips])
+
+
+def animate_pick_place(pp, episodes: list[tuple], path: str | Path, fps: int = 10) -> int:
+    """Write a GIF/MP4 of ``episodes`` [(obj (2,), target (2,), choices (4,), outcome name), ...]
+    played one after another; returns the number of frames."""
+    import matplotlib.pyplot as plt
+    from matplotlib import animation
+
+    path = Path(path)
+    scenes = []
+    for i, (obj, target, choices, outcome) in enumerate(episodes):
+        frames = replay(pp, obj, target, choices)
+        pts = chains(pp.arm, np.stack([f["q"] for f in frames])[:, None])[:, 0]
+        scenes += [(f, p, np.asarray(target), outcome, i) for f, p in zip(frames, pts)]
+    lo, hi = scene_bounds(np.concatenate([s[1] for s in scenes]))
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+
+    def draw(k):
+        f, pts, target, outcome, i = scenes[k]
+        ax.clear()
+        ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(min(lo[2], 0.0), hi[2]), xlabel="x (m)",
+               ylabel="y (m)", zlabel="z (m)")
+        ax.set_box_aspect(hi - np.minimum(lo, [lo[0], lo[1], 0.0]))
+        ax.plot(*pts.T, "-o", color="tab:blue", lw=3, ms=3)
+        for seg in _fingers(pp.arm, f["q"], f["fingers"]):
+            ax.plot(*seg.T, color="black", lw=2)
+        ax.scatter(*f["obj"], marker="s", s=80, color="tab:orange", label="object")
+        ax.scatter(target[0], target[1], 0.0, marker="X", s=80, color="tab:green", label="target")
+        ax.set_title(f"episode {i + 1} ({outcome.replace('_', ' ')}): {f['label']}", fontsize=9)
+        ax.legend(loc="upper left", fontsize=8)
+
+    anim = animation.FuncAnimation(fig, draw, frames=len(scenes))
+    anim.save(path, writer=_writer(path, fps))
+    plt.close(fig)
+    return len(scenes)
