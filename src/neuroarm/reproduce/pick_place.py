@@ -79,7 +79,7 @@ def reproduce_pick_place(out: str | Path, budget: str = "quick", runs: int = 5, 
             print(f"pick-and-place setting {name!r}: {SETTINGS[name][0]}", flush=True)
         cfg = PickPlaceConfig(**fields, movement_run=str(run_dir(out, SETTINGS[name][1])))
         summaries[name] = run_pick_place(cfg, out / "pipelines" / name, progress=progress)
-    return write_results(out, budget, specs, summaries, time.perf_counter() - t0)
+    return write_results(out, budget, specs, summaries, t0)
 
 
 def _row(name: str, s: dict, movement: dict) -> dict:
@@ -110,13 +110,16 @@ def goals(rows: dict, wall_s: float, budget: str) -> list[dict]:
     return out
 
 
-def write_results(out: Path, budget: str, specs: list[RunSpec], summaries: dict, wall_s: float) -> dict:
+def write_results(out: Path, budget: str, specs: list[RunSpec], summaries: dict, t0: float) -> dict:
+    """results.json, results.md and figures; the wall time counts from ``t0`` (perf_counter) to the
+    last figure."""
     from neuroarm.experiments.checkpoint import atomic_write_bytes
     from neuroarm.reproduce.pick_place_figures import make_figures
 
     rows = {name: _row(name, s, {**load_summary(out, SETTINGS[name][1]), "evals": next(
         sp.config["evals"] for sp in specs if sp.name == SETTINGS[name][1])}) for name, s in summaries.items()}
-    figures = make_figures(out, summaries)
+    figures = make_figures(out, summaries, animate=("thesis", "anystart") if budget == "paper" else ("thesis",))
+    wall_s = time.perf_counter() - t0
     runs_wall = sum(load_summary(out, sp.name)["wall_s"] for sp in specs) + sum(
         s["supervisor"]["wall_s"] for s in summaries.values())
     results = {"study": "pick-place", "budget": budget, "wall_s": wall_s, "runs_wall_s": runs_wall,

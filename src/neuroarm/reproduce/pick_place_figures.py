@@ -90,7 +90,7 @@ def animation(pipeline: Path, summary: dict, path: Path) -> int:
     return animate_pick_place(pp, [(obj[i], target[i], choices[i], OUTCOMES[int(outcome[i])]) for i in pick], path)
 
 
-def make_figures(out: Path, summaries: dict) -> list[str]:
+def make_figures(out: Path, summaries: dict, animate: tuple[str, ...] = ("thesis", "anystart")) -> list[str]:
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     supervisor_curves(out, summaries, fig_dir / "supervisor_training.png")
@@ -100,6 +100,8 @@ def make_figures(out: Path, summaries: dict) -> list[str]:
         if setting in summaries:
             episode_map(out / "pipelines" / setting, fig_dir / f"episodes_{setting}.png",
                         f"{setting}: object -> target, by outcome")
+            names.append(f"figures/episodes_{setting}.png")
+        if setting in summaries and setting in animate:
             animation(out / "pipelines" / setting, summaries[setting], fig_dir / f"pick_place_{setting}.gif")
-            names += [f"figures/episodes_{setting}.png", f"figures/pick_place_{setting}.gif"]
+            names.append(f"figures/pick_place_{setting}.gif")
     return names

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -17,7 +18,8 @@ from neuroarm.arms.kinematics import tool_pose
 from neuroarm.tasks.pick_place import OBJECT_SIZE, SUBTASKS
 from neuroarm.viz.animate import _writer, chains, scene_bounds
 
-TWEEN = 6  # frames for a grasp, a release or a return to the start pose
+TWEEN = 4  # frames for a grasp, a release or a return to the start pose
+MOVE_STRIDE = 2  # draw every second step of a move (the last one always)
 
 
 def replay(pp, obj, target, choices) -> list[dict]:
@@ -26,6 +28,7 @@ def replay(pp, obj, target, choices) -> list[dict]:
     from neuroarm.evaluate.rollout import rollout_paths
 
     mv = pp.move
+    apply = jax.jit(pp.apply)  # one compilation for the episode's twelve calls (bound method of a hashable world)
     state = pp.reset(jnp.asarray(obj, jnp.float32).reshape(2, 1), jnp.asarray(target, jnp.float32).reshape(2, 1))
     frames = []
 
@@ -40,14 +43,15 @@ def replay(pp, obj, target, choices) -> list[dict]:
     add(q0, 0.0, obj_xyz(state, q0), "start")
     for k, c in enumerate(int(v) for v in choices):
         label = f"decision {k + 1}: {SUBTASKS[c].replace('_', ' ')}"
-        new = pp.apply(state, jnp.asarray([c]))
+        new = apply(state, jnp.asarray([c]))
         q_from, q_to = np.asarray(state.q[:, 0]), np.asarray(new.q[:, 0])
         f_from, f_to = float(state.fingers[0, 0]), float(new.fingers[0, 0])
         if c in (0, 2):
             goal = np.r_[np.asarray(state.obj if c == 0 else state.target)[:, 0], 0.0]
             _, _, qs = rollout_paths(mv.task, mv.mlp, mv.theta, jnp.asarray(goal[None], jnp.float32), None,
                                      jnp.asarray(q_from[None], jnp.float32))
-            for q in np.asarray(qs[:, 0, 0]):
+            path = np.asarray(qs[:, 0, 0])
+            for q in np.concatenate([path[::MOVE_STRIDE], path[-1:]]):
                 add(q, f_from, obj_xyz(state, q), label)
         else:
             for a in np.linspace(0, 1, TWEEN):
@@ -66,46 +70,52 @@ def replay(pp, obj, target, choices) -> list[dict]:
     return frames
 
 
-def _fingers(arm, q: np.ndarray, phi: float) -> np.ndarray:
-    """Two finger segments (2, 2, 3): hinged at the tool, opening from the approach axis."""
-    tool, rot = tool_pose(arm, jnp.asarray(q, jnp.float32)[None])
-    tool, rot = np.asarray(tool[0]), np.asarray(rot[0])
-    L = arm.gripper.finger_length
-    tips = [tool + L * (np.cos(phi) * s * rot[:, 0] + np.sin(phi) * rot[:, 2]) * 0.5 for s in (1, -1)]
-    return np.array([[tool, t] for t in tips])
+def _fingers(arm, qs: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Finger segments (F, 2, 2, 3) for poses ``qs`` (F, J) and finger angles ``phi`` (F,): hinged at
+    the tool, in the tool frame's x-z plane, opening away from the approach axis (drawn half length)."""
+    tool, rot = jax.jit(tool_pose, static_argnums=0)(arm, jnp.asarray(qs, jnp.float32))
+    tool, rot = np.asarray(tool), np.asarray(rot)
+    half = 0.5 * arm.gripper.finger_length
+    c, s = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    tips = [tool + half * (c * side * rot[:, :, 0] + s * rot[:, :, 2]) for side in (1, -1)]
+    return np.stack([np.stack([tool, t], axis=1) for t in tips], axis=1)
 
 
-def animate_pick_place(pp, episodes: list[tuple], path: str | Path, fps: int = 10) -> int:
+def animate_pick_place(pp, episodes: list[tuple], path: str | Path, fps: int = 8, dpi: int = 72) -> int:
     """Write a GIF/MP4 of ``episodes`` [(obj (2,), target (2,), choices (4,), outcome name), ...]
     played one after another; returns the number of frames."""
     import matplotlib.pyplot as plt
-    from matplotlib import animation
 
     path = Path(path)
     scenes = []
     for i, (obj, target, choices, outcome) in enumerate(episodes):
         frames = replay(pp, obj, target, choices)
-        pts = chains(pp.arm, np.stack([f["q"] for f in frames])[:, None])[:, 0]
-        scenes += [(f, p, np.asarray(target), outcome, i) for f, p in zip(frames, pts)]
+        qs = np.stack([f["q"] for f in frames])
+        pts = chains(pp.arm, qs[:, None])[:, 0]
+        fingers = _fingers(pp.arm, qs, np.array([f["fingers"] for f in frames]))
+        scenes += [(f, p, g, np.asarray(target), outcome, i) for f, p, g in zip(frames, pts, fingers)]
     lo, hi = scene_bounds(np.concatenate([s[1] for s in scenes]))
-    fig = plt.figure(figsize=(6, 5))
+    fig = plt.figure(figsize=(5.5, 4.5), dpi=dpi)
     ax = fig.add_subplot(projection="3d")
 
     def draw(k):
-        f, pts, target, outcome, i = scenes[k]
+        f, pts, fingers, target, outcome, i = scenes[k]
         ax.clear()
         ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(min(lo[2], 0.0), hi[2]), xlabel="x (m)",
                ylabel="y (m)", zlabel="z (m)")
         ax.set_box_aspect(hi - np.minimum(lo, [lo[0], lo[1], 0.0]))
         ax.plot(*pts.T, "-o", color="tab:blue", lw=3, ms=3)
-        for seg in _fingers(pp.arm, f["q"], f["fingers"]):
+        for seg in fingers:
             ax.plot(*seg.T, color="black", lw=2)
         ax.scatter(*f["obj"], marker="s", s=80, color="tab:orange", label="object")
         ax.scatter(target[0], target[1], 0.0, marker="X", s=80, color="tab:green", label="target")
         ax.set_title(f"episode {i + 1} ({outcome.replace('_', ' ')}): {f['label']}", fontsize=9)
         ax.legend(loc="upper left", fontsize=8)
 
-    anim = animation.FuncAnimation(fig, draw, frames=len(scenes))
-    anim.save(path, writer=_writer(path, fps))
+    writer = _writer(path, fps)
+    with writer.saving(fig, path, dpi):  # one draw per frame (FuncAnimation.save draws each twice)
+        for k in range(len(scenes)):
+            draw(k)
+            writer.grab_frame()
     plt.close(fig)
     return len(scenes)
