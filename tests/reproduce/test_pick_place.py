@@ -15,7 +15,7 @@ from neuroarm.tasks.pick_place import OUTCOMES
 def test_paper_plan_uses_the_thesis_budgets():
     specs, pipelines = plan("paper")
     assert {s.name: s.config["evals"] for s in specs}["mv-thesis"] == 500_000
-    assert pipelines["thesis"]["supervisor_evals"] == 400_000 and pipelines["thesis"]["n_dataset_episodes"] == 5000
+    assert pipelines["thesis"]["supervisor_evals"] == 400_000 and "n_dataset_episodes" not in pipelines["thesis"]  # 5000
     assert pipelines["thesis"]["return_to_start"] and not pipelines["anystart"]["return_to_start"]
     assert pipelines["success"]["supervisor"] == "success"
     assert set(pipelines) == set(SETTINGS) and len(specs) == len(MOVEMENT)
