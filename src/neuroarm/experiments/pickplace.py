@@ -171,6 +171,8 @@ def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = Fals
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(saved, cfg.model_dump(mode="json"))
+    if (out / "summary.json").exists() and (out / "episodes.npz").exists():  # finished: every stage is on disk
+        return json.loads((out / "summary.json").read_text())
     movement = _movement(cfg, out, progress)
     pp = world(cfg, movement)
     data = _dataset(cfg, pp, out)
