@@ -5,7 +5,7 @@ A run with a ``summary.json`` is finished and never redone; one with a ``checkpo
 resumed; anything else in its directory is a run killed before its first checkpoint and is
 started again. The ETA prices each remaining run at the seconds per evaluation measured so far
 on runs of its protocol (until one has finished: the mean of all finished runs, scaled by the
-ratio of step counts).
+ratio of step counts), divided by the runs going at once (Ray).
 """
 
 from __future__ import annotations
@@ -26,8 +26,9 @@ from neuroarm.reproduce.stats import mean_std
 
 @dataclasses.dataclass(frozen=True)
 class RunSpec:
-    """One run: ``name`` (its directory), ``experiment`` (shown in progress), ``config`` (EvolveConfig
-    fields; ``seed_from`` names another run of the same list, which must come earlier)."""
+    """One run: ``name`` (its directory under ``DIR/runs``), ``experiment`` (shown in progress), ``config``
+    (EvolveConfig fields; a relative ``seed_from`` names another run of the same list, which must come
+    earlier; an absolute one is a run directory outside it)."""
 
     name: str
     experiment: str
@@ -77,32 +78,80 @@ def _fmt(seconds: float | None) -> str:
     return f"ETA {m}:{s:02d}"
 
 
-def run_all(specs: list[RunSpec], root: Path, progress: bool = True) -> dict[str, dict]:
-    """Run every spec not yet finished; returns ``{name: summary}`` for all of them."""
+def execute(spec: RunSpec, root: Path) -> tuple[dict, float, bool]:
+    """Run (or resume, from its checkpoint) one spec under ``root``; returns ``(summary, seconds, resumed)``."""
     from neuroarm.experiments.runner import run_evolution
 
+    cfg = dict(spec.config)
+    if cfg.get("seed_from") and not Path(cfg["seed_from"]).is_absolute():
+        cfg["seed_from"] = str(run_dir(Path(root).resolve(), cfg["seed_from"]))  # the same however --out is spelled
+    out = run_dir(root, spec.name)
+    resume = (out / "checkpoint.pkl").is_file()
+    t0 = time.perf_counter()
+    summary = run_evolution(make_config(cfg), out, resume=resume, overwrite=not resume, progress=False)
+    return summary, time.perf_counter() - t0, resume
+
+
+class Tracker:
+    """Done/total and the ETA of a run list: a progress bar on a terminal, else one line per finished run
+    (stderr). ``parallel`` runs at once divide the ETA."""
+
+    def __init__(self, specs: list[RunSpec], todo: list[RunSpec], progress: bool, label: str) -> None:
+        self.todo, self.label, self.parallel = list(todo), label, 1
+        self.total, self.done, self.eta = len(specs), len(specs) - len(todo), _Eta()
+        console = Console(file=sys.stderr)
+        self.lines = progress and not console.is_terminal
+        self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                            TextColumn("{task.completed}/{task.total} runs"), TimeElapsedColumn(),
+                            TextColumn("{task.fields[eta]}"), console=console, disable=not progress or self.lines)
+        self.task = self.bar.add_task(label, total=self.total, completed=self.done, eta=_fmt(None))
+
+    def __enter__(self) -> "Tracker":
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.__exit__(*exc)
+
+    def _eta(self) -> str:
+        seconds = self.eta.seconds(self.todo)
+        return _fmt(None if seconds is None else seconds / max(1, min(self.parallel, len(self.todo))))
+
+    def started(self, spec: RunSpec) -> None:
+        self.bar.update(self.task, description=f"{spec.experiment}: {spec.name}", eta=self._eta())
+
+    def finished(self, spec: RunSpec, seconds: float, resumed: bool) -> None:
+        if not resumed:  # a resumed run's time covers only its remaining part
+            self.eta.add(spec, seconds)
+        self.todo.remove(spec)
+        self.done += 1
+        self.bar.update(self.task, description=self.label, advance=1, eta=self._eta())
+        if self.lines:
+            how = "resumed and finished" if resumed else "finished"
+            print(f"[{self.done}/{self.total}] {spec.name} {how} in {seconds:.1f} s; {self._eta()}", file=sys.stderr,
+                  flush=True)
+
+
+def run_all(specs: list[RunSpec], root: Path, progress: bool = True, ray: str | None = None,
+            label: str = "reproduce") -> dict[str, dict]:
+    """Run every spec not yet finished; returns ``{name: summary}`` for all of them.
+
+    ``ray``: None runs them here in sequence; a Ray address (or ``auto``) runs each as a Ray task
+    (neuroarm.reproduce.ray_runs), a ``seed_from`` run only after the run it names.
+    """
     root = Path(root)
     summaries = {s.name: load_summary(root, s.name) for s in specs}
     todo = [s for s in specs if summaries[s.name] is None]
-    eta = _Eta()
-    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} runs"),
-                   TimeElapsedColumn(), TextColumn("{task.fields[eta]}"), console=Console(file=sys.stderr),
-                   disable=not progress)
-    with bar:
-        task = bar.add_task("reproduce", total=len(specs), completed=len(specs) - len(todo), eta=_fmt(None))
-        for k, spec in enumerate(todo):
-            bar.update(task, description=f"{spec.experiment}: {spec.name}", eta=_fmt(eta.seconds(todo[k:])))
-            cfg = dict(spec.config)
-            if cfg.get("seed_from"):
-                cfg["seed_from"] = str(run_dir(root.resolve(), cfg["seed_from"]))  # the same however --out is spelled
-            out = run_dir(root, spec.name)
-            resume = (out / "checkpoint.pkl").is_file()
-            t0 = time.perf_counter()
-            summaries[spec.name] = run_evolution(make_config(cfg), out, resume=resume, overwrite=not resume,
-                                                 progress=False)
-            if not resume:  # a resumed run's time covers only its remaining part
-                eta.add(spec, time.perf_counter() - t0)
-            bar.update(task, advance=1, eta=_fmt(eta.seconds(todo[k + 1:])))
+    with Tracker(specs, todo, progress, label) as tracker:
+        if ray is not None:
+            from neuroarm.reproduce.ray_runs import run_on_ray
+
+            summaries.update(run_on_ray(todo, root, ray, tracker))
+            return summaries
+        for spec in todo:
+            tracker.started(spec)
+            summaries[spec.name], seconds, resumed = execute(spec, root)
+            tracker.finished(spec, seconds, resumed)
     return summaries
 
 
