@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce | sweep.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -287,6 +287,23 @@ def reproduce(
     checked = [g for g in results["goals"] if g["met"] is not None]
     met = sum(g["met"] for g in checked)
     typer.echo(f"{study} reproduction ({budget}): {met}/{len(checked)} goals met; "
+               f"{results['wall_s']:.0f} s -> {out / 'results.md'}")
+
+
+@app.command()
+@handles_errors
+def sweep(
+    sweep_file: Path = typer.Argument(..., metavar="SWEEP.yaml", help="sweep file: base, grid, random, seeds|runs, compare"),
+    out: Path = typer.Option(..., help="directory for runs/<cell>/<seed>, results.csv, results.md and results.json"),
+    ray: Optional[str] = typer.Option(None, metavar="auto|ADDRESS", help="run each run as a Ray task on the cluster at ADDRESS "
+                                                 "(host:port of `ray start --head`) or auto; default: here, in sequence"),
+    progress: bool = typer.Option(True, help="show done/total runs and the ETA"),
+) -> None:
+    """Run a grid / random sweep of evolution runs (resumable: finished runs are kept) and tabulate it per cell."""
+    from neuroarm.sweep import run_sweep
+
+    results = run_sweep(sweep_file, out, ray=ray, progress=progress)
+    typer.echo(f"sweep: {len(results['cells'])} cells, {results['n_runs']} runs ({results['ran']} run now) in "
                f"{results['wall_s']:.0f} s -> {out / 'results.md'}")
 
 

@@ -1,0 +1,70 @@
+"""``neuroarm sweep --ray`` against a local Ray head (127.0.0.1, 2 CPUs) started by the test."""
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("ray", reason="ray is not installed (pip install 'neuroarm[ray]'); the Ray sweep test needs it")
+
+from sweep_checks import kill_and_resume, sweep_cmd  # noqa: E402  (tests/sweep_checks.py)
+
+PORTS = ("port", "node-manager-port", "object-manager-port", "dashboard-agent-listen-port",
+         "dashboard-agent-grpc-port", "runtime-env-agent-port", "metrics-export-port")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def ray_head():
+    """``ray start --head --block`` on free ports with its own temp dir, so it neither meets nor stops
+    another Ray on this machine (``ray stop`` would stop them all); SIGTERM ends it and its processes."""
+    ports = {name: _free_port() for name in PORTS}
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit 107 bytes
+    log = Path(temp) / "head.log"
+    cmd = [str(Path(sys.executable).parent / "ray"), "start", "--head", "--block", "--node-ip-address=127.0.0.1",
+           "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}",
+           *(f"--{name}={port}" for name, port in ports.items())]
+    env = {**os.environ, "RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S": "0"}  # stop at once (default: 30 s drain)
+    with log.open("w") as fh:
+        head = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
+    deadline = time.monotonic() + 60
+    while "Ray runtime started" not in log.read_text():
+        assert head.poll() is None, log.read_text()[-2000:]
+        assert time.monotonic() < deadline, "ray head did not start in 60 s"
+        time.sleep(0.2)
+    yield f"127.0.0.1:{ports['port']}"
+    head.send_signal(signal.SIGTERM)
+    try:
+        head.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        head.kill()
+        head.wait()
+    shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
+    rerun = kill_and_resume(tmp_path, "--ray", ray_head)
+    assert "[4/4]" in rerun.stderr
+
+
+def test_ray_bad_address_is_one_line_error(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("base: {protocol: toy-reach, evals: 100}\nruns: 1\n")
+    proc = subprocess.run(sweep_cmd(path, "--out", tmp_path / "o", "--ray", f"127.0.0.1:{_free_port()}"),
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: --ray 127.0.0.1:") and "nothing answers there" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
