@@ -50,6 +50,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
         "mode": task.mode,
+        **({"residual": task.residual, "max_cartesian": task.max_cartesian} if task.mode == "cartesian" else {}),
         "n_obstacles": task.n_obstacles,
         "outputs": _outputs(task),
         "max_delta_rad": task.max_delta,
@@ -64,6 +65,11 @@ def _outputs(task) -> dict:
     if task.mode == "absolute":
         return {"angles": {"n": task.arm.n_active, "map": "lower + y * (upper - lower) of each active joint",
                            "units": "rad"}}
+    if task.mode == "cartesian":
+        return {"displacement": {"n": 3, "map": "(2*y - 1) * max_cartesian, tool x, y, z; the task turns it into "
+                                              "joint deltas (damped least squares, at most max_delta)",
+                                 "units": "m", "max_cartesian": task.max_cartesian},
+                "stop": {"threshold": task.stop_threshold}}
     return {"deltas": {"n": task.arm.n_active, "map": "(2*y - 1) * max_delta", "units": "rad"},
             "stop": {"threshold": task.stop_threshold}}
 

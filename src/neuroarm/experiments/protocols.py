@@ -133,6 +133,8 @@ class Protocol:
     grid: tuple[int, int] = (5, 10)  # rings x sectors of the stratified training set
     default_evals: int = 100_000  # budget when a run does not give one
     max_delta_deg: float = 5.0
+    max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
+    residual: bool = False  # cartesian mode: the network's displacement adds to a straight step to the target
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
@@ -140,7 +142,8 @@ class Protocol:
 
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
-                         mode=self.mode, locked=locked, n_obstacles=self.n_obstacles)
+                         mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
+                         max_cartesian=self.max_cartesian)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles
@@ -204,11 +207,13 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
              objective="report-improved",
              **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), default_evals=150_000)),
-    Protocol("report-obstacles-improved", "beyond the report: report-obstacles with the improved cost "
-             "(1 m per collision), inputs as report-reach-improved + the sphere's centre - tool and radius (13-20-4)",
-             objective="report-improved",
-             n_obstacles=1, **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled", "obstacle_relative"),
-                                   targets="report-obstacles", n_train=96, default_evals=100_000)),
+    Protocol("report-obstacles-improved", "beyond the report: report-obstacles with a residual Cartesian controller: "
+             "the network (joints, target - tool in 10 cm, the sphere's centre - tool and radius: 10-20-4) corrects a "
+             "straight 10 cm step toward the target, turned into joint deltas by damped least squares; "
+             "improved cost (1 m per collision)", objective="report-improved", mode="cartesian", residual=True,
+             max_cartesian=0.10, n_obstacles=1,
+             **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_relative"), targets="report-obstacles",
+                    n_train=96, default_evals=100_000)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),

@@ -12,7 +12,11 @@ Two modes. ``delta`` (multi-step, thesis §3.2.3): the action is ``n_active`` jo
 radians (clipped to +-``max_delta``) followed by a stop value; the episode ends when
 stop > ``stop_threshold`` (that step's deltas are not applied), or at ``n_steps``.
 ``absolute`` (single-step, thesis §3.2.2): the action is the ``n_active`` joint angles themselves
-(clipped to the joint limits), no stop value; one step is the usual horizon. A finished
+(clipped to the joint limits), no stop value; one step is the usual horizon. ``cartesian``
+(beyond both studies): the action is a tool displacement (x, y, z, m, each within
++-``max_cartesian``) and the stop value; the task turns it into joint deltas by damped least
+squares on the tool Jacobian, scaled down as a whole so no joint moves more than ``max_delta``
+(the direction is kept), then steps as ``delta``. A finished
 episode's state is frozen. ``locked`` joints (thesis §5.4, disabled joints) keep their start
 angle whatever the controller outputs for them.
 """
@@ -33,7 +37,8 @@ RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 1
 INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
                "obstacle_relative": None,
                "obstacle_sensors": None}
-MODES = ("delta", "absolute")
+MODES = ("delta", "absolute", "cartesian")
+DLS_DAMPING = 0.02  # m: damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 dx (Wampler 1986)
 
 
 @jax.tree_util.register_dataclass
@@ -81,6 +86,9 @@ class ReachTask:
             ``link_radius``, m) touching one ends the episode as a collision (report §3.2).
         sensor_range, sensor_points: the ``obstacle_sensors`` input block, three readings per
             chain point (indices into ``chain_points``: joint 2, joint 3 and the tool by default).
+        max_cartesian, residual: ``cartesian`` mode: the largest tool displacement per axis and
+            step (m), and whether the action corrects a straight step toward the target
+            (:meth:`_displacement`) instead of being the whole displacement.
         collision_substeps: poses checked for collisions per step, evenly along the joint-space
             move (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
             end-only check could let a link pass through the edge of a sphere).
@@ -99,6 +107,8 @@ class ReachTask:
     sensor_range: float = 0.10
     sensor_points: tuple[int, ...] = (1, 2, -1)
     collision_substeps: int = 2
+    max_cartesian: float = 0.05
+    residual: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -124,7 +134,7 @@ class ReachTask:
 
     @property
     def action_size(self) -> int:
-        return self.arm.n_active + (self.mode == "delta")
+        return 4 if self.mode == "cartesian" else self.arm.n_active + (self.mode == "delta")
 
     def action_from_unit(self, y: jax.Array) -> jax.Array:
         """Map network outputs in (0, 1), (action_size, ...), to an action: deltas in
@@ -134,7 +144,8 @@ class ReachTask:
             idx = list(self.arm.active_indices)
             lo, hi = _column([self.arm.lower[i] for i in idx], y), _column([self.arm.upper[i] for i in idx], y)
             return lo + y * (hi - lo)
-        return jnp.concatenate([(2.0 * y[:-1] - 1.0) * self.max_delta, y[-1:]])
+        scale = self.max_cartesian if self.mode == "cartesian" else self.max_delta
+        return jnp.concatenate([(2.0 * y[:-1] - 1.0) * scale, y[-1:]])
 
     @property
     def start_pose(self) -> tuple[float, ...]:
@@ -209,7 +220,9 @@ class ReachTask:
             q_new = jnp.where(_column(self.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
         else:
             stop = action[-1] > self.stop_threshold
-            q_new = state.q + self.expand(jnp.clip(action[:-1], -self.max_delta, self.max_delta))
+            delta = self._joint_step(state.q, self._displacement(state, action[:-1])) if self.mode == "cartesian" \
+                else action[:-1]
+            q_new = state.q + self.expand(jnp.clip(delta, -self.max_delta, self.max_delta))
         q_new = jnp.clip(q_new, lower, upper)
         if self.locked:
             free = _column([j not in self.locked for j in range(self.arm.n_joints)], state.q.astype(jnp.int32)) > 0
@@ -227,6 +240,33 @@ class ReachTask:
             d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit,
         )
 
+    def _displacement(self, state: ReachState, dx: jax.Array) -> jax.Array:
+        """The tool displacement of a ``cartesian`` action: the action itself, or with ``residual``
+        the action added to a straight step toward the target (at most ``max_cartesian`` long), so
+        that a network outputting zero (all outputs 0.5) already reaches every free target."""
+        if not self.residual:
+            return dx
+        e = state.target - state.tool
+        d = _norm(e)
+        # the residual fades within max_cartesian of the target, where the straight step finishes exactly
+        return dx * jnp.minimum(1.0, d / self.max_cartesian) + e * jnp.minimum(1.0, self.max_cartesian / jnp.maximum(d, 1e-12))
+
+    def _joint_step(self, q: jax.Array, dx: jax.Array) -> jax.Array:
+        """Active-joint deltas (n_active, ...) moving the tool by ``dx`` (3, ...) m to first order:
+        damped least squares on the tool Jacobian (one JVP per active joint), then scaled so the
+        largest joint change is at most ``max_delta``."""
+        fk = lambda x: tool_position_jf(self.arm, x)  # noqa: E731
+        cols = []
+        for j in self.arm.active_indices:
+            tangent = jnp.zeros_like(q).at[j].set(1.0)
+            cols.append(jax.jvp(fk, (q,), (tangent,))[1])  # d tool / d q_j, (3, ...)
+        a = [[sum(c[r] * c[k] for c in cols) + (DLS_DAMPING ** 2 if r == k else 0.0) for k in range(3)]
+             for r in range(3)]
+        y = _solve3(a, dx)
+        dq = jnp.stack([sum(c[r] * y[r] for r in range(3)) for c in cols])
+        biggest = jnp.max(jnp.abs(dq), axis=0)
+        return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
+
     def _collides(self, q_from: jax.Array, q_to: jax.Array, obstacles: jax.Array) -> jax.Array:
         if not self.n_obstacles:
             return jnp.zeros(q_to.shape[1:], bool)
@@ -235,6 +275,21 @@ class ReachTask:
             q = q_from + (q_to - q_from) * (k / self.collision_substeps)
             hit = hit | collides_chain(self.arm, q, obstacles, self.link_radius)
         return hit
+
+
+def _solve3(a: list[list[jax.Array]], b: jax.Array) -> list[jax.Array]:
+    """Solve the symmetric positive definite 3x3 systems ``a y = b`` elementwise over batch axes
+    (Cramer's rule: faster than a batched ``linalg.solve`` on these tiny systems)."""
+    def det(m):
+        return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+
+    d = det(a)
+    out = []
+    for k in range(3):
+        m = [[b[r] if c == k else a[r][c] for c in range(3)] for r in range(3)]
+        out.append(det(m) / d)
+    return out
 
 
 def _norm(v: jax.Array) -> jax.Array:
