@@ -47,6 +47,9 @@ def load_run(run_dir: str | Path) -> RunController:
     if kind != "mlp":
         raise UserError(f"{run_dir}: exporting {kind!r} controllers is not supported yet (MLP controllers only)")
     meta, task, controller, theta = controller_from_run(run_dir)
+    if task.mode == "cartesian":  # the action is a tool displacement; the joint step needs the arm's Jacobian
+        raise UserError(f"{run_dir}: a cartesian-action controller (protocol {meta.get('protocol')!r}) cannot be "
+                        "exported yet: its joint step (damped least squares on the tool Jacobian) is not in the export")
     return RunController(meta, task, controller, theta)
 
 
