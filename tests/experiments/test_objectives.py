@@ -47,16 +47,16 @@ def test_protocol_default_budget_applies_only_without_evals():
 
 
 def test_seed_with_fewer_inputs_pads_zero_weights(tmp_path):
-    """A report-reach-improved network seeds report-obstacles-improved: same outputs whatever the sensors read."""
+    """A report-reach network seeds report-obstacles (its inputs plus the sensors): same outputs whatever the sensors read."""
     import jax.numpy as jnp
 
     from neuroarm.experiments.controller_io import save_controller
     from neuroarm.experiments.setup import seed_parameters
 
-    reach = build(make_config({"protocol": "report-reach-improved"}))
+    reach = build(make_config({"protocol": "report-reach"}))
     theta = np.random.default_rng(1).normal(0, 0.5, reach.mlp.n_params).astype(np.float32)
     save_controller(tmp_path, reach, theta)
-    obst = build(make_config({"protocol": "report-obstacles-improved"}))
+    obst = build(make_config({"protocol": "report-obstacles"}))
     seeded = seed_parameters(str(tmp_path), obst.mlp, obst.task.inputs)
     x = np.random.default_rng(2).normal(0, 1, (reach.mlp.n_in, 1, 5)).astype(np.float32)
     extra = np.random.default_rng(3).uniform(0, 1, (obst.mlp.n_in - reach.mlp.n_in, 1, 5)).astype(np.float32)
