@@ -122,7 +122,9 @@ def targets(
 def evolve(
     protocol: Optional[str] = typer.Option(None, help="protocol (neuroarm protocols); default thesis-multistep"),
     algo: Optional[str] = typer.Option(None, help="optimizer: cmaes, de, pso or any name from `neuroarm algos`"),
-    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000)"),
+    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000; with --minutes: none)"),
+    minutes: Optional[float] = typer.Option(None, help="wall-clock budget: stop after this many minutes (setup and "
+                                                       "compilation included), checkpoint and summary as usual"),
     seed: Optional[int] = typer.Option(None, min=0, help="PRNG seed"),
     popsize: Optional[int] = typer.Option(None, min=2, help="population size (default: thesis value)"),
     sigma0: Optional[float] = typer.Option(None, help="CMA-ES initial step size (default 0.1)"),
@@ -150,7 +152,7 @@ def evolve(
             layers = tuple(int(h) for h in hidden.split(",") if h.strip())
         except ValueError:
             raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
-    fields = dict(protocol=protocol, algo=algo, evals=evals, seed=seed, popsize=popsize, sigma0=sigma0,
+    fields = dict(protocol=protocol, algo=algo, evals=evals, minutes=minutes, seed=seed, popsize=popsize, sigma0=sigma0,
                   hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
                   disabled_joints=tuple(disable_joint) or None,
                   seed_from=str(seed_from) if seed_from else None,
@@ -166,7 +168,8 @@ def evolve(
         from neuroarm.viz.report import write_report
 
         write_report(out)
-    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; train mean distance "
+    stop = f" (stopped by the {summary['minutes']:g}-minute budget)" if summary.get("stopped_by") == "minutes" else ""
+    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s{stop}; train mean distance "
                f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
 

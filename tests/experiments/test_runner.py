@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from neuroarm.errors import UserError
-from neuroarm.experiments.checkpoint import load_checkpoint
-from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.checkpoint import load_checkpoint, save_checkpoint
+from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
 from neuroarm.experiments.runner import run_evolution
 
 TOY = dict(protocol="toy-reach", evals=3000, seed=0, popsize=15, sigma0=0.3, chunk_evals=300)
@@ -131,3 +131,34 @@ def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
     assert best[0] == best[1]
     meta = json.loads((tmp_path / "full" / "controller.json").read_text())
     assert meta["kind"] == "neat" and meta["genome"]["connections"]
+
+
+@pytest.mark.parametrize("algo, popsize", [("cmaes", 15), ("neat", 30)])
+def test_minutes_budget_stops_the_run_by_wall_clock(tmp_path, algo, popsize):
+    # no evals given: time alone limits the run (toy generations take about a millisecond)
+    cfg = EvolveConfig(protocol="toy-reach", algo=algo, minutes=0.05, popsize=popsize, sigma0=0.3, chunk_evals=300)
+    assert cfg.evals == UNBOUNDED_EVALS
+    summary = run_evolution(cfg, tmp_path / "run", progress=False)
+    assert summary["stopped_by"] == "minutes" and summary["minutes"] == 0.05
+    lines = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert summary["generations"] == len(lines) > 0
+    assert summary["wall_s"] >= 3.0 and lines[-1]["wall_s"] < 3.0 + 10.0  # stops at the first boundary past 3 s
+    assert load_checkpoint(tmp_path / "run" / "checkpoint.pkl")["generation"] == summary["generations"]
+    assert np.isfinite(summary["test_mean_distance_m"])
+    # resuming a run whose time is spent runs no further generation
+    again = run_evolution(cfg, tmp_path / "run", resume=True, progress=False)
+    assert again["generations"] == summary["generations"]
+
+
+def test_evals_budget_ends_a_run_before_its_minutes(tmp_path):
+    summary = run_evolution(EvolveConfig(**{**TOY, "evals": 300, "minutes": 10}), tmp_path / "run", progress=False)
+    assert summary["evals"] == 300 and summary["stopped_by"] == "evals"
+
+
+def test_checkpoints_from_before_the_minutes_field_resume(tmp_path):
+    run = tmp_path / "run"
+    run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, progress=False)
+    ckpt = load_checkpoint(run / "checkpoint.pkl")
+    del ckpt["config"]["minutes"]  # as written before --minutes existed
+    save_checkpoint(run / "checkpoint.pkl", **{k: ckpt[k] for k in ("generation", "carry", "wall_s", "config")})
+    assert run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, resume=True, progress=False)["evals"] == 300

@@ -9,6 +9,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from neuroarm.errors import UserError
 
+# With --minutes and no --evals a run is limited by time alone; the evaluation budget is then this
+# cap (the generation counter is int32 inside the jitted chunks).
+UNBOUNDED_EVALS = 2**31 - 1
+
 
 class EvolveConfig(BaseModel):
     """One evolution run. Every field is written to the run's ``config.yaml``."""
@@ -33,11 +37,18 @@ class EvolveConfig(BaseModel):
     seed_from: str | None = Field(None, description="run directory whose controller seeds the search (mean + injection)")
     chunk_evals: int = Field(2000, ge=1, description="evaluations per jitted chunk (fixes the checkpoint schedule)")
     checkpoint_every_s: float = Field(5.0, ge=0, description="seconds of work between checkpoints")
+    minutes: float | None = Field(None, gt=0, description="wall-clock budget: stop after this many minutes of run "
+                                                          "time (setup and compilation included; resumed runs count "
+                                                          "their earlier time), then checkpoint and summarise as usual; "
+                                                          "without evals the budget is time alone")
 
     @model_validator(mode="before")
     @classmethod
     def _protocol_budget(cls, data):
-        """No ``evals`` given: the protocol's default budget (the improved protocols have larger ones)."""
+        """No ``evals`` given: the protocol's default budget (the improved protocols have larger ones),
+        or with ``minutes`` no evaluation budget at all (:data:`UNBOUNDED_EVALS`)."""
+        if isinstance(data, dict) and data.get("evals") is None and data.get("minutes") is not None:
+            return {**data, "evals": UNBOUNDED_EVALS}
         if isinstance(data, dict) and data.get("evals") is None:
             from neuroarm.experiments.protocols import PROTOCOLS
 

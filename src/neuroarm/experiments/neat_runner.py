@@ -26,7 +26,8 @@ from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import arm_dict, write_controller_files
 from neuroarm.experiments.objectives import episode_cost
 from neuroarm.experiments.progress import RunProgress, unit_for
-from neuroarm.experiments.runner import CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, write_summary
+from neuroarm.experiments.runner import (CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, budget_fields,
+                                         progress_total, time_budget_s, write_summary)
 from neuroarm.experiments.setup import Setup, build
 from neuroarm.optimizers.neat import NeatSearch, genome_to_dict
 
@@ -83,11 +84,14 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
     # the state at the last generation boundary: a signal can land inside neat-python's breeding,
     # whose half-bred population must never reach a checkpoint
     committed = (gen, search.dumps())
-    with RunProgress(total_gens * pop_size, gen * pop_size, enabled=progress, label=f"{config.protocol} neat",
-                     unit=unit_for(setup.protocol.objective)) as bar, \
+    budget = time_budget_s(config)
+    with RunProgress(progress_total(config, total_gens * pop_size), gen * pop_size, enabled=progress,
+                     label=f"{config.protocol} neat", unit=unit_for(setup.protocol.objective)) as bar, \
             (out / "metrics.jsonl").open("a") as fh:
         try:
-            while gen < total_gens:
+            # checked after each generation (so one always runs), and at once for a resumed run
+            out_of_time = budget is not None and gen > 0 and wall() >= budget
+            while gen < total_gens and not out_of_time:
                 stats = search.generation(evaluate)
                 best_so_far = -search.best_genome.fitness
                 fh.write(json.dumps({"generation": gen + 1, "evals": (gen + 1) * pop_size, **stats,
@@ -97,7 +101,8 @@ def run_neat(config: EvolveConfig, out: str | Path, resume: bool = False, overwr
                 gen += 1
                 committed = (gen, search.dumps())  # one store: generation and population stay consistent
                 bar.update(gen * pop_size, best_so_far)
-                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or gen == total_gens:
+                out_of_time = budget is not None and wall() >= budget
+                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or gen == total_gens or out_of_time:
                     checkpoint(committed)
                     last_ckpt = time.perf_counter()
         except KeyboardInterrupt:
@@ -127,4 +132,5 @@ def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSear
     n_conn = sum(1 for c in best.connections.values() if c.enabled)
     return write_summary(setup, config, out, net, {k: jnp.asarray(v) for k, v in params.items()}, -best.fitness, wall,
                          {"evals": int(evals), "generations": int(evals // pop_size), "popsize": pop_size,
-                          "n_params": n_conn + len(best.nodes), "n_hidden": len(best.nodes) - net.n_out})
+                          "n_params": n_conn + len(best.nodes), "n_hidden": len(best.nodes) - net.n_out,
+                          **budget_fields(config, evals)})

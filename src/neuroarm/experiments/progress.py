@@ -10,9 +10,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 
 class RunProgress:
-    """Context manager; ``update(done, best)`` after every chunk. Writes to stderr."""
+    """Context manager; ``update(done, best)`` after every chunk. Writes to stderr. ``total=None``
+    (a run limited by time alone) shows the count without a bar length or ETA."""
 
-    def __init__(self, total: int, done: int = 0, enabled: bool = True, label: str = "evolve",
+    def __init__(self, total: int | None, done: int = 0, enabled: bool = True, label: str = "evolve",
                  unit: str = "cm") -> None:
         self.enabled, self.unit = enabled, unit
         self.total, self.start_done, self.t0 = total, done, time.perf_counter()

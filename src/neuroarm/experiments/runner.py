@@ -25,7 +25,7 @@ import yaml
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
-from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
 from neuroarm.experiments.controller_io import save_controller
 from neuroarm.experiments.objectives import make_objective
 from neuroarm.experiments.progress import RunProgress, unit_for
@@ -103,9 +103,9 @@ def _prepare_dir(out: Path, config: EvolveConfig, setup: Setup, resume: bool, ov
     ckpt_path = out / CHECKPOINT
     if resume and ckpt_path.exists():
         ckpt = load_checkpoint(ckpt_path)
-        if ckpt["config"] != config.model_dump(mode="json"):
-            saved = ckpt["config"]
-            diff = [k for k in saved if saved.get(k) != config.model_dump(mode="json").get(k)]
+        saved, now = saved_config(ckpt), config.model_dump(mode="json")
+        if saved != now:
+            diff = [k for k in now if saved.get(k) != now[k]]
             raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
                             f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
         return ckpt
@@ -118,6 +118,23 @@ def _prepare_dir(out: Path, config: EvolveConfig, setup: Setup, resume: bool, ov
                                                     sort_keys=False))
     (out / "metrics.jsonl").write_text("")
     return None
+
+
+def saved_config(ckpt: dict) -> dict:
+    """A checkpoint's config, with the defaults of fields added since it was written (``minutes``)."""
+    defaults = {k: f.get_default(call_default_factory=True) for k, f in EvolveConfig.model_fields.items()
+                if not f.is_required()}
+    return {**defaults, **ckpt["config"]}
+
+
+def time_budget_s(config: EvolveConfig) -> float | None:
+    """The run's wall-clock budget in seconds (``--minutes``), or ``None``."""
+    return None if config.minutes is None else 60.0 * config.minutes
+
+
+def progress_total(config: EvolveConfig, total_evals: int) -> int | None:
+    """The progress bar's total: ``None`` (no bar length, no ETA) for a run limited by time alone."""
+    return None if config.evals == UNBOUNDED_EVALS else total_evals
 
 
 def _truncate_metrics(path: Path, generations: int) -> None:
@@ -151,8 +168,9 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
 
 
 def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int, progress: bool, wall):
-    """Run chunks from ``state = (generation, carry)`` to ``total_gens``; checkpoint every few
-    seconds, at the end, and on KeyboardInterrupt (SIGTERM is mapped to it by the CLI)."""
+    """Run chunks from ``state = (generation, carry)`` to ``total_gens``, or until ``wall()`` reaches
+    the time budget (checked after each chunk, so at least one runs); checkpoint every few seconds,
+    at the end, and on KeyboardInterrupt (SIGTERM is mapped to it by the CLI)."""
     lam = setup.optimizer.popsize
     chunk_gens = max(1, config.chunk_evals // lam)
     chunk = _make_chunk(setup, total_gens)
@@ -163,11 +181,14 @@ def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int,
 
     last_ckpt = time.perf_counter()
     unit = unit_for(setup.protocol.objective)
-    with RunProgress(total_gens * lam, state[0] * lam, enabled=progress, label=f"{config.protocol} {config.algo}",
-                     unit=unit) as bar, \
+    budget = time_budget_s(config)
+    with RunProgress(progress_total(config, total_gens * lam), state[0] * lam, enabled=progress,
+                     label=f"{config.protocol} {config.algo}", unit=unit) as bar, \
             (out / "metrics.jsonl").open("a") as metrics_fh:
         try:
-            while state[0] < total_gens:
+            # a resumed run whose time was already spent stops at once: its checkpoint is this state
+            out_of_time = budget is not None and state[0] > 0 and wall() >= budget
+            while state[0] < total_gens and not out_of_time:
                 gen = state[0]
                 length = min(chunk_gens, total_gens - gen)
                 wall_start = wall()
@@ -182,7 +203,8 @@ def _loop(setup: Setup, config: EvolveConfig, out: Path, state, total_gens: int,
                 metrics_fh.flush()
                 state = (gen + length, new_carry)  # one store: generation and carry stay consistent
                 bar.update(state[0] * lam, float(stats["best_so_far"][length - 1]))
-                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or state[0] == total_gens:
+                out_of_time = budget is not None and wall() >= budget
+                if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or state[0] == total_gens or out_of_time:
                     checkpoint(state)
                     last_ckpt = time.perf_counter()
         except KeyboardInterrupt:
@@ -206,7 +228,12 @@ def _finish(setup: Setup, config: EvolveConfig, out: Path, carry, evals: int, wa
     lam = setup.optimizer.popsize
     return write_summary(setup, config, out, setup.mlp, jnp.asarray(best_x)[None], best_cost, wall,
                          {"evals": int(evals), "generations": int(evals // lam), "popsize": lam,
-                          "n_params": setup.mlp.n_params})
+                          "n_params": setup.mlp.n_params, **budget_fields(config, evals)})
+
+
+def budget_fields(config: EvolveConfig, evals: int) -> dict:
+    """Summary fields of the budget: ``minutes`` (or null) and what ended the run (``evals`` or ``minutes``)."""
+    return {"minutes": config.minutes, "stopped_by": "evals" if evals >= config.evals else "minutes"}
 
 
 def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float, wall,
