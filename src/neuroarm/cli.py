@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | bench | reproduce | rl-baseline.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -307,6 +307,33 @@ def export(
     typer.echo(f"wrote {r.format} export to {r.path}: {len(r.files)} file(s), {r.n_bytes} bytes")
     typer.echo(f"matches neuroarm's actions on {r.n_checked} random observations: max difference {r.max_abs_error:.2g}")
     typer.echo(f"{r.us_per_step:.2f} microseconds per control step (one observation, CPU)")
+
+
+@app.command("rl-baseline")
+@handles_errors
+def rl_baseline(
+    algo: str = typer.Option(..., help="Stable-Baselines3 algorithm: sac | td3 | ppo"),
+    her: bool = typer.Option(False, "--her", help="hindsight experience replay on neuroarm/ReachGoal-v0 (sac, td3)"),
+    protocol: str = typer.Option("thesis-multistep", help="multi-step protocol: environment and test targets"),
+    minutes: float = typer.Option(..., help="wall-clock training budget in minutes (setup included)"),
+    seed: int = typer.Option(0, min=0, help="seed of the agent and its training targets"),
+    n_envs: Optional[int] = typer.Option(None, min=1, help="parallel episodes (default 1 for sac/td3, 64 for ppo)"),
+    device: str = typer.Option("cpu", help="torch device: cpu, cuda or auto"),
+    out: Path = typer.Option(..., help="directory for summary.json, model.zip, vecnormalize.pkl, metrics.jsonl"),
+    overwrite: bool = typer.Option(False, help="replace an existing directory"),
+    progress: bool = typer.Option(True, help="show progress"),
+) -> None:
+    """Train a deep-RL baseline for --minutes, then test it (deterministic) like `neuroarm evaluate`."""
+    from neuroarm.rl import make_rl_config, run_rl_baseline
+
+    cfg = make_rl_config(algo=algo, her=her, protocol=protocol, minutes=minutes, seed=seed, n_envs=n_envs, device=device)
+    s = run_rl_baseline(cfg, out, overwrite=overwrite, progress=progress)
+    t = s["test"]
+    typer.echo(f"{s['label']} on {s['protocol']}: {s['timesteps']:,} env steps ({s['episodes']:,} episodes) in "
+               f"{s['train_wall_s']:.1f} s of training")
+    typer.echo(f"test ({t['n_targets']} targets): mean {t['mean_distance_m'] * 100:.2f} cm, median "
+               f"{t['median_distance_m'] * 100:.2f} cm, p95 {t['p95_distance_m'] * 100:.2f} cm, within 1 cm "
+               f"{t['success_1cm'] * 100:.1f} %, within 5 cm {t['success_5cm'] * 100:.1f} % -> {out}")
 
 
 def _sigterm_to_interrupt(signum, frame):
