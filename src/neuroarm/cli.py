@@ -152,8 +152,8 @@ def evolve(
             layers = tuple(int(h) for h in hidden.split(",") if h.strip())
         except ValueError:
             raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
-    fields = dict(protocol=protocol, algo=algo, evals=evals, minutes=minutes, seed=seed, popsize=popsize, sigma0=sigma0,
-                  hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
+    fields = dict(protocol=protocol, algo=algo, evals=evals, minutes=minutes, seed=seed, popsize=popsize,
+                  sigma0=sigma0, hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
                   disabled_joints=tuple(disable_joint) or None,
                   seed_from=str(seed_from) if seed_from else None,
                   train_targets=str(train_targets) if train_targets else None,

@@ -47,7 +47,8 @@ def test_batched_env_matches_single_envs_then_restarts_in_the_same_step(goal):
         assert done.all() if t == 19 else not done.any()
     # the last observation is in the infos; the returned one starts a new episode at a new target
     assert all(info["TimeLimit.truncated"] for info in infos)
-    np.testing.assert_allclose([flat(info["terminal_observation"]) for info in infos], [flat(r) for r in ref], atol=1e-6)
+    last = [flat(info["terminal_observation"]) for info in infos]
+    np.testing.assert_allclose(last, [flat(r) for r in ref], atol=1e-6)
     start = flat(singles[0].reset(options={"target": targets[0]})[0])
     np.testing.assert_allclose(flat(obs, 0)[:6], start[:6], atol=1e-6)  # the joints: back at the start pose
     assert not np.allclose(np.asarray(envs._state.target).T, targets)

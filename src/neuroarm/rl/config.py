@@ -3,8 +3,9 @@
 The off-policy settings are rl-baselines3-zoo's for FetchReach-v1 (hyperparams/her.yml: SAC with
 HER, learning rate 1e-3, batch 256, gamma 0.95, 1000 warm-up steps, buffer 1e6, normalised
 observations), the closest published reaching task; TD3 takes the same numbers and Gaussian
-exploration noise. PPO steps the batched env (64 episodes at a time) with SB3's defaults except
-gamma 0.95 for the 20-step episodes. docs/results.md records why and what they gave.
+exploration noise N(0, 0.1). PPO steps the batched env (64 episodes at a time) with SB3's defaults
+except 64 steps per env and update (4096 transitions), minibatches of 512 and gamma 0.95 (20-step
+episodes). docs/results.md records what they gave.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ class RLConfig(BaseModel):
     n_envs: int | None = Field(None, ge=1, description="parallel episodes (default: 1 for sac/td3, 64 for ppo)")
     device: str = Field("cpu", description="torch device of the networks (cpu, cuda, auto)")
     torch_threads: int = Field(1, ge=1, description="torch CPU threads (one: on a busy 2-core machine two threads "
-                                                    "made a SAC update 17x slower, docs/results.md)")
+                                                    "made an MLP update 17x slower, docs/results.md)")
 
     @model_validator(mode="after")
     def _her_is_off_policy(self):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -52,7 +53,8 @@ class BatchedReachVecEnv(VecEnv):
     """
 
     def __init__(self, num_envs: int, protocol: str = "thesis-multistep", goal: bool = False,
-                 tolerance: float = core.DEFAULT_TOLERANCE, terminate_on_success: bool = False, seed: int | None = None):
+                 tolerance: float = core.DEFAULT_TOLERANCE, terminate_on_success: bool = False,
+                 seed: int | None = None) -> None:
         self.protocol, self.goal = protocol, goal
         self.max_episode_steps = rl_protocol(protocol).n_steps
         self.tolerance, self.terminate_on_success = core.check_tolerance(tolerance), bool(terminate_on_success)
@@ -149,7 +151,8 @@ class TimeBudget(BaseCallback):
             self._last_show = now
             recent = f"{100 * np.mean(self.recent):.2f} cm" if self.recent else "-"
             print(f"\r{self.label}: {now - self.t0:6.0f}/{self.budget_s:.0f} s, {self.num_timesteps:,} steps, "
-                  f"{self.episodes:,} episodes, last 100 final distance {recent}   ", end="", flush=True)
+                  f"{self.episodes:,} episodes, last 100 final distance {recent}   ",
+                  end="", file=sys.stderr, flush=True)
         return now - self.t0 < self.budget_s
 
     def _log(self, now: float) -> None:
@@ -162,7 +165,7 @@ class TimeBudget(BaseCallback):
     def _on_training_end(self) -> None:
         self._log(time.perf_counter())
         if self.show:
-            print()
+            print(file=sys.stderr)
 
 
 def _make_env(config: RLConfig) -> VecNormalize:
@@ -171,7 +174,7 @@ def _make_env(config: RLConfig) -> VecNormalize:
         env_id = "neuroarm/ReachGoal-v0" if config.her else "neuroarm/Reach-v0"
         steps = rl_protocol(config.protocol).n_steps
         venv = DummyVecEnv([lambda: gym.make(env_id, protocol=config.protocol, terminate_on_success=False,
-                                             max_episode_steps=steps)] * config.envs)
+                                             max_episode_steps=steps)])
     else:
         venv = BatchedReachVecEnv(config.envs, config.protocol, goal=config.her, seed=config.seed)
     return VecNormalize(venv, norm_obs=True, norm_reward=False)
