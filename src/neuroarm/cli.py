@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | view | bench | reproduce | sweep.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | view | bench | reproduce | sweep | rl-baseline.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -164,7 +164,9 @@ def targets(
 def evolve(
     protocol: Optional[str] = typer.Option(None, help="protocol (neuroarm protocols); default thesis-multistep"),
     algo: Optional[str] = typer.Option(None, help="optimizer: cmaes, de, pso or any name from `neuroarm algos`"),
-    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000)"),
+    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000; with --minutes: none)"),
+    minutes: Optional[float] = typer.Option(None, help="wall-clock budget: stop after this many minutes (setup and "
+                                                       "compilation included), checkpoint and summary as usual"),
     seed: Optional[int] = typer.Option(None, min=0, help="PRNG seed"),
     popsize: Optional[int] = typer.Option(None, min=2, help="population size (default: thesis value)"),
     sigma0: Optional[float] = typer.Option(None, help="CMA-ES initial step size (default 0.1)"),
@@ -206,8 +208,8 @@ def evolve(
             layers = tuple(int(h) for h in hidden.split(",") if h.strip())
         except ValueError:
             raise UserError(f"--hidden: expected comma-separated integers, got {hidden!r}") from None
-    fields = dict(protocol=protocol, algo=algo, evals=evals, seed=seed, popsize=popsize, sigma0=sigma0,
-                  hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
+    fields = dict(protocol=protocol, algo=algo, evals=evals, minutes=minutes, seed=seed, popsize=popsize,
+                  sigma0=sigma0, hidden=layers, arm=arm, checkpoint_every_s=checkpoint_every,
                   disabled_joints=tuple(disable_joint) or None,
                   seed_from=str(seed_from) if seed_from else None,
                   train_targets=str(train_targets) if train_targets else None,
@@ -222,7 +224,8 @@ def evolve(
         from neuroarm.viz.report import write_report
 
         write_report(out)
-    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s; train mean distance "
+    stop = f" (stopped by the {summary['minutes']:g}-minute budget)" if summary.get("stopped_by") == "minutes" else ""
+    typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s{stop}; train mean distance "
                f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
 
@@ -411,6 +414,33 @@ def export(
     typer.echo(f"wrote {r.format} export to {r.path}: {len(r.files)} file(s), {r.n_bytes} bytes")
     typer.echo(f"matches neuroarm's actions on {r.n_checked} random observations: max difference {r.max_abs_error:.2g}")
     typer.echo(f"{r.us_per_step:.2f} microseconds per control step (one observation, CPU)")
+
+
+@app.command("rl-baseline")
+@handles_errors
+def rl_baseline(
+    algo: str = typer.Option(..., help="Stable-Baselines3 algorithm: sac | td3 | ppo"),
+    her: bool = typer.Option(False, "--her", help="hindsight experience replay on neuroarm/ReachGoal-v0 (sac, td3)"),
+    protocol: str = typer.Option("thesis-multistep", help="multi-step protocol: environment and test targets"),
+    minutes: float = typer.Option(..., help="wall-clock training budget in minutes (setup included)"),
+    seed: int = typer.Option(0, min=0, help="seed of the agent and its training targets"),
+    n_envs: Optional[int] = typer.Option(None, min=1, help="parallel episodes (default 1 for sac/td3, 64 for ppo)"),
+    device: str = typer.Option("cpu", help="torch device: cpu, cuda or auto"),
+    out: Path = typer.Option(..., help="directory for summary.json, model.zip, vecnormalize.pkl, metrics.jsonl"),
+    overwrite: bool = typer.Option(False, help="replace an existing directory"),
+    progress: bool = typer.Option(True, help="show progress"),
+) -> None:
+    """Train a deep-RL baseline for --minutes, then test it (deterministic) like `neuroarm evaluate`."""
+    from neuroarm.rl import make_rl_config, run_rl_baseline
+
+    cfg = make_rl_config(algo=algo, her=her, protocol=protocol, minutes=minutes, seed=seed, n_envs=n_envs, device=device)
+    s = run_rl_baseline(cfg, out, overwrite=overwrite, progress=progress)
+    t = s["test"]
+    typer.echo(f"{s['label']} on {s['protocol']}: {s['timesteps']:,} env steps ({s['episodes']:,} episodes) in "
+               f"{s['train_wall_s']:.1f} s of training")
+    typer.echo(f"test ({t['n_targets']} targets): mean {t['mean_distance_m'] * 100:.2f} cm, median "
+               f"{t['median_distance_m'] * 100:.2f} cm, p95 {t['p95_distance_m'] * 100:.2f} cm, within 1 cm "
+               f"{t['success_1cm'] * 100:.1f} %, within 5 cm {t['success_5cm'] * 100:.1f} % -> {out}")
 
 
 def _sigterm_to_interrupt(signum, frame):
