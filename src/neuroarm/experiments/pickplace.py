@@ -33,6 +33,7 @@ PIPELINES = {
                              description="thesis §3.3/§5.6: multi-step movement network (500k evaluations), "
                                          "supervisor 12-20-4 fitted to 20,000 scripted pairs (400k), 1000 episodes"),
     "thesis-pickplace-anystart": dict(movement_protocol="thesis-multistep-anystart", return_to_start=False,
+                                      movement_evals=None,
                                       description="beyond the thesis: a movement network from random start poses, "
                                                   "no return to the start pose after grasping"),
 }

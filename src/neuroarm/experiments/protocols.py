@@ -195,8 +195,9 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=300_000)),
     Protocol("thesis-multistep-anystart",
              "beyond the thesis: multi-step from random start poses (over the floor or the start pose), "
-             "tool position in (14-20-7), 30 steps, 200 stratified targets, 300k evaluations by default",
-             inputs=("joints", "tool_xyz", "target_xy", "relative"),
+             "tool position in, target - tool in 10 cm units (14-20-7), 30 steps, 200 stratified targets, "
+             "300k evaluations by default",
+             inputs=("joints", "tool_xyz", "target_xy", "relative_scaled"),
              **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000, starts="floor-poses")),
     Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target in (6), "
              "3 deltas + stop out, 30 steps, fitness 0.6 TDR + 0.4 PLR", objective="report", **_REPORT),
