@@ -71,17 +71,25 @@ class EvolveConfig(BaseModel):
         return v
 
 
-def config_from_yaml(path: str | Path, **overrides) -> EvolveConfig:
-    """Read a YAML experiment file; ``overrides`` (non-None) win over its fields."""
+def read_yaml_mapping(path: str | Path, kind: str, expected: str, allow_empty: bool = True) -> dict:
+    """The mapping in a YAML file (an empty file is {} if ``allow_empty``); one-line UserErrors naming
+    the file otherwise. ``kind`` names the file in the missing-file error, ``expected`` the mapping."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        data = yaml.safe_load(path.read_text())
+        data = {} if data is None and allow_empty else data
     except FileNotFoundError:
-        raise UserError(f"{path}: no such config file") from None
+        raise UserError(f"{path}: no such {kind} file") from None
     except yaml.YAMLError as exc:
         raise UserError(f"{path}: cannot parse YAML: {str(exc).splitlines()[0]}") from None
     if not isinstance(data, dict):
-        raise UserError(f"{path}: expected a mapping of config fields")
+        raise UserError(f"{path}: expected {expected}")
+    return data
+
+
+def config_from_yaml(path: str | Path, **overrides) -> EvolveConfig:
+    """Read a YAML experiment file; ``overrides`` (non-None) win over its fields."""
+    data = read_yaml_mapping(path, "config", "a mapping of config fields")
     data.pop("resolved", None)  # written by runs for readers; always recomputed
     data.update({k: v for k, v in overrides.items() if v is not None})
     return make_config(data, source=str(path))

@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from neuroarm.errors import UserError
@@ -190,15 +189,10 @@ def _error(exc: ValidationError, source: str, prefix: str = "") -> UserError:
 
 
 def load_sweep(path: str | Path) -> Sweep:
+    from neuroarm.experiments.config import read_yaml_mapping
+
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such sweep file") from None
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: cannot parse YAML: {str(exc).splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise UserError(f"{path}: expected a mapping with base, grid, random, seeds or runs, compare")
+    data = read_yaml_mapping(path, "sweep", "a mapping with base, grid, random, seeds or runs, compare", allow_empty=False)
     try:
         return Sweep(**data)
     except ValidationError as exc:
