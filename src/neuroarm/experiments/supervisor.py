@@ -116,8 +116,10 @@ def accuracy(mlp: MLP, theta: np.ndarray, x: np.ndarray, y: np.ndarray) -> float
 
 
 def supervised_choice(mlp: MLP, theta: jax.Array):
-    """``choose(k, x (12, P, E)) -> (P, E)``: each network's most probable sub-task."""
-    return lambda k, x: mlp.apply(theta, x).argmax(axis=0)
+    """``choose(k, x (12, P or 1, E)) -> (P, E)``: each network's most probable sub-task (an input
+    shared by the population, such as a decision tree's root, is broadcast over it)."""
+    p = jax.tree.leaves(theta)[0].shape[0]
+    return lambda k, x: mlp.apply(theta, jnp.broadcast_to(x, (x.shape[0], p, x.shape[2]))).argmax(axis=0)
 
 
 @partial(jax.jit, static_argnums=(0, 1))
@@ -192,11 +194,6 @@ def success_cost(pp: PickPlace, mlp: MLP, obj: np.ndarray, target: np.ndarray):
     tree = decision_tree(pp, jnp.asarray(obj, jnp.float32), jnp.asarray(target, jnp.float32))
 
     def cost(theta: jax.Array) -> jax.Array:
-        p = theta.shape[0]
-
-        def choose(k, x):
-            return mlp.apply(theta, jnp.broadcast_to(x, (x.shape[0], p, x.shape[2]))).argmax(axis=0)
-
-        return 1.0 - (tree_outcomes(tree, choose) == 0).mean(axis=1)
+        return 1.0 - (tree_outcomes(tree, supervised_choice(mlp, theta)) == 0).mean(axis=1)
 
     return cost

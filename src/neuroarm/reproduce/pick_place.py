@@ -18,10 +18,9 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from neuroarm.errors import UserError
 from neuroarm.reproduce.runs import RunSpec, check_plan, load_summary, run_all, run_dir
+from neuroarm.tasks.pick_place import OUTCOMES
 
 BUDGETS = ("paper", "quick")
 MOVEMENT = {  # run name: protocol, paper evaluations, quick evaluations
@@ -49,14 +48,14 @@ def plan(budget: str, scale: float = 1.0) -> tuple[list[RunSpec], dict]:
     """Movement runs and pipeline configs (field dicts of PickPlaceConfig) of one budget."""
     if budget not in BUDGETS:
         raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    from neuroarm.experiments.pickplace import PIPELINES
+
     b = BUDGETS.index(budget)
     specs = [RunSpec(name, f"movement: {protocol}", {"protocol": protocol, "evals": max(200, int(ev[b] * scale)),
                                                      "seed": 0})
              for name, (protocol, *ev) in MOVEMENT.items()]
     pipelines = {}
     for name, (_, movement, fields, sup_evals) in SETTINGS.items():
-        from neuroarm.experiments.pickplace import PIPELINES
-
         base = {k: v for k, v in PIPELINES[fields["pipeline"]].items() if k != "description"}
         pipelines[name] = {**base, **fields, "movement_evals": None, "supervisor_evals": max(100, int(sup_evals[b] * scale)),
                            **(QUICK_EPISODES if budget == "quick" else {}), "movement_protocol": MOVEMENT[movement][0]}
@@ -96,18 +95,16 @@ def _row(name: str, s: dict, movement: dict) -> dict:
 
 def goals(rows: dict, wall_s: float, budget: str) -> list[dict]:
     t = rows["thesis"]
-    out = [{"goal": "supervisor accuracy >= 99.9% on the unseen pairs (thesis 99.5%)",
+    counted = [sum(r[k] for k in OUTCOMES) for r in rows.values()]
+    episodes = [r["n_episodes"] for r in rows.values()]
+    return [{"goal": "supervisor accuracy >= 99.9% on the unseen pairs (thesis 99.5%)",
             "measured": t["supervisor_test_accuracy"], "limit": 0.999, "met": t["supervisor_test_accuracy"] >= 0.999},
            {"goal": "pick-and-place >= 990/1000 successful episodes (thesis 927)", "measured": t["success"],
             "limit": 990, "met": t["success"] >= 990 * t["n_episodes"] / 1000},
            {"goal": "every setting's outcomes add up to its episodes",
-            "measured": [r["success"] + r["wrong_subtask"] + r["failed_grasp"] + r["inaccurate_release"] for r in rows.values()],
-            "limit": [r["n_episodes"] for r in rows.values()],
-            "met": all(r["success"] + r["wrong_subtask"] + r["failed_grasp"] + r["inaccurate_release"] == r["n_episodes"]
-                       for r in rows.values())},
+            "measured": counted, "limit": episodes, "met": counted == episodes},
            {"goal": f"--budget {budget} within {LIMIT_S[budget] // 60} minutes on 2 cores", "measured": round(wall_s),
             "limit": LIMIT_S[budget], "met": wall_s <= LIMIT_S[budget]}]
-    return out
 
 
 def write_results(out: Path, budget: str, specs: list[RunSpec], summaries: dict, t0: float) -> dict:
