@@ -116,3 +116,14 @@ def test_polar_target_input_is_horizontal_distance_and_azimuth():
     obs = np.asarray(task.observe(task.reset(None, jnp.array([[0.3, -0.2], [0.4, 0.1], [0.0, 0.0]]))))
     np.testing.assert_allclose(obs[0], np.hypot([0.3, -0.2], [0.4, 0.1]), rtol=1e-6)
     np.testing.assert_allclose(obs[1], np.arctan2([0.4, 0.1], [0.3, -0.2]), rtol=1e-6)
+
+
+def test_relative_inputs_in_metres_10cm_and_cm_from_an_independent_fk():
+    task = make_task(inputs=("relative", "relative_scaled", "relative_cm", "tool_xyz"))
+    target = np.array([0.3, -0.1, 0.0])
+    obs = np.asarray(task.observe(task.reset(None, jnp.asarray(target))), np.float64)
+    tool = np.asarray(tool_position(get_arm("thesis6"), np.array([0, 20, 70, 0, 60, 0]) * DEG))
+    np.testing.assert_allclose(obs[9:], tool, atol=1e-6)
+    np.testing.assert_allclose(obs[:3], target - tool, atol=1e-6)
+    np.testing.assert_allclose(obs[3:6], (target - tool) * 10, atol=1e-5)
+    np.testing.assert_allclose(obs[6:9], (target - tool) * 100, atol=1e-4)

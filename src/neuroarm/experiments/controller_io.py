@@ -16,7 +16,7 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 
 FORMAT_VERSION = 1
 INPUT_UNITS = {"joints": "rad", "tool_xyz": "m", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m",
-               "relative_scaled": "0.1 m", "obstacle_relative": "0.1 m (centre - tool, radius per obstacle)",
+               "relative_scaled": "0.1 m", "relative_cm": "0.01 m", "obstacle_relative": "0.1 m (centre - tool, radius per obstacle)",
                "obstacle_sensors": "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)"}
 
 

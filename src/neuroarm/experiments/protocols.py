@@ -4,6 +4,8 @@
 to the tool x, y, z (11), 7 outputs (6 deltas within +-5 deg, stop), 20 steps, 50 stratified
 training targets, 1000 uniform test targets drawn with another seed, cost = mean final distance.
 ``thesis-multistep-norel``: the same without the relative position (8 inputs).
+``thesis-multistep-fine``: the same task and net reading the relative position in centimetres
+(the thesis reads metres), so sub-millimetre errors still move the net.
 ``report-reach`` (report §3.1, used by the benchmark; the report's fitness comes with its own
 issue): oscar6 joints 1-3, tool at the wrist centre, 9 inputs, 30 steps, 168 targets.
 ``thesis-singlestep`` (§3.2.2): 2-20-6 net, target x, y in, six joint angles out, one step.
@@ -187,6 +189,8 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              inputs=("joints", "target_xy", "relative"), **_THESIS),
     Protocol("thesis-multistep-norel", "thesis §5.2: multi-step without the relative target input (8-20-7)",
              inputs=("joints", "target_xy"), **_THESIS),
+    Protocol("thesis-multistep-fine", "thesis-multistep (same arm, start, targets, 11-20-7 net) with target - tool "
+             "read in centimetres instead of metres", inputs=("joints", "target_xy", "relative_cm"), **_THESIS),
     Protocol("thesis-singlestep-improved",
              "beyond the thesis: single-step 2-20-6 on 200 stratified targets, 300k evaluations by default",
              **dict(_SINGLE, grid=(10, 20), n_train=200, default_evals=300_000)),

@@ -59,6 +59,8 @@ class Controller:
             "target_polar": lambda: np.array([np.hypot(target[0], target[1]), np.arctan2(target[1], target[0])]),
             "relative": lambda: np.asarray(target, np.float32) - np.asarray(tool, np.float32),
             "relative_scaled": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.1,
+            "relative_cm": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.01,
+            "tool_xyz": lambda: tool,
         }
         blocks = [np.asarray(parts[b["block"]](), np.float32).reshape(-1) for b in self.layout["observation"]]
         return np.concatenate(blocks)

@@ -23,11 +23,13 @@ def observation_bounds(task: ReachTask) -> tuple[np.ndarray, np.ndarray]:
     r = task.arm.reach()
     blocks = {
         "joints": (np.asarray(task.arm.lower)[idx], np.asarray(task.arm.upper)[idx]),
+        "tool_xyz": (np.full(3, -r), np.full(3, r)),
         "target_xy": (np.full(2, -r), np.full(2, r)),
         "target_xyz": (np.full(3, -r), np.full(3, r)),
         "target_polar": (np.array([0.0, -np.pi]), np.array([r, np.pi])),
         "relative": (np.full(3, -2 * r), np.full(3, 2 * r)),
         "relative_scaled": (np.full(3, -20 * r), np.full(3, 20 * r)),
+        "relative_cm": (np.full(3, -200 * r), np.full(3, 200 * r)),
         "obstacle_sensors": (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
         "obstacle_relative": (np.full(4 * task.n_obstacles, -20 * r), np.full(4 * task.n_obstacles, 20 * r)),
     }

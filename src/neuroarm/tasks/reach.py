@@ -34,7 +34,9 @@ from neuroarm.arms.kinematics import tool_position_jf
 from neuroarm.tasks.obstacles import collides_chain, sensor_readings_chain
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
+RELATIVE_CM = 0.01  # m: ``relative_cm`` reads target - tool in centimetres
 INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
+               "relative_cm": 3,
                "obstacle_relative": None,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute", "cartesian")
@@ -76,6 +78,7 @@ class ReachTask:
             ``target_xy`` / ``target_xyz`` (target, m), ``target_polar`` (target's horizontal
             distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m),
             ``relative_scaled`` (the same in units of 10 cm: larger signals near the target),
+            ``relative_cm`` (the same in centimetres: sub-millimetre errors still move the net),
             ``obstacle_relative`` (each obstacle's centre - tool and radius, in units of 10 cm).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
@@ -188,6 +191,7 @@ class ReachTask:
             "target_polar": lambda: jnp.stack([_norm(state.target[:2]), jnp.arctan2(state.target[1], state.target[0])]),
             "relative": lambda: state.target - state.tool,
             "relative_scaled": lambda: (state.target - state.tool) / RELATIVE_SCALE,
+            "relative_cm": lambda: (state.target - state.tool) / RELATIVE_CM,
             "obstacle_sensors": lambda: self._sensors(state),
             "obstacle_relative": lambda: jnp.concatenate(
                 [state.obstacles[:, :3] - state.tool[None], state.obstacles[:, 3:]], axis=1).reshape(
