@@ -54,3 +54,43 @@ def test_residual_with_zero_output_reaches_a_free_target():
         s = task.step(s, zero)
     assert float(jnp.linalg.norm(s.tool - s.target)) < 1e-3
     assert task.action_size == 4
+
+
+def test_cylindrical_step_keeps_azimuth_radius_and_height_in_proportion():
+    task = _task(residual=True, residual_base="cylindrical", max_cartesian=0.10)
+    tool = np.array([0.8, 0.0, 0.9])
+    target = np.array([0.0, 0.6, 0.1])  # a quarter turn, 20 cm closer to the axis, 80 cm lower
+    step = np.asarray(task._cylindrical_step(jnp.asarray(tool[:, None]), jnp.asarray(target[:, None])))[:, 0]
+    way = tool + step
+    length = math.sqrt((0.7 * math.pi / 2) ** 2 + 0.2 ** 2 + 0.8 ** 2)  # mean radius 0.7 m
+    s = 0.10 / length
+    np.testing.assert_allclose(math.atan2(way[1], way[0]), s * math.pi / 2, rtol=1e-5)
+    np.testing.assert_allclose(math.hypot(way[0], way[1]), 0.8 - s * 0.2, rtol=1e-5)
+    np.testing.assert_allclose(way[2], 0.9 - s * 0.8, rtol=1e-5)
+    near = target + np.array([0.03, -0.02, 0.01])
+    last = np.asarray(task._cylindrical_step(jnp.asarray(near[:, None]), jnp.asarray(target[:, None])))[:, 0]
+    np.testing.assert_allclose(last, target - near, atol=1e-7)  # the last step lands on the target
+
+
+def test_cylindrical_residual_with_zero_output_reaches_report_targets_the_straight_one_misses():
+    """Targets a quarter turn away and low: the straight chord folds and unfolds the elbow and runs
+    out of 5-degree steps; the cylindrical path reaches them within 30 steps (docs/protocols.md)."""
+    from neuroarm.experiments.protocols import REPORT_START
+
+    targets = jnp.asarray(np.array([[0.04, 0.70, -0.12], [0.15, -0.69, -0.13], [0.04, 0.97, 0.20]]).T, jnp.float32)
+    zero = jnp.zeros((4, 3), jnp.float32)
+    final = {}
+    for base in ("straight", "cylindrical"):
+        task = ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START, mode="cartesian",
+                         residual=True, max_cartesian=0.10, residual_base=base)
+        s = task.reset(None, targets)
+        for _ in range(30):
+            s = task.step(s, zero)
+        final[base] = np.asarray(jnp.linalg.norm(s.tool - s.target, axis=0))
+    assert np.all(final["straight"] > 0.10)
+    assert np.all(final["cylindrical"] < 1e-3)
+
+
+def test_unknown_residual_base_is_refused():
+    with pytest.raises(ValueError, match="residual_base"):
+        _task(residual=True, residual_base="spiral")

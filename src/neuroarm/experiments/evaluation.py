@@ -32,7 +32,8 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
     task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]),
                      mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked),
                      n_obstacles=int(meta.get("n_obstacles", 0)), residual=bool(meta.get("residual", False)),
-                     max_cartesian=float(meta.get("max_cartesian", 0.05)))
+                     max_cartesian=float(meta.get("max_cartesian", 0.05)),
+                     residual_base=meta.get("residual_base", "straight"))
     if meta.get("kind") == "neat":
         from neuroarm.controllers.neat_net import NeatNet
 

@@ -136,7 +136,8 @@ class Protocol:
     default_evals: int = 100_000  # budget when a run does not give one
     max_delta_deg: float = 5.0
     max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
-    residual: bool = False  # cartesian mode: the network's displacement adds to a straight step to the target
+    residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
+    residual_base: str = "straight"  # that step: "straight" or "cylindrical" (ReachTask.residual_base)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
@@ -145,7 +146,7 @@ class Protocol:
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
-                         max_cartesian=self.max_cartesian)
+                         max_cartesian=self.max_cartesian, residual_base=self.residual_base)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles

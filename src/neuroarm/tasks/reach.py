@@ -40,6 +40,7 @@ INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "
                "obstacle_relative": None,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute", "cartesian")
+RESIDUAL_BASES = ("straight", "cylindrical")
 DLS_DAMPING = 0.02  # m: damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 dx (Wampler 1986)
 
 
@@ -92,6 +93,10 @@ class ReachTask:
         max_cartesian, residual: ``cartesian`` mode: the largest tool displacement per axis and
             step (m), and whether the action corrects a straight step toward the target
             (:meth:`_displacement`) instead of being the whole displacement.
+        residual_base: the step the residual corrects: ``straight`` (along the line to the target)
+            or ``cylindrical`` (along the line in cylindrical coordinates about the z axis:
+            azimuth, horizontal distance and height change in proportion, so the tool swings
+            around the base instead of cutting the chord, and the elbow folds only once).
         collision_substeps: poses checked for collisions per step, evenly along the joint-space
             move (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
             end-only check could let a link pass through the edge of a sphere).
@@ -112,10 +117,13 @@ class ReachTask:
     collision_substeps: int = 2
     max_cartesian: float = 0.05
     residual: bool = False
+    residual_base: str = "straight"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if self.residual_base not in RESIDUAL_BASES:
+            raise ValueError(f"residual_base must be one of {RESIDUAL_BASES}, got {self.residual_base!r}")
         if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
             raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
@@ -252,8 +260,25 @@ class ReachTask:
             return dx
         e = state.target - state.tool
         d = _norm(e)
-        # the residual fades within max_cartesian of the target, where the straight step finishes exactly
-        return dx * jnp.minimum(1.0, d / self.max_cartesian) + e * jnp.minimum(1.0, self.max_cartesian / jnp.maximum(d, 1e-12))
+        # the residual fades within max_cartesian of the target, where the base step finishes exactly
+        fade = jnp.minimum(1.0, d / self.max_cartesian)
+        if self.residual_base == "straight":
+            return dx * fade + e * jnp.minimum(1.0, self.max_cartesian / jnp.maximum(d, 1e-12))
+        return dx * fade + self._cylindrical_step(state.tool, state.target)
+
+    def _cylindrical_step(self, tool: jax.Array, target: jax.Array) -> jax.Array:
+        """The displacement (3, ...) to the point ``max_cartesian`` along the path from ``tool`` to
+        ``target`` that is straight in (azimuth, horizontal distance, height), its length measured
+        with the mean horizontal distance; the whole way (= target - tool) when the target is closer."""
+        rho, rho_t = _norm(tool[:2]), _norm(target[:2])
+        phi = jnp.arctan2(tool[1], tool[0])
+        dphi = jnp.mod(jnp.arctan2(target[1], target[0]) - phi + jnp.pi, 2 * jnp.pi) - jnp.pi
+        drho, dz = rho_t - rho, target[2] - tool[2]
+        length = jnp.sqrt((0.5 * (rho + rho_t) * dphi) ** 2 + drho ** 2 + dz ** 2)
+        s = jnp.minimum(1.0, self.max_cartesian / jnp.maximum(length, 1e-12))
+        r, a = rho + s * drho, phi + s * dphi
+        way = jnp.stack([r * jnp.cos(a), r * jnp.sin(a), tool[2] + s * dz])
+        return jnp.where(s >= 1.0, target - tool, way - tool)
 
     def _joint_step(self, q: jax.Array, dx: jax.Array) -> jax.Array:
         """Active-joint deltas (n_active, ...) moving the tool by ``dx`` (3, ...) m to first order:
