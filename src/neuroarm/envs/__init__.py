@@ -31,7 +31,7 @@ Units and rules:
 ``neuroarm/ReachObstacles-v0``: the report's obstacle task (protocol ``report-obstacles``, 30
 steps): a sphere between start and target, collisions along the whole arm terminate the episode
 with an extra reward of -1 (``info["reward_collision"]``), observation = the protocol's 15 inputs
-(joints, target - tool, range sensors); see :class:`~neuroarm.envs.reach.ReachObstaclesEnv`.
+(joints, target - tool in 10 cm units, range sensors); see :class:`~neuroarm.envs.reach.ReachObstaclesEnv`.
 
 >>> import gymnasium as gym
 >>> env = gym.make("neuroarm/Reach-v0")

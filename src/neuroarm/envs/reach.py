@@ -79,7 +79,7 @@ class ReachEnv(gym.Env):
 class ReachObstaclesEnv(ReachEnv):
     """The report's obstacle task (§3.2): a sphere between the start tool position and the target,
     collisions along the whole arm (link capsules), the protocol's inputs (``report-obstacles``: 3
-    joint angles, target - tool, 9 range-sensor readings; docs/protocols.md).
+    joint angles, target - tool in 10 cm units, 9 range-sensor readings; docs/protocols.md).
 
     reward: minus the distance (m), and ``collision_penalty`` once on the step that hits
     (``info["reward_collision"]``); ``terminated`` on reaching within ``tolerance`` or on a

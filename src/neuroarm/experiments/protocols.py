@@ -6,8 +6,8 @@ training targets, 1000 uniform test targets drawn with another seed, cost = mean
 ``thesis-multistep-norel``: the same without the relative position (8 inputs).
 ``thesis-multistep-fine``: the same task and net reading the relative position in centimetres
 (the thesis reads metres), so sub-millimetre errors still move the net.
-``report-reach`` (report §3.1, used by the benchmark; the report's fitness comes with its own
-issue): oscar6 joints 1-3, tool at the wrist centre, 9 inputs, 30 steps, 168 targets.
+``report-reach`` (report §3.1, used by the benchmark): oscar6 joints 1-3, tool at the wrist
+centre, joints + target - tool in 10 cm units (6 inputs), 30 steps, 168 targets.
 ``thesis-singlestep`` (§3.2.2): 2-20-6 net, target x, y in, six joint angles out, one step.
 ``thesis-imitation`` (§3.2.4): the same net fitted to IK expert angles (MSE).
 ``thesis-singlestep-improved`` / ``thesis-multistep-improved``: more training targets, longer
@@ -177,7 +177,7 @@ class Protocol:
 _THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
                n_train=50, n_test=1000, stratified_train=True)
 
-_REPORT = dict(arm="oscar6-wrist", n_steps=30, inputs=("joints", "relative"), start=REPORT_START, hidden=(20,),
+_REPORT = dict(arm="oscar6-wrist", n_steps=30, inputs=("joints", "relative_scaled"), start=REPORT_START, hidden=(20,),
                targets="report", n_train=168, n_test=1000)
 _SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute")
 
@@ -204,11 +204,11 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              "300k evaluations by default",
              inputs=("joints", "tool_xyz", "target_xy", "relative_scaled"),
              **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000, starts="floor-poses")),
-    Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target in (6), "
+    Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target (10 cm units) in (6), "
              "3 deltas + stop out, 30 steps, fitness 0.6 TDR + 0.4 PLR", objective="report", **_REPORT),
     Protocol("report-obstacles", "report §3.2: report-reach plus a sphere between start and target, "
              "collisions along the arm, 3 obstacle sensors (15 inputs)", objective="report", n_obstacles=1,
-             **dict(_REPORT, inputs=("joints", "relative", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
+             **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
     Protocol("report-reach-improved", "beyond the report: report-reach with the cost distance + path beyond the "
              "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
              objective="report-improved",
