@@ -9,6 +9,12 @@ Workloads:
   (seed 0), metric ``wall_s`` (compile included). Baseline: pycma driving the same jitted
   rollout, same popsize, sigma0 and start.
 
+- ``neat-report``: 150 grown NEAT genomes on report-reach, our compilation + batched rollout
+  against neat-python's ``FeedForwardNetwork.activate`` loop on the NumPy simulator.
+- ``vector-env``: ``gymnasium.make_vec("neuroarm/Reach-v0", num_envs=1000)`` (the native batched
+  VectorEnv) stepping random actions, metric ``env_steps_per_s``. Baseline: Gymnasium's
+  ``SyncVectorEnv`` over 1000 single ``neuroarm/Reach-v0`` envs (one Python step per env).
+
 ``ratio`` is always "times faster than the baseline" (higher is better).
 """
 
@@ -174,6 +180,8 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
     NumPy simulator; returns final distances (P, E)."""
     import neat
 
+    from neuroarm.tasks.reach import RELATIVE_SCALE
+
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
     out = np.zeros((len(genomes), len(targets)))
@@ -183,7 +191,8 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
         tool = _numpy_dh_tool(arm, q)
         done = np.zeros(len(targets), bool)
         for _ in range(task.n_steps):
-            blocks = {"joints": q[:, idx], "target_xy": targets[:, :2], "target_xyz": targets, "relative": targets - tool}
+            blocks = {"joints": q[:, idx], "target_xy": targets[:, :2], "target_xyz": targets, "relative": targets - tool,
+                      "relative_scaled": (targets - tool) / np.float32(RELATIVE_SCALE)}
             obs = np.concatenate([blocks[k] for k in task.inputs], axis=1)
             y = np.asarray([net.activate(list(map(float, o))) for o in obs], np.float32)
             stop = y[:, -1] > task.stop_threshold
@@ -234,8 +243,33 @@ def bench_neat_report(repeats: int = 3) -> dict:
             "max_abs_diff_m": err, "machine": machine()}
 
 
+def _env_steps_per_s(envs, steps: int, repeats: int) -> float:
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps,) + envs.action_space.shape).astype(np.float32) * envs.single_action_space.high
+    envs.reset(seed=0)
+
+    def run():
+        for a in actions:
+            envs.step(a)
+
+    return steps * envs.num_envs / _best_time(run, repeats)
+
+
+def bench_vector_env(repeats: int = 3, num_envs: int = 1000, steps: int = 200, baseline_steps: int = 3) -> dict:
+    """The native 1000-env VectorEnv against Gymnasium's SyncVectorEnv over single envs."""
+    import gymnasium as gym
+
+    import neuroarm.envs  # noqa: F401  (registers the environments)
+
+    ours = _env_steps_per_s(gym.make_vec("neuroarm/Reach-v0", num_envs=num_envs), steps, repeats)
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("neuroarm/Reach-v0") for _ in range(num_envs)])
+    base = _env_steps_per_s(sync, baseline_steps, 1)
+    return {"workload": "vector-env", "metric": "env_steps_per_s", "value": ours, "baseline": "gymnasium-SyncVectorEnv",
+            "baseline_value": base, "ratio": ours / base, "num_envs": num_envs, "machine": machine()}
+
+
 WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_thesis_100k,
-             "neat-report": bench_neat_report}
+             "neat-report": bench_neat_report, "vector-env": bench_vector_env}
 
 
 def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:

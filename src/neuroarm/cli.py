@@ -337,7 +337,7 @@ def view(
 @app.command()
 @handles_errors
 def bench(
-    workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k (repeatable)"),
+    workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k | neat-report | vector-env (repeatable)"),
     as_json: bool = typer.Option(False, "--json", help="print {'results': [...]} as JSON"),
     repeats: int = typer.Option(5, min=1, help="timed repetitions (the best is reported)"),
 ) -> None:

@@ -109,3 +109,36 @@ def test_seeded_cmaes_injects_until_beaten():
         if on and float(cost[:-1].min()) < float(cost[-1]):
             assert not bool(state.inject_on)
     assert seen_injected >= 1 and not bool(state.inject_on)  # a near-optimal seed is eventually beaten
+
+
+def test_restart_once_sigma_collapses_starts_again_from_the_initial_mean():
+    n = 6
+    opt = CMAES(n, 8)
+    params = CMAParams(sigma0=0.3, restart_sigma=1e-3)
+    x0 = jnp.full(n, 0.7)
+    state = opt.init(None, params, x0=x0)
+    ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
+    key = jax.random.PRNGKey(1)
+    restarts, sigmas = 0, []
+    for _ in range(400):
+        key, k = jax.random.split(key)
+        x, state = ask(k, state, params)
+        state, metrics = tell(state, x, sphere(x), params)
+        sigmas.append(float(state.sigma))
+        if bool(metrics["restarted"]):
+            restarts += 1
+            assert float(state.sigma) == pytest.approx(0.3) and int(state.gen) == 0
+            np.testing.assert_allclose(np.asarray(state.mean), np.asarray(x0))
+            np.testing.assert_allclose(np.asarray(opt.covariance(state)), np.eye(n), atol=1e-6)
+    assert restarts >= 2  # sphere converges in well under 200 generations
+    assert int(state.evals) == 400 * 8  # evaluations keep counting across restarts
+    assert min(sigmas) >= 1e-3 * 0.5  # never far below the threshold: the restart comes first
+
+
+def test_no_restart_by_default():
+    opt = CMAES(4, 8)
+    params = CMAParams(sigma0=0.3)
+    state = opt.init(None, params)
+    x, state = opt.ask(jax.random.PRNGKey(0), state, params)
+    _, metrics = opt.tell(state, x, sphere(x), params)
+    assert not bool(metrics["restarted"])

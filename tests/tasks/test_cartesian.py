@@ -91,6 +91,25 @@ def test_cylindrical_residual_with_zero_output_reaches_report_targets_the_straig
     assert np.all(final["cylindrical"] < 1e-3)
 
 
+def test_ik_residual_base_with_zero_output_follows_the_ik_controller():
+    """The ``ik`` base alone is the IK controller's joint step: same joint path, same final pose."""
+    from neuroarm.baselines.controllers import IKController
+    from neuroarm.experiments.protocols import REPORT_START
+
+    targets = jnp.asarray(np.array([[0.04, 0.70, -0.12], [0.60, 0.30, 0.50], [0.80, -0.20, 0.90]]).T, jnp.float32)
+    task = ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START, mode="cartesian",
+                     residual=True, max_cartesian=0.10, residual_base="ik")
+    ik_task = ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START)
+    s, r = task.reset(None, targets), ik_task.reset(None, targets)
+    for _ in range(30):
+        s = task.step(s, jnp.zeros((4, 3), jnp.float32))
+        r = ik_task.step(r, IKController()(ik_task, r))
+    np.testing.assert_allclose(np.asarray(s.q), np.asarray(r.q), atol=2e-5)
+    assert float(jnp.max(jnp.linalg.norm(s.tool - s.target, axis=0))) < 1e-3
+
+
 def test_unknown_residual_base_is_refused():
     with pytest.raises(ValueError, match="residual_base"):
         _task(residual=True, residual_base="spiral")
+    with pytest.raises(ValueError, match="oscar6-wrist"):
+        ReachTask(get_arm("thesis6"), mode="cartesian", residual=True, residual_base="ik")

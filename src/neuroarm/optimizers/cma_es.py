@@ -41,10 +41,14 @@ from neuroarm.optimizers.base import Optimizer
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class CMAParams:
-    """Tunable numbers. ``sigma0``: initial step size; ``init_mean``: every coordinate of m0."""
+    """Tunable numbers. ``sigma0``: initial step size; ``init_mean``: every coordinate of m0;
+    ``restart_sigma``: restart (mean m0, step size sigma0, C = I, paths zero) once sigma falls
+    below this, 0 = never. A search that has converged spends the rest of a time budget on new
+    descents; the runner keeps the best candidate of all of them."""
 
     sigma0: float = 0.1
     init_mean: float = 0.0
+    restart_sigma: float = 0.0
 
 
 @jax.tree_util.register_dataclass
@@ -184,7 +188,15 @@ class CMAES(Optimizer):
         )
         due = (state.evals - state.eigen_evals >= self.lazy_gap_evals) | (state.since >= self.buffer_gens)
         state = jax.lax.cond(due, self._factorise, lambda s: s, state)
-        return state, {"sigma": state.sigma, "injecting": inject_on}
+        restart = state.sigma < params.restart_sigma
+        state = jax.lax.cond(restart, lambda s: self._restart(s, params), lambda s: s, state)
+        return state, {"sigma": state.sigma, "injecting": inject_on, "restarted": restart}
+
+    def _restart(self, state: CMAState, params: CMAParams) -> CMAState:
+        """A fresh search from the initial mean (kept in ``inject_x``), no injection; evaluations
+        keep counting."""
+        fresh = self.init(None, params, x0=state.inject_x)
+        return dataclasses.replace(fresh, evals=state.evals, eigen_evals=state.evals)
 
     def covariance(self, state: CMAState) -> jax.Array:
         """The current C (n, n): C_0 with the pending updates applied."""

@@ -43,7 +43,7 @@ THESIS = {
 RANGES = {
     "crossover_rate": (0.0, 1.0), "differential_weight": (0.0, 2.0), "differential_weight_min": (0.0, 2.0),
     "differential_weight_max": (0.0, 2.0), "inertia_coeff": (0.0, 2.0), "cognitive_coeff": (0.0, 4.0),
-    "social_coeff": (0.0, 4.0), "std_init": (0.0, math.inf),
+    "social_coeff": (0.0, 4.0), "std_init": (0.0, math.inf), "restart_sigma": (0.0, math.inf),
 }
 MIN_POPSIZE = {"de": 4}
 

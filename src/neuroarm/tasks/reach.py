@@ -40,7 +40,7 @@ INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "
                "obstacle_relative": None,
                "obstacle_sensors": None}
 MODES = ("delta", "absolute", "cartesian")
-RESIDUAL_BASES = ("straight", "cylindrical")
+RESIDUAL_BASES = ("straight", "cylindrical", "ik")
 DLS_DAMPING = 0.02  # m: damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 dx (Wampler 1986)
 
 
@@ -96,7 +96,9 @@ class ReachTask:
         residual_base: the step the residual corrects: ``straight`` (along the line to the target)
             or ``cylindrical`` (along the line in cylindrical coordinates about the z axis:
             azimuth, horizontal distance and height change in proportion, so the tool swings
-            around the base instead of cutting the chord, and the elbow folds only once).
+            around the base instead of cutting the chord, and the elbow folds only once), or ``ik``
+            (the joint-space step toward the analytical IK solution nearest to the current pose,
+            at most ``max_delta`` per joint: OSCAR-6 joints 1-3 with the tool at the wrist centre).
         collision_substeps: poses checked for collisions per step, evenly along the joint-space
             move (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
             end-only check could let a link pass through the edge of a sphere).
@@ -124,6 +126,8 @@ class ReachTask:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if self.residual_base not in RESIDUAL_BASES:
             raise ValueError(f"residual_base must be one of {RESIDUAL_BASES}, got {self.residual_base!r}")
+        if self.residual_base == "ik" and (self.arm.active_indices != (0, 1, 2) or self.arm.tool_frame != 4):
+            raise ValueError("residual_base 'ik' solves OSCAR-6 joints 1-3 with the tool at the wrist centre (oscar6-wrist)")
         if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
             raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
@@ -232,8 +236,8 @@ class ReachTask:
             q_new = jnp.where(_column(self.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
         else:
             stop = action[-1] > self.stop_threshold
-            delta = self._joint_step(state.q, self._displacement(state, action[:-1])) if self.mode == "cartesian" \
-                else action[:-1]
+            delta = self._joint_step(state.q, self._displacement(state, action[:-1]), self._base_joint_step(state)) \
+                if self.mode == "cartesian" else action[:-1]
             q_new = state.q + self.expand(jnp.clip(delta, -self.max_delta, self.max_delta))
         q_new = jnp.clip(q_new, lower, upper)
         if self.locked:
@@ -264,7 +268,19 @@ class ReachTask:
         fade = jnp.minimum(1.0, d / self.max_cartesian)
         if self.residual_base == "straight":
             return dx * fade + e * jnp.minimum(1.0, self.max_cartesian / jnp.maximum(d, 1e-12))
+        if self.residual_base == "ik":
+            return dx * fade  # the base is a joint step (_base_joint_step)
         return dx * fade + self._cylindrical_step(state.tool, state.target)
+
+    def _base_joint_step(self, state: ReachState) -> jax.Array | None:
+        """``ik`` residual base: active-joint deltas toward the nearest analytical IK solution,
+        each within ``max_delta``; ``None`` for the other bases (they are tool displacements)."""
+        if not (self.residual and self.residual_base == "ik"):
+            return None
+        from neuroarm.baselines.oscar_ik import _wrap, nearest_solution  # baselines import tasks
+
+        q = state.q[:3]
+        return jnp.clip(_wrap(nearest_solution(self.arm, state.target, q) - q), -self.max_delta, self.max_delta)
 
     def _cylindrical_step(self, tool: jax.Array, target: jax.Array) -> jax.Array:
         """The displacement (3, ...) to the point ``max_cartesian`` along the path from ``tool`` to
@@ -280,10 +296,10 @@ class ReachTask:
         way = jnp.stack([r * jnp.cos(a), r * jnp.sin(a), tool[2] + s * dz])
         return jnp.where(s >= 1.0, target - tool, way - tool)
 
-    def _joint_step(self, q: jax.Array, dx: jax.Array) -> jax.Array:
+    def _joint_step(self, q: jax.Array, dx: jax.Array, base: jax.Array | None = None) -> jax.Array:
         """Active-joint deltas (n_active, ...) moving the tool by ``dx`` (3, ...) m to first order:
-        damped least squares on the tool Jacobian (one JVP per active joint), then scaled so the
-        largest joint change is at most ``max_delta``."""
+        damped least squares on the tool Jacobian (one JVP per active joint), plus ``base`` joint
+        deltas if given, then scaled so the largest joint change is at most ``max_delta``."""
         fk = lambda x: tool_position_jf(self.arm, x)  # noqa: E731
         cols = []
         for j in self.arm.active_indices:
@@ -293,6 +309,8 @@ class ReachTask:
              for r in range(3)]
         y = _solve3(a, dx)
         dq = jnp.stack([sum(c[r] * y[r] for r in range(3)) for c in cols])
+        if base is not None:
+            dq = dq + base
         biggest = jnp.max(jnp.abs(dq), axis=0)
         return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
 
