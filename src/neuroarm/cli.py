@@ -255,8 +255,11 @@ def _parse_sets(items: list[str], algo: str) -> dict:
         if prefix != algo:
             raise UserError(f"--set {item!r}: parameter of {prefix!r}, but the run uses --algo {algo}")
         value = yaml.safe_load(raw)
-        if isinstance(value, str):
-            raise UserError(f"--set {item!r}: value must be a number or true/false")
+        if isinstance(value, str):  # YAML 1.1 reads 1e-8 (no dot) as a string
+            try:
+                value = float(raw)
+            except ValueError:
+                raise UserError(f"--set {item!r}: value must be a number or true/false") from None
         out[name] = value
     return out
 
