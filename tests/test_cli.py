@@ -94,8 +94,19 @@ def test_de_with_set_and_seed_from(toy_run, tmp_path):
     assert first["injecting"] == 1.0 and first["best"] <= base + 1e-6  # the seed is in generation 1
 
 
+def test_cmaes_restart_sigma_from_the_command_line(tmp_path):
+    out = tmp_path / "restarts"
+    cli("evolve", "--protocol", "toy-reach", "--evals", "4000", "--set", "cmaes.restart_sigma=9e-2", "--out", out,
+        "--no-progress", "--no-report")
+    import yaml
+    assert yaml.safe_load((out / "config.yaml").read_text())["algo_params"] == {"restart_sigma": 0.09}
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert sum(r["restarted"] for r in rows) >= 1 and min(r["sigma"] for r in rows) >= 0.045
+
+
 @pytest.mark.parametrize("args, match", [
     (["--algo", "de", "--set", "de.crossover_rate=2"], "outside the allowed range"),
+    (["--algo", "cmaes", "--set", "cmaes.restart_sigma=fast"], "must be a number"),
     (["--algo", "de", "--set", "pso.inertia_coeff=1"], "the run uses --algo de"),
     (["--algo", "de", "--set", "de.nope=1"], "unknown parameter"),
     (["--algo", "de", "--popsize", "3"], "popsize must be >= 4"),
