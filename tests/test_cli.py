@@ -101,12 +101,15 @@ def test_cmaes_restart_sigma_from_the_command_line(tmp_path):
     import yaml
     assert yaml.safe_load((out / "config.yaml").read_text())["algo_params"] == {"restart_sigma": 0.09}
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
-    assert sum(r["restarted"] for r in rows) >= 1 and min(r["sigma"] for r in rows) >= 0.045
+    restarted = [r for r in rows if r["restarted"]]
+    assert restarted and all(r["step"] < 0.09 and r["sigma"] == pytest.approx(0.1) for r in restarted)
+    assert all(r["step"] >= 0.09 for r in rows if not r["restarted"])
 
 
 @pytest.mark.parametrize("args, match", [
     (["--algo", "de", "--set", "de.crossover_rate=2"], "outside the allowed range"),
     (["--algo", "cmaes", "--set", "cmaes.restart_sigma=fast"], "must be a number"),
+    (["--algo", "cmaes", "--set", "cmaes.restart_sigma=0.2"], "must be below sigma0"),
     (["--algo", "de", "--set", "pso.inertia_coeff=1"], "the run uses --algo de"),
     (["--algo", "de", "--set", "de.nope=1"], "unknown parameter"),
     (["--algo", "de", "--popsize", "3"], "popsize must be >= 4"),

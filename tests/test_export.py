@@ -148,3 +148,31 @@ def test_neat_controllers_are_not_supported_yet(toy_run, tmp_path):
     (tmp_path / "controller.npz").write_bytes((toy_run / "controller.npz").read_bytes())
     with pytest.raises(UserError, match="'neat' controllers is not supported yet"):
         export_run(tmp_path, "numpy", tmp_path / "out")
+
+
+def test_standalone_observe_assembles_every_exportable_block_as_the_task_does():
+    """Each input block the NumPy export can read, against ``ReachTask.observe`` on the same pose."""
+    from neuroarm.arms import get_arm
+    from neuroarm.export.standalone import Controller
+    from neuroarm.tasks import ReachTask
+    from neuroarm.tasks.reach import INPUT_SIZES
+
+    blocks = tuple(k for k in INPUT_SIZES if not k.startswith("obstacle_"))
+    q = np.radians([10.0, 25.0, 60.0, -5.0, 50.0, 15.0])
+    task = ReachTask(get_arm("thesis6"), inputs=blocks, start=tuple(q))
+    target = np.array([0.3, -0.12, 0.02], np.float32)
+    state = task.reset(None, jnp.asarray(target))
+    ours = np.asarray(task.observe(state))
+    layout = {"observation_size": task.obs_size, "action_size": 1, "action_scale": [1.0], "action_offset": [0.0],
+              "observation": [{"block": k} for k in blocks]}
+    policy = Controller([], layout)
+    theirs = policy.observe(joints=np.asarray(q, np.float32), target=target, tool=np.asarray(state.tool))
+    np.testing.assert_allclose(theirs, ours, rtol=1e-5, atol=1e-5)
+
+
+def test_obstacle_input_controllers_are_refused(tmp_path):
+    out = tmp_path / "obst"
+    cfg = make_config({"protocol": "report-obstacles", "evals": 40, "popsize": 20, "seed": 0, "chunk_evals": 40})
+    run_evolution(cfg, out, progress=False)
+    with pytest.raises(UserError, match="obstacle_sensors"):
+        export_run(out, "numpy", tmp_path / "x")

@@ -103,7 +103,7 @@ def bench_report_reach(repeats: int = 5) -> dict:
 
     proto = get_protocol("report-reach")
     # The workload is fixed (oscar6 joints 1-3, 30 steps, 168 targets, MLP 9-20-4) so that figures
-    # stay comparable across commits: the protocol itself now feeds 6 inputs (joints + relative).
+    # stay comparable across commits: the protocol itself now feeds 6 inputs (joints + target - tool in 10 cm).
     task = dataclasses.replace(proto.make_task(), inputs=("joints", "target_xyz", "relative"))
     mlp = proto.make_mlp(task)
     assert mlp.sizes == (9, 20, 4), mlp.sizes

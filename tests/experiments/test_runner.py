@@ -162,3 +162,25 @@ def test_checkpoints_from_before_the_minutes_field_resume(tmp_path):
     del ckpt["config"]["minutes"]  # as written before --minutes existed
     save_checkpoint(run / "checkpoint.pkl", **{k: ckpt[k] for k in ("generation", "carry", "wall_s", "config")})
     assert run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, resume=True, progress=False)["evals"] == 300
+
+
+def test_resume_refuses_a_run_whose_protocol_now_resolves_to_other_inputs(tmp_path):
+    """A run checkpointed when its protocol read other inputs (the report protocols' relative target
+    went from metres to 10 cm units) must not continue on the new observations."""
+    run = tmp_path / "run"
+    run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, progress=False)
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    cfg["resolved"]["inputs"] = ["joints", "relative_scaled"]
+    (run / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    with pytest.raises(UserError, match="resolves differently \\('inputs'"):
+        run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, resume=True, progress=False)
+
+
+def test_seed_from_a_network_reading_other_inputs_of_the_same_size_is_refused(tmp_path):
+    seed = tmp_path / "seed"
+    run_evolution(EvolveConfig(**{**TOY, "evals": 300}), seed, progress=False)
+    meta = json.loads((seed / "controller.json").read_text())
+    meta["inputs"] = [{"block": "joints", "units": "rad"}, {"block": "relative_cm", "units": "0.01 m"}]
+    (seed / "controller.json").write_text(json.dumps(meta))
+    with pytest.raises(UserError, match="reads joints, relative_cm"):
+        run_evolution(EvolveConfig(**{**TOY, "evals": 300, "seed_from": str(seed)}), tmp_path / "r", progress=False)

@@ -119,12 +119,13 @@ def test_restart_once_sigma_collapses_starts_again_from_the_initial_mean():
     state = opt.init(None, params, x0=x0)
     ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
     key = jax.random.PRNGKey(1)
-    restarts, sigmas = 0, []
+    restarts = 0
     for _ in range(400):
         key, k = jax.random.split(key)
         x, state = ask(k, state, params)
         state, metrics = tell(state, x, sphere(x), params)
-        sigmas.append(float(state.sigma))
+        # the restart fires exactly when the largest coordinate step sigma sqrt(max diag C) is below the threshold
+        assert bool(metrics["restarted"]) == (float(metrics["step"]) < 1e-3)
         if bool(metrics["restarted"]):
             restarts += 1
             assert float(state.sigma) == pytest.approx(0.3) and int(state.gen) == 0
@@ -132,7 +133,25 @@ def test_restart_once_sigma_collapses_starts_again_from_the_initial_mean():
             np.testing.assert_allclose(np.asarray(opt.covariance(state)), np.eye(n), atol=1e-6)
     assert restarts >= 2  # sphere converges in well under 200 generations
     assert int(state.evals) == 400 * 8  # evaluations keep counting across restarts
-    assert min(sigmas) >= 1e-3 * 0.5  # never far below the threshold: the restart comes first
+
+
+def test_restart_of_a_seeded_run_goes_back_to_the_seed_without_injecting_it():
+    n = 6
+    opt = CMAES(n, 8)
+    params = CMAParams(sigma0=0.3, restart_sigma=1e-3)
+    seed = jnp.full(n, 0.4)
+    state = opt.init(None, params, x0=seed, inject=True)
+    ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
+    key = jax.random.PRNGKey(2)
+    for _ in range(300):
+        key, k = jax.random.split(key)
+        x, state = ask(k, state, params)
+        state, metrics = tell(state, x, sphere(x), params)
+        if bool(metrics["restarted"]):
+            np.testing.assert_allclose(np.asarray(state.mean), np.asarray(seed))
+            assert not bool(state.inject_on)
+            return
+    pytest.fail("no restart in 300 generations")
 
 
 def test_no_restart_by_default():

@@ -50,8 +50,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
         "mode": task.mode,
-        **({"residual": task.residual, "max_cartesian": task.max_cartesian,
-                                  "residual_base": task.residual_base} if task.mode == "cartesian" else {}),
+        **cartesian_meta(task),
         "n_obstacles": task.n_obstacles,
         "outputs": _outputs(task),
         "max_delta_rad": task.max_delta,
@@ -60,6 +59,13 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
         "units": {"length": "m", "angle": "rad"},
     }
     write_controller_files(out, arrays, meta)
+
+
+def cartesian_meta(task) -> dict:
+    """The cartesian-mode settings a run's metadata needs to rebuild its task ({} in other modes)."""
+    if task.mode != "cartesian":
+        return {}
+    return {"residual": task.residual, "max_cartesian": task.max_cartesian, "residual_base": task.residual_base}
 
 
 def _outputs(task) -> dict:

@@ -137,7 +137,7 @@ class Protocol:
     max_delta_deg: float = 5.0
     max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
     residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
-    residual_base: str = "straight"  # that step: "straight" or "cylindrical" (ReachTask.residual_base)
+    residual_base: str = "straight"  # that step: "straight", "cylindrical" or "ik" (ReachTask.residual_base)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target

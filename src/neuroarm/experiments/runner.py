@@ -96,6 +96,7 @@ def _prepare_dir(out: Path, config: EvolveConfig, setup: Setup, resume: bool, ov
             diff = [k for k in now if saved.get(k) != now[k]]
             raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
                             f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
+        check_resolved_unchanged(out, _resolved(setup))
         return ckpt
     if out.exists() and any(out.iterdir()) and not (resume or overwrite):
         raise UserError(f"{out}: run directory exists; pass --resume to continue it or --overwrite to replace it")
@@ -106,6 +107,19 @@ def _prepare_dir(out: Path, config: EvolveConfig, setup: Setup, resume: bool, ov
                                                     sort_keys=False))
     (out / "metrics.jsonl").write_text("")
     return None
+
+
+def check_resolved_unchanged(out: Path, now: dict) -> None:
+    """Refuse to resume a run whose protocol now resolves differently (e.g. its inputs changed units
+    in a later version): the checkpointed search would continue on other observations."""
+    path = out / "config.yaml"
+    saved = (yaml.safe_load(path.read_text()) or {}).get("resolved") if path.is_file() else None
+    if not saved:
+        return
+    diff = [k for k in now if k in saved and saved[k] != now[k]]
+    if diff:
+        raise UserError(f"{out}: --resume, but the protocol now resolves differently ({diff[0]!r}: {saved[diff[0]]!r} "
+                        f"in the run, {now[diff[0]]!r} now); start a new run directory")
 
 
 def saved_config(ckpt: dict) -> dict:

@@ -91,6 +91,9 @@ def build(config: EvolveConfig) -> Setup:
         raise UserError(f"field 'popsize': {exc}") from None
     params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
                              config.algo_params)
+    if getattr(params, "restart_sigma", 0.0) >= config.sigma0:
+        raise UserError(f"--set {config.algo}.restart_sigma={params.restart_sigma}: must be below sigma0 "
+                        f"({config.sigma0}), or every generation would restart")
     return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts)
 
 
@@ -117,6 +120,9 @@ def seed_parameters(run_dir: str, mlp: MLP, inputs: tuple[str, ...] | None = Non
     meta, theta = load_controller(run_dir)
     sizes = tuple(meta["network"]["sizes"])
     seed_inputs = tuple(b["block"] for b in meta.get("inputs", []))
+    if sizes == mlp.sizes and inputs is not None and seed_inputs and seed_inputs != tuple(inputs):
+        raise UserError(f"--seed-from {run_dir}: its network reads {', '.join(seed_inputs)}, "
+                        f"this run reads {', '.join(inputs)}")
     if sizes != mlp.sizes:
         prefix = inputs is not None and inputs[:len(seed_inputs)] == seed_inputs and sizes[1:] == mlp.sizes[1:]
         if not prefix or sizes[0] > mlp.sizes[0]:

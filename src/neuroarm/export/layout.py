@@ -50,6 +50,10 @@ def load_run(run_dir: str | Path) -> RunController:
     if task.mode == "cartesian":  # the action is a tool displacement; the joint step needs the arm's Jacobian
         raise UserError(f"{run_dir}: a cartesian-action controller (protocol {meta.get('protocol')!r}) cannot be "
                         "exported yet: its joint step (damped least squares on the tool Jacobian) is not in the export")
+    obstacle_blocks = [k for k in task.inputs if k.startswith("obstacle_")]
+    if obstacle_blocks:  # the standalone observe() has no sensors or spheres to read
+        raise UserError(f"{run_dir}: a controller reading {', '.join(obstacle_blocks)} (protocol {meta.get('protocol')!r}) "
+                        "cannot be exported yet: the export assembles joints, target and tool inputs only")
     return RunController(meta, task, controller, theta)
 
 

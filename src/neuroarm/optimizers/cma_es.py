@@ -42,8 +42,8 @@ from neuroarm.optimizers.base import Optimizer
 @dataclasses.dataclass(frozen=True)
 class CMAParams:
     """Tunable numbers. ``sigma0``: initial step size; ``init_mean``: every coordinate of m0;
-    ``restart_sigma``: restart (mean m0, step size sigma0, C = I, paths zero) once sigma falls
-    below this, 0 = never. A search that has converged spends the rest of a time budget on new
+    ``restart_sigma``: restart (mean m0, step size sigma0, C = I, paths zero) once the largest
+    coordinate step sigma * max_i sqrt(C_ii) falls below this (pycma's ``tolx`` measure), 0 = never. A search that has converged spends the rest of a time budget on new
     descents; the runner keeps the best candidate of all of them."""
 
     sigma0: float = 0.1
@@ -188,9 +188,10 @@ class CMAES(Optimizer):
         )
         due = (state.evals - state.eigen_evals >= self.lazy_gap_evals) | (state.since >= self.buffer_gens)
         state = jax.lax.cond(due, self._factorise, lambda s: s, state)
-        restart = state.sigma < params.restart_sigma
+        step = state.sigma * jnp.sqrt(jnp.max(jnp.sum(state.A * state.A, axis=1)))  # sigma sqrt(max diag C_0)
+        restart = step < params.restart_sigma
         state = jax.lax.cond(restart, lambda s: self._restart(s, params), lambda s: s, state)
-        return state, {"sigma": state.sigma, "injecting": inject_on, "restarted": restart}
+        return state, {"sigma": state.sigma, "injecting": inject_on, "restarted": restart, "step": step}
 
     def _restart(self, state: CMAState, params: CMAParams) -> CMAState:
         """A fresh search from the initial mean (kept in ``inject_x``), no injection; evaluations
