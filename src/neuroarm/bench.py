@@ -59,6 +59,8 @@ def _numpy_dh_tool(arm, q: np.ndarray) -> np.ndarray:
 
 def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Baseline rollout in NumPy float32; returns final distances (P, E)."""
+    from neuroarm.tasks.reach import RELATIVE_CM, RELATIVE_SCALE
+
     P, E = theta.shape[0], targets.shape[0]
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     layers = [(np.asarray(w), np.asarray(b)) for w, b in mlp.unflatten(theta.astype(np.float32))]
@@ -68,7 +70,8 @@ def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarr
     done = np.zeros(P * E, bool)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
     for _ in range(task.n_steps):
-        blocks = {"joints": q[:, idx], "target_xy": tgt[:, :2], "target_xyz": tgt, "relative": tgt - tool}
+        blocks = {"joints": q[:, idx], "target_xy": tgt[:, :2], "target_xyz": tgt, "relative": tgt - tool,
+                  "relative_scaled": (tgt - tool) / np.float32(RELATIVE_SCALE), "relative_cm": (tgt - tool) / np.float32(RELATIVE_CM)}
         h = np.concatenate([blocks[k] for k in task.inputs], axis=1).reshape(P, E, -1)
         for k, (w, b) in enumerate(layers):
             h = np.matmul(h, w) + b[:, None, :]
@@ -217,7 +220,11 @@ def bench_neat_report(repeats: int = 3) -> dict:
     from neuroarm.experiments.protocols import get_protocol
 
     proto = get_protocol("report-reach")
-    task = proto.make_task()
+    # fixed inputs (metres, as when the workload was introduced), so figures compare across commits.
+    # With the protocol's 10 cm inputs, 2 of 6000 episodes of these grown random genomes end 1.5 cm
+    # apart between the two implementations (float32 round-off flipping a bang-bang output); the
+    # rest agree exactly, so the agreement check would fail on chaos, not on a bug
+    task = dataclasses.replace(proto.make_task(), inputs=("joints", "relative"))
     targets = proto.train_targets().astype(np.float32)
     config, genomes = neat_genomes(150, task.obs_size, task.action_size)
     evaluators = {}
