@@ -50,3 +50,12 @@ def test_protocol_shapes():
     assert not np.isin(train[:, 0], test[:, 0]).any()  # different draws
     for proto in PROTOCOLS.values():
         assert proto.make_task().obs_size == proto.make_mlp(proto.make_task()).n_in
+
+
+def test_thesis_multistep_fine_is_the_thesis_task_with_cm_inputs():
+    base, fine = get_protocol("thesis-multistep"), get_protocol("thesis-multistep-fine")
+    assert fine.inputs == ("joints", "target_xy", "relative_cm") and base.inputs[-1] == "relative"
+    for field in ("arm", "n_steps", "start", "hidden", "max_delta_deg", "mode", "objective", "default_evals"):
+        assert getattr(fine, field) == getattr(base, field), field
+    np.testing.assert_array_equal(fine.train_targets(), base.train_targets())
+    np.testing.assert_array_equal(fine.test_targets(), base.test_targets())
