@@ -57,10 +57,19 @@ def _numpy_dh_tool(arm, q: np.ndarray) -> np.ndarray:
     return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(arm.tool_offset, np.float32)
 
 
-def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Baseline rollout in NumPy float32; returns final distances (P, E)."""
+def _numpy_observation(task, q: np.ndarray, targets: np.ndarray, tool: np.ndarray) -> np.ndarray:
+    """The baselines' observation (B, F) in the order of ``task.inputs`` (the non-obstacle blocks)."""
     from neuroarm.tasks.reach import RELATIVE_CM, RELATIVE_SCALE
 
+    rel = targets - tool
+    blocks = {"joints": lambda: q[:, np.asarray(task.arm.active_indices)], "target_xy": lambda: targets[:, :2],
+              "target_xyz": lambda: targets, "relative": lambda: rel,
+              "relative_scaled": lambda: rel / np.float32(RELATIVE_SCALE), "relative_cm": lambda: rel / np.float32(RELATIVE_CM)}
+    return np.concatenate([blocks[k]() for k in task.inputs], axis=1)
+
+
+def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Baseline rollout in NumPy float32; returns final distances (P, E)."""
     P, E = theta.shape[0], targets.shape[0]
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     layers = [(np.asarray(w), np.asarray(b)) for w, b in mlp.unflatten(theta.astype(np.float32))]
@@ -70,9 +79,7 @@ def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarr
     done = np.zeros(P * E, bool)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
     for _ in range(task.n_steps):
-        blocks = {"joints": q[:, idx], "target_xy": tgt[:, :2], "target_xyz": tgt, "relative": tgt - tool,
-                  "relative_scaled": (tgt - tool) / np.float32(RELATIVE_SCALE), "relative_cm": (tgt - tool) / np.float32(RELATIVE_CM)}
-        h = np.concatenate([blocks[k] for k in task.inputs], axis=1).reshape(P, E, -1)
+        h = _numpy_observation(task, q, tgt, tool).reshape(P, E, -1)
         for k, (w, b) in enumerate(layers):
             h = np.matmul(h, w) + b[:, None, :]
             h = np.maximum(h, 0) if k < len(layers) - 1 else 1 / (1 + np.exp(-h))
@@ -183,8 +190,6 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
     NumPy simulator; returns final distances (P, E)."""
     import neat
 
-    from neuroarm.tasks.reach import RELATIVE_SCALE
-
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
     out = np.zeros((len(genomes), len(targets)))
@@ -194,9 +199,7 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
         tool = _numpy_dh_tool(arm, q)
         done = np.zeros(len(targets), bool)
         for _ in range(task.n_steps):
-            blocks = {"joints": q[:, idx], "target_xy": targets[:, :2], "target_xyz": targets, "relative": targets - tool,
-                      "relative_scaled": (targets - tool) / np.float32(RELATIVE_SCALE)}
-            obs = np.concatenate([blocks[k] for k in task.inputs], axis=1)
+            obs = _numpy_observation(task, q, targets, tool)
             y = np.asarray([net.activate(list(map(float, o))) for o in obs], np.float32)
             stop = y[:, -1] > task.stop_threshold
             move = ~done & ~stop
