@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from neuroarm.arms.kinematics import tool_position
-from neuroarm.baselines.oscar_ik import _wrap, nearest_solution
+from neuroarm.baselines.oscar_ik import check_oscar_wrist, delta_to_nearest
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.reach import ReachState
 
@@ -37,10 +37,8 @@ class IKController:
     tol: float = 1e-4  # rad: stop when every joint is this close to the solution
 
     def __call__(self, task: ReachTask, state: ReachState) -> jax.Array:
-        if task.arm.active_indices != (0, 1, 2) or task.arm.tool_frame != 4:
-            raise ValueError("IKController solves OSCAR-6 joints 1-3 with the tool at the wrist centre (oscar6-wrist)")
-        q = state.q[:3]
-        delta = _wrap(nearest_solution(task.arm, state.target, q) - q)
+        check_oscar_wrist(task.arm)
+        delta = delta_to_nearest(task.arm, state.target, state.q[:3])
         return _with_stop(delta, jnp.all(jnp.abs(delta) < self.tol, axis=0))
 
 

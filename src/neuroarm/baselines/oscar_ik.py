@@ -61,3 +61,14 @@ def nearest_solution(arm: Arm, p: jnp.ndarray, q: jnp.ndarray) -> jnp.ndarray:
     cost = jnp.sum(_wrap(sols - q[None]) ** 2, axis=1) + jnp.where(inside, 0.0, 1e3)
     k = jnp.argmin(cost, axis=0)
     return jnp.take_along_axis(sols, k[None, None], axis=0)[0]
+
+
+def check_oscar_wrist(arm: Arm) -> None:
+    """ValueError unless ``arm`` moves OSCAR-6 joints 1-3 with the tool at the wrist centre."""
+    if arm.active_indices != (0, 1, 2) or arm.tool_frame != 4:
+        raise ValueError("the analytical IK solves OSCAR-6 joints 1-3 with the tool at the wrist centre (oscar6-wrist)")
+
+
+def delta_to_nearest(arm: Arm, p: jnp.ndarray, q: jnp.ndarray) -> jnp.ndarray:
+    """The joint change (3, ...) rad, wrapped to [-pi, pi), from ``q`` to :func:`nearest_solution`."""
+    return _wrap(nearest_solution(arm, p, q) - q)

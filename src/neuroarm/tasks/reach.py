@@ -126,8 +126,10 @@ class ReachTask:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if self.residual_base not in RESIDUAL_BASES:
             raise ValueError(f"residual_base must be one of {RESIDUAL_BASES}, got {self.residual_base!r}")
-        if self.residual_base == "ik" and (self.arm.active_indices != (0, 1, 2) or self.arm.tool_frame != 4):
-            raise ValueError("residual_base 'ik' solves OSCAR-6 joints 1-3 with the tool at the wrist centre (oscar6-wrist)")
+        if self.residual_base == "ik":
+            from neuroarm.baselines.oscar_ik import check_oscar_wrist  # baselines import tasks
+
+            check_oscar_wrist(self.arm)
         if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
             raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
@@ -277,10 +279,9 @@ class ReachTask:
         each within ``max_delta``; ``None`` for the other bases (they are tool displacements)."""
         if not (self.residual and self.residual_base == "ik"):
             return None
-        from neuroarm.baselines.oscar_ik import _wrap, nearest_solution  # baselines import tasks
+        from neuroarm.baselines.oscar_ik import delta_to_nearest  # baselines import tasks
 
-        q = state.q[:3]
-        return jnp.clip(_wrap(nearest_solution(self.arm, state.target, q) - q), -self.max_delta, self.max_delta)
+        return jnp.clip(delta_to_nearest(self.arm, state.target, state.q[:3]), -self.max_delta, self.max_delta)
 
     def _cylindrical_step(self, tool: jax.Array, target: jax.Array) -> jax.Array:
         """The displacement (3, ...) to the point ``max_cartesian`` along the path from ``tool`` to
