@@ -43,8 +43,9 @@ from neuroarm.optimizers.base import Optimizer
 class CMAParams:
     """Tunable numbers. ``sigma0``: initial step size; ``init_mean``: every coordinate of m0;
     ``restart_sigma``: restart (mean m0, step size sigma0, C = I, paths zero) once the largest
-    coordinate step sigma * max_i sqrt(C_ii) falls below this (pycma's ``tolx`` measure), 0 = never. A search that has converged spends the rest of a time budget on new
-    descents; the runner keeps the best candidate of all of them."""
+    coordinate step sigma * max_i sqrt(C_ii) falls below this (pycma's ``tolx`` measure), 0 = never.
+    A search that has converged spends the rest of a time budget on new descents; the runner keeps
+    the best candidate of all of them."""
 
     sigma0: float = 0.1
     init_mean: float = 0.0
