@@ -1,6 +1,7 @@
 """``neuroarm sweep --ray`` against a local Ray head (127.0.0.1, 2 CPUs) started by the test."""
 
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -29,7 +30,11 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def ray_head():
     """``ray start --head --block`` on free ports with its own temp dir, so it neither meets nor stops
-    another Ray on this machine (``ray stop`` would stop them all); SIGTERM ends it and its processes."""
+    another Ray on this machine (``ray stop`` would stop them all); SIGTERM ends it and its processes.
+    Ray >= 2.52 may require a token (local clusters do by default from 2.5x on): the head and every
+    sweep this module starts share a fresh one through RAY_AUTH_TOKEN."""
+    saved = os.environ.get("RAY_AUTH_TOKEN")
+    os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
     ports = {name: _free_port() for name in PORTS}
     temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit 107 bytes
     log = Path(temp) / "head.log"
@@ -52,6 +57,10 @@ def ray_head():
         head.kill()
         head.wait()
     shutil.rmtree(temp, ignore_errors=True)
+    if saved is None:
+        os.environ.pop("RAY_AUTH_TOKEN", None)
+    else:
+        os.environ["RAY_AUTH_TOKEN"] = saved
 
 
 def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
@@ -68,3 +77,14 @@ def test_ray_bad_address_is_one_line_error(tmp_path):
     assert proc.stderr.startswith("error: --ray 127.0.0.1:") and "nothing answers there" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_ray_without_the_heads_token_is_one_line_error(ray_head, tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("base: {protocol: toy-reach, evals: 100}\nruns: 1\n")
+    env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(32), "RAY_AUTH_MODE": "token"}  # not the head's
+    proc = subprocess.run(sweep_cmd(path, "--out", tmp_path / "o", "--ray", ray_head),
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    last = proc.stderr.strip().splitlines()[-1]  # (Ray's own C++ log line may come before it)
+    assert last.startswith(f"error: --ray {ray_head}: the cluster refused") and "RAY_AUTH_TOKEN" in last, last

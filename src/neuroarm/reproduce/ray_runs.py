@@ -68,8 +68,13 @@ def connect(address: str):
     try:
         ray.init(address=address, runtime_env={"py_modules": [neuroarm], "excludes": ["__pycache__"]},
                  log_to_driver=False, logging_level=logging.WARNING)
-    except ConnectionError as exc:
-        raise UserError(f"--ray {address}: cannot connect to a Ray cluster ({str(exc).splitlines()[0]}); "
+    except (ConnectionError, getattr(ray.exceptions, "AuthenticationError", ConnectionError)) as exc:
+        first = str(exc).splitlines()[0]
+        if "auth" in first.lower():  # Ray >= 2.52: the cluster uses token authentication
+            raise UserError(f"--ray {address}: the cluster refused this machine's authentication token ({first.split('.')[0]}); "
+                            f"copy the head's token (`ray get-auth-token` there) to ~/.ray/auth_token or set "
+                            f"RAY_AUTH_TOKEN") from None
+        raise UserError(f"--ray {address}: cannot connect to a Ray cluster ({first}); "
                         f"start one with `ray start --head` or give its ADDRESS") from None
     if callable(on_term) and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, on_term)  # ray.init installs its own, which exits without cancelling
