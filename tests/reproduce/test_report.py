@@ -49,5 +49,9 @@ def test_reproduce_report_end_to_end(tmp_path):
     assert r["baselines"]["ik"]["mean_distance_m"] < 1e-3 and r["baselines"]["planner"]["collisions"] >= 0
     s = json.loads((out / "runs" / "neat-obst-0" / "summary.json").read_text())
     assert r["neat-obst"]["train"]["collisions"]["values"][0] == s["train"]["collisions"]
+    assert r["imp-obst"]["report"]["n"] == r["fresh"]["imp-obst"]["n"] == 96  # the report's 96 and 96 fresh
+    assert r["imp-reach"]["report"]["n"] == 168 and r["fresh"]["imp-obst"]["targets_seed"] is not None
+    assert r["baselines"]["imp-obst-zero"]["collisions"] == 0  # the safety filter alone never hits the sphere
+    assert (out / "evals" / "report-obstacles-train.csv").is_file()
     for fig in ("fig3_3_fitness_reach.png", "fig3_10_fitness_map_obstacles.png", "fig3_11_paths_nn_vs_path_planner.png"):
         assert (out / "figures" / fig).stat().st_size > 1000

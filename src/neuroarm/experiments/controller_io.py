@@ -50,7 +50,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
         "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
         "mode": task.mode,
-        **cartesian_meta(task),
+        **task_meta(task),
         "n_obstacles": task.n_obstacles,
         "outputs": _outputs(task),
         "max_delta_rad": task.max_delta,
@@ -61,11 +61,15 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
     write_controller_files(out, arrays, meta)
 
 
-def cartesian_meta(task) -> dict:
-    """The cartesian-mode settings a run's metadata needs to rebuild its task ({} in other modes)."""
-    if task.mode != "cartesian":
-        return {}
-    return {"residual": task.residual, "max_cartesian": task.max_cartesian, "residual_base": task.residual_base}
+def task_meta(task) -> dict:
+    """The optional task settings a run's metadata needs to rebuild its task: the cartesian mode's
+    and the safety filter's ({} when neither is used)."""
+    meta = {}
+    if task.mode == "cartesian":
+        meta.update(residual=task.residual, max_cartesian=task.max_cartesian, residual_base=task.residual_base)
+    if task.safety_margin:
+        meta["safety_margin"] = task.safety_margin
+    return meta
 
 
 def _outputs(task) -> dict:

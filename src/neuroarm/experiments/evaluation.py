@@ -33,7 +33,8 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
                      mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked),
                      n_obstacles=int(meta.get("n_obstacles", 0)), residual=bool(meta.get("residual", False)),
                      max_cartesian=float(meta.get("max_cartesian", 0.05)),
-                     residual_base=meta.get("residual_base", "straight"))
+                     residual_base=meta.get("residual_base", "straight"),
+                     safety_margin=float(meta.get("safety_margin", 0.0)))
     if meta.get("kind") == "neat":
         from neuroarm.controllers.neat_net import NeatNet
 

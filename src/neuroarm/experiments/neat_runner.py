@@ -23,7 +23,7 @@ from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.experiments.checkpoint import save_checkpoint
 from neuroarm.experiments.config import EvolveConfig
-from neuroarm.experiments.controller_io import arm_dict, cartesian_meta, write_controller_files
+from neuroarm.experiments.controller_io import arm_dict, task_meta, write_controller_files
 from neuroarm.experiments.objectives import episode_cost
 from neuroarm.experiments.progress import RunProgress, unit_for
 from neuroarm.experiments.runner import (CHECKPOINT, RunInterrupted, _prepare_dir, _truncate_metrics, budget_fields,
@@ -124,7 +124,7 @@ def _finish_neat(setup: Setup, config: EvolveConfig, out: Path, search: NeatSear
                               "bias, response, act, out_onehot (1, outputs, slots)"},
         "genome": genome_to_dict(best, search.config),
         "inputs": [{"block": k} for k in task.inputs],
-        "mode": task.mode, **cartesian_meta(task), "n_obstacles": task.n_obstacles,
+        "mode": task.mode, **task_meta(task), "n_obstacles": task.n_obstacles,
         "max_delta_rad": task.max_delta, "n_steps": task.n_steps, "start_pose_rad": list(task.start_pose),
         "units": {"length": "m", "angle": "rad"},
     }

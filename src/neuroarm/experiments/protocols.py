@@ -138,6 +138,7 @@ class Protocol:
     max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
     residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
     residual_base: str = "straight"  # that step: "straight", "cylindrical" or "ik" (ReachTask.residual_base)
+    safety_margin: float = 0.0  # m, > 0: the task's safety filter between controller and arm (ReachTask)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
@@ -146,7 +147,8 @@ class Protocol:
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
-                         max_cartesian=self.max_cartesian, residual_base=self.residual_base)
+                         max_cartesian=self.max_cartesian, residual_base=self.residual_base,
+                         safety_margin=self.safety_margin)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles
@@ -213,13 +215,14 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
              objective="report-improved",
              **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), default_evals=150_000)),
-    Protocol("report-obstacles-improved", "beyond the report: report-obstacles with a residual Cartesian controller: "
-             "the network (joints, target - tool in 10 cm, the sphere's centre - tool and radius: 10-20-4) corrects a "
-             "straight 10 cm step toward the target, turned into joint deltas by damped least squares; "
-             "improved cost (1 m per collision)", objective="report-improved", mode="cartesian", residual=True,
-             max_cartesian=0.10, n_obstacles=1,
+    Protocol("report-obstacles-improved", "beyond the report: report-obstacles with a residual Cartesian controller "
+             "behind a safety filter: the network (joints, target - tool in 10 cm, the sphere's centre - tool and radius: "
+             "10-20-4) corrects a 10 cm step toward the target along the cylindrical path around the base, turned into "
+             "joint deltas by damped least squares; a control barrier function keeps every link 1 cm clear of the "
+             "sphere; improved cost; 384 training scenarios", objective="report-improved", mode="cartesian",
+             residual=True, residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=1,
              **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_relative"), targets="report-obstacles",
-                    n_train=96, default_evals=100_000)),
+                    n_train=384, default_evals=60_000)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),

@@ -71,14 +71,15 @@ def best_run(out: Path, names: list[str]) -> str:
     return max(names, key=lambda n: load_summary(out, n)["train"]["mean_fitness"])
 
 
-def episodes_of(out: Path, protocol_name: str, controller) -> dict:
-    """Training-set episodes of a run directory's network or a baseline policy: metrics, tool and joint paths."""
+def episodes_of(out: Path, protocol_name: str, controller, scenarios: str | None = None) -> dict:
+    """Training-set episodes of a run directory's network or a baseline policy: metrics, tool and
+    joint paths (``scenarios``: the protocol whose training set to use, default ``protocol_name``)."""
     from neuroarm.evaluate import episode_metrics, rollout_policy
     from neuroarm.experiments.evaluation import paths_for
     from neuroarm.experiments.protocols import get_protocol
 
     proto = get_protocol(protocol_name)
-    targets = proto.train_targets()
+    targets = get_protocol(scenarios or protocol_name).train_targets()
     obstacles = proto.obstacles_for(targets)
     if isinstance(controller, (str, Path)):
         _, ep, tools, qs = paths_for(controller, targets, obstacles)
@@ -94,6 +95,12 @@ def episodes_of(out: Path, protocol_name: str, controller) -> dict:
             "targets": targets, "obstacles": obstacles}
 
 
+def zero_residual(task, state) -> jnp.ndarray:
+    """The improved obstacle controller with the network's share removed: a zero displacement
+    residual and no stop, so the base step and the safety filter act alone."""
+    return jnp.zeros((task.action_size,) + state.done.shape, state.tool.dtype)
+
+
 def joint_distances(qs_nn: np.ndarray, qs_ik: np.ndarray) -> dict:
     """Report Table 3.1: per joint (1-3), the mean over targets of the mean / RMS / max absolute
     difference (degrees) between the two joint trajectories over the episode's time steps."""
@@ -102,17 +109,23 @@ def joint_distances(qs_nn: np.ndarray, qs_ik: np.ndarray) -> dict:
             "Linf": d.max(axis=0).mean(axis=0).tolist()}
 
 
-def fresh_scenarios(out: Path, names: list[str], protocol_name: str) -> dict:
-    """Improved runs on a scenario file drawn with another seed (``neuroarm targets --seed``)."""
+FAITHFUL = {"report-reach-improved": "report-reach", "report-obstacles-improved": "report-obstacles"}
+
+
+def scenario_metrics(out: Path, names: list[str], protocol_name: str, seed: int | None = None) -> dict:
+    """Improved runs on the scenarios of their faithful protocol (``FAITHFUL``): its training set
+    (the report's 168 targets or 96 scenarios), or as many drawn with ``seed`` (``neuroarm targets
+    --seed``: fresh scenarios). The scenario file is written under ``out/evals``."""
     from neuroarm.experiments.evaluation import evaluate_run
     from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
     from neuroarm.tasks import write_scenarios_csv, write_targets_csv
 
-    proto = get_protocol(protocol_name)
-    csv = out / "evals" / f"fresh-{protocol_name}-seed{FRESH_SCENARIO_SEED}.csv"
+    proto = get_protocol(FAITHFUL[protocol_name])
+    csv = out / "evals" / f"{proto.name}-{'train' if seed is None else f'seed{seed}'}.csv"
     if not csv.is_file():
         csv.parent.mkdir(exist_ok=True)
-        pts = TARGET_FAMILIES[proto.targets](np.random.default_rng(FRESH_SCENARIO_SEED), proto.n_train)
+        pts = proto.train_targets() if seed is None else \
+            TARGET_FAMILIES[proto.targets](np.random.default_rng(seed), proto.n_train)
         if proto.n_obstacles:
             write_scenarios_csv(csv, pts, proto.obstacles_for(pts))
         else:
@@ -120,7 +133,7 @@ def fresh_scenarios(out: Path, names: list[str], protocol_name: str) -> dict:
     rows = [evaluate_run(run_dir(out, n), csv) for n in names]
     keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m",
             "mean_path_length_no_collision_m")
-    return {"targets_seed": FRESH_SCENARIO_SEED, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
+    return {"targets_seed": seed, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
 
 
 def comparisons(out: Path, runs: int) -> dict:
@@ -141,6 +154,10 @@ def comparisons(out: Path, runs: int) -> dict:
     fit = lambda s: [load_summary(out, n)["train"]["mean_fitness"] for n in names[s]]  # noqa: E731
     res["tests"] = {"cma-es > neat fitness (no obstacles)": rank_sum([-v for v in fit("cma-reach")], [-v for v in fit("neat-reach")]),
                     "cma-es > neat fitness (obstacles)": rank_sum([-v for v in fit("cma-obst")], [-v for v in fit("neat-obst")])}
-    res["fresh"] = {"imp-reach": fresh_scenarios(out, names["imp-reach"], "report-reach-improved"),
-                    "imp-obst": fresh_scenarios(out, names["imp-obst"], "report-obstacles-improved")}
+    for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
+        res[s]["report"] = scenario_metrics(out, names[s], proto)  # the report's own targets / scenarios
+    res["fresh"] = {"imp-reach": scenario_metrics(out, names["imp-reach"], "report-reach-improved", FRESH_SCENARIO_SEED),
+                    "imp-obst": scenario_metrics(out, names["imp-obst"], "report-obstacles-improved", FRESH_SCENARIO_SEED)}
+    res["baselines"]["imp-obst-zero"] = episodes_of(out, "report-obstacles-improved", zero_residual,
+                                                    "report-obstacles")["metrics"]
     return res, ep

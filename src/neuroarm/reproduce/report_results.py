@@ -55,10 +55,10 @@ def goals(res: dict) -> list[dict]:
         ("improved, no obstacles (test): mean final distance <= 1.0 cm", ir["mean_distance_m"]["mean"] * 100, 1.0, "le"),
         ("improved, no obstacles (test): path within 10% of the straight line", ir["path_to_straight_ratio"]["mean"], 1.10, "le"),
         ("improved, obstacles (test): mean final distance <= 2.0 cm", io["mean_distance_m"]["mean"] * 100, 2.0, "le"),
-        ("improved, obstacles (96 training scenarios): >= 94/96 reached without collision",
-         res["imp-obst"]["train"]["reached_without_collision"]["mean"], 94, "ge"),
-        ("improved, obstacles (training scenarios): mean path without collisions shorter than the path planner's (cm)",
-         res["imp-obst"]["train"]["mean_path_length_no_collision_m"]["mean"] * 100,
+        ("improved, obstacles (the report's 96 scenarios): >= 94/96 reached without collision",
+         res["imp-obst"]["report"]["reached_without_collision"]["mean"], 94, "ge"),
+        ("improved, obstacles (the report's 96 scenarios): mean path without collisions shorter than the path planner's (cm)",
+         res["imp-obst"]["report"]["mean_path_length_no_collision_m"]["mean"] * 100,
          b["planner"]["mean_path_length_no_collision_m"] * 100, "le"),
         ("improved, fresh scenarios, no obstacles: <= 1.0 cm", res["fresh"]["imp-reach"]["mean_distance_m"]["mean"] * 100, 1.0, "le"),
         ("improved, fresh scenarios, obstacles: <= 2.0 cm", res["fresh"]["imp-obst"]["mean_distance_m"]["mean"] * 100, 2.0, "le"),
@@ -111,14 +111,21 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                    f"{P['path_planner']['distance_cm']:.2f}", f"{b['planner']['mean_distance_m'] * 100:.2f}",
                    f"— / {b['planner']['avoided']}", str(b["planner"]["reached_without_collision"])]])
     md += ["", "## Beyond the report: improved protocols (MLP + CMA-ES, mean ± std over runs)", ""]
+    md += ["Each run's network on its protocol's training set, on the faithful protocol's own targets / scenarios "
+           "(the report's 168 and 96) and on as many fresh ones drawn with another seed. The last row is "
+           "the obstacle controller with the network's output removed: its base step and safety filter alone.", ""]
     rows = []
     for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
-        m, f = res[s]["train"], res["fresh"][s]
-        rows.append([proto, _ms(m["mean_distance_m"]), _ms(m["path_to_straight_ratio"], 1, 3),
-                     _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1),
-                     f"{_ms(f['mean_distance_m'])} / {_ms(f['reached_without_collision'], 1, 1)}"])
-    md += _table(["protocol", "final distance", "path / straight line", "path", "reached (5 cm, no hit)", "collisions",
-                  f"fresh scenarios (seed {res['fresh']['imp-reach']['targets_seed']}): distance / reached"], rows)
+        for label, m in (("training set", res[s]["train"]), ("the report's", res[s]["report"]),
+                         (f"fresh (seed {res['fresh'][s]['targets_seed']})", res["fresh"][s])):
+            rows.append([proto, label, _ms(m["mean_distance_m"]), _ms(m["path_to_straight_ratio"], 1, 3),
+                         _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1)])
+    z = b["imp-obst-zero"]
+    rows.append(["report-obstacles-improved, network output zeroed", "the report's", f"{z['mean_distance_m'] * 100:.2f}",
+                 f"{z['path_to_straight_ratio']:.3f}", f"{z['mean_path_length_m'] * 100:.2f}",
+                 str(z["reached_without_collision"]), str(z["collisions"])])
+    md += _table(["protocol", "scenarios", "final distance", "path / straight line", "path", "reached (5 cm, no hit)",
+                  "collisions"], rows)
     md += ["", "## Goals", ""] + _table(["goal", "measured", "met"],
                                         [[g["goal"], f"{g['measured']:.2f}", "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
                                          for g in info["goals"]])

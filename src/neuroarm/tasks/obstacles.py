@@ -63,13 +63,13 @@ def _point_coordinates(arm, q: jax.Array) -> list[tuple[jax.Array, jax.Array, ja
             for p in origins + [_tool_point(arm, origins, r)]]
 
 
-def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
-    """:func:`collides` for joint-first ``q`` (J, ...), written as unrolled per-coordinate array
-    arithmetic on the chain's points (structure of arrays, as the forward kinematics): XLA on CPU
-    fuses it into one loop instead of materialising (links, K, 3, ...) broadcasts (measured: the
-    stacked version made an obstacle rollout 13x slower than a plain one)."""
+def _link_sphere_sq(arm, q: jax.Array, obstacles: jax.Array, link_radius: float):
+    """(squared segment-to-centre distance, squared reach = (radius + link_radius)^2) of every
+    link and sphere of joint-first ``q`` (J, ...), unrolled per coordinate on the chain's points
+    (structure of arrays, as the forward kinematics): XLA on CPU fuses it into one loop instead of
+    materialising (links, K, 3, ...) broadcasts (measured: the stacked version made an obstacle
+    rollout 13x slower than a plain one)."""
     pts = _point_coordinates(arm, q)
-    hit = jnp.zeros(q.shape[1:], bool)
     for k in range(obstacles.shape[0]):
         c = (obstacles[k, 0], obstacles[k, 1], obstacles[k, 2])
         reach2 = (obstacles[k, 3] + link_radius) ** 2
@@ -78,9 +78,25 @@ def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) 
             ac = [c[i] - a[i] for i in range(3)]
             den = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2]
             t = jnp.clip((ac[0] * ab[0] + ac[1] * ab[1] + ac[2] * ab[2]) / jnp.maximum(den, 1e-12), 0.0, 1.0)
-            d2 = sum((ac[i] - t * ab[i]) ** 2 for i in range(3))
-            hit = hit | (d2 < reach2)
+            yield sum((ac[i] - t * ab[i]) ** 2 for i in range(3)), reach2
+
+
+def collides_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
+    """:func:`collides` for joint-first ``q`` (J, ...) (:func:`_link_sphere_sq`)."""
+    hit = jnp.zeros(q.shape[1:], bool)
+    for d2, reach2 in _link_sphere_sq(arm, q, obstacles, link_radius):
+        hit = hit | (d2 < reach2)
     return hit
+
+
+def clearance_chain(arm, q: jax.Array, obstacles: jax.Array, link_radius: float) -> jax.Array:
+    """The smallest gap (...) between any link capsule and any sphere of joint-first ``q`` (J, ...),
+    metres (negative: they overlap); differentiable in ``q`` almost everywhere."""
+    gap = None
+    for d2, reach2 in _link_sphere_sq(arm, q, obstacles, link_radius):
+        g = jnp.sqrt(jnp.maximum(d2, 1e-12)) - jnp.sqrt(reach2)
+        gap = g if gap is None else jnp.minimum(gap, g)
+    return jnp.full(q.shape[1:], jnp.inf, q.dtype) if gap is None else gap
 
 
 def sensor_readings_chain(arm, q: jax.Array, obstacles: jax.Array, sensor_range: float,

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 
 from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import tool_position_jf
-from neuroarm.tasks.obstacles import collides_chain, sensor_readings_chain
+from neuroarm.tasks.obstacles import clearance_chain, collides_chain, sensor_readings_chain
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 RELATIVE_CM = 0.01  # m: ``relative_cm`` reads target - tool in centimetres
@@ -42,6 +42,7 @@ INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "
 MODES = ("delta", "absolute", "cartesian")
 RESIDUAL_BASES = ("straight", "cylindrical", "ik")
 DLS_DAMPING = 0.02  # m: damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 dx (Wampler 1986)
+SAFETY_RATE = 0.5  # safety filter: one step may close at most this share of the gap above the margin
 
 
 @jax.tree_util.register_dataclass
@@ -102,6 +103,11 @@ class ReachTask:
         collision_substeps: poses checked for collisions per step, evenly along the joint-space
             move (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
             end-only check could let a link pass through the edge of a sphere).
+        safety_margin: > 0 (m) turns on a safety filter between the controller and the arm
+            (obstacle tasks, ``delta`` and ``cartesian`` modes): a discrete control-barrier-function
+            step (:meth:`_safe_delta`) keeps the linearised clearance above the margin, and a step
+            the collision check would still flag is not taken (the arm holds its pose, as the path
+            planner's look-ahead does); 0: off, a hit ends the episode.
     """
 
     arm: Arm
@@ -120,6 +126,7 @@ class ReachTask:
     max_cartesian: float = 0.05
     residual: bool = False
     residual_base: str = "straight"
+    safety_margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -130,6 +137,9 @@ class ReachTask:
             from neuroarm.baselines.oscar_ik import check_oscar_wrist  # baselines import tasks
 
             check_oscar_wrist(self.arm)
+        if self.safety_margin < 0 or (self.safety_margin and (not self.n_obstacles or self.mode == "absolute")):
+            raise ValueError(f"safety_margin must be >= 0 and needs obstacles and a delta or cartesian mode, "
+                             f"got {self.safety_margin} (n_obstacles {self.n_obstacles}, mode {self.mode!r})")
         if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
             raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
@@ -240,16 +250,23 @@ class ReachTask:
             stop = action[-1] > self.stop_threshold
             delta = self._joint_step(state.q, self._displacement(state, action[:-1]), self._base_joint_step(state)) \
                 if self.mode == "cartesian" else action[:-1]
-            q_new = state.q + self.expand(jnp.clip(delta, -self.max_delta, self.max_delta))
+            delta = jnp.clip(delta, -self.max_delta, self.max_delta)
+            if self.safety_margin:
+                delta = self._safe_delta(state.q, delta, state.obstacles)
+            q_new = state.q + self.expand(delta)
         q_new = jnp.clip(q_new, lower, upper)
         if self.locked:
             free = _column([j not in self.locked for j in range(self.arm.n_joints)], state.q.astype(jnp.int32)) > 0
             q_new = jnp.where(free, q_new, state.q)
         move = ~state.done & ~stop
+        flagged = move & self._collides(state.q, q_new, state.obstacles)  # (a pose at rest never collides)
+        if self.safety_margin:  # the filter holds the pose instead of taking a step the check flags
+            move, hit = move & ~flagged, jnp.zeros_like(flagged)
+        else:
+            hit = flagged  # the trial stops where the arm hit
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)
         t = state.t + jnp.where(state.done, 0, 1)
-        hit = ~state.done & self._collides(state.q, q, state.obstacles)  # the trial stops where the arm hit
         return ReachState(
             q=q, tool=tool, target=state.target, t=t,
             done=state.done | stop | hit | (t >= self.n_steps),
@@ -314,6 +331,23 @@ class ReachTask:
             dq = dq + base
         biggest = jnp.max(jnp.abs(dq), axis=0)
         return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
+
+    def _safe_delta(self, q: jax.Array, delta: jax.Array, obstacles: jax.Array) -> jax.Array:
+        """Active-joint deltas (n_active, ...) changed as little as possible (least squares) so that
+        the clearance c (:func:`clearance_chain`), to first order, keeps
+        c + g . delta >= c - SAFETY_RATE (c - safety_margin), g = dc/dq by one JVP per active joint
+        (a discrete control barrier function, Ames et al. 2019): far from the sphere nothing
+        changes, near it the step slides along the surface; then scaled to at most ``max_delta``."""
+        clear = lambda x: clearance_chain(self.arm, x, obstacles, self.link_radius)  # noqa: E731
+        c = clear(q)
+        g = []
+        for j in self.arm.active_indices:
+            g.append(jax.jvp(clear, (q,), (jnp.zeros_like(q).at[j].set(1.0),))[1])
+        g = jnp.stack(g)
+        short = -SAFETY_RATE * (c - self.safety_margin) - (g * delta).sum(axis=0)  # > 0: the step closes too fast
+        d = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))
+        biggest = jnp.max(jnp.abs(d), axis=0)
+        return d * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
 
     def _collides(self, q_from: jax.Array, q_to: jax.Array, obstacles: jax.Array) -> jax.Array:
         if not self.n_obstacles:

@@ -1,0 +1,122 @@
+"""The safety filter between controller and arm: clearance, the barrier step, holding a flagged pose."""
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neuroarm.arms import get_arm
+from neuroarm.arms.kinematics import chain_points_jf
+from neuroarm.experiments.protocols import REPORT_START, get_protocol
+from neuroarm.tasks import ReachTask
+from neuroarm.tasks.obstacles import clearance_chain, collides_chain, link_distances
+
+ARM = get_arm("oscar6-wrist")
+
+
+def _random_poses_and_spheres(seed: int, p: int = 4, e: int = 50):
+    rng = np.random.default_rng(seed)
+    q = jnp.asarray(rng.uniform(-2, 2, (6, p, e)), jnp.float32)
+    obs = jnp.asarray(np.concatenate([rng.uniform(-0.9, 0.9, (2, 3, p, e)), rng.uniform(0.02, 0.3, (2, 1, p, e))], 1),
+                      jnp.float32)
+    return q, obs
+
+
+def test_clearance_is_the_smallest_capsule_gap_and_agrees_with_the_collision_check():
+    q, obs = _random_poses_and_spheres(7)
+    gaps = link_distances(chain_points_jf(ARM, q), obs) - 0.03 - obs[None, :, 3]  # (links, K, P, E)
+    ref = np.asarray(gaps.min(axis=(0, 1)))
+    got = np.asarray(clearance_chain(ARM, q, obs, 0.03))
+    np.testing.assert_allclose(got, ref, atol=2e-6)
+    hit = np.asarray(collides_chain(ARM, q, obs, 0.03))
+    assert np.array_equal(hit, got < 0) and 0 < hit.sum() < hit.size
+
+
+def test_clearance_gradient_matches_finite_differences():
+    q = jnp.asarray(np.radians([20.0, -40.0, -70.0, 0, 0, 0]), jnp.float32)[:, None]
+    obs = jnp.asarray([[0.55, 0.25, 0.75, 0.08]], jnp.float32)[:, :, None]
+    f = lambda x: clearance_chain(ARM, x, obs, 0.03)[0]  # noqa: E731
+    g = np.asarray(jax.grad(f)(q))[:3, 0]
+    h = 1e-3
+    fd = [(float(f(q.at[j].add(h))) - float(f(q.at[j].add(-h)))) / (2 * h) for j in range(3)]
+    np.testing.assert_allclose(g, fd, atol=2e-3)
+    assert np.abs(g).max() > 0.05
+
+
+def _obstacle_task(**kw):
+    return ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START, n_obstacles=1, **kw)
+
+
+def test_far_from_the_sphere_the_filter_leaves_the_step_alone():
+    task = _obstacle_task(safety_margin=0.01)
+    q = jnp.asarray(REPORT_START, jnp.float32)[:, None]
+    far = jnp.asarray([[-0.8, 0.0, 0.3, 0.05]], jnp.float32)[:, :, None]  # behind the base
+    delta = jnp.asarray([[0.05], [-0.03], [0.08]], jnp.float32)
+    np.testing.assert_allclose(np.asarray(task._safe_delta(q, delta, far)), np.asarray(delta), atol=1e-7)
+
+
+def test_the_filter_slows_an_approach_to_the_margin_and_never_lets_the_arm_hit():
+    """Joint 2 driven straight at a sphere on the forearm's path: without the filter the episode ends
+    in a collision; with it the gap closes by at most half its excess over the margin per step
+    (to first order), the arm stops short of the sphere, and the episode runs its 30 steps."""
+    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]
+    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
+    push = jnp.asarray([[0.0], [1.0], [0.0], [0.0]], jnp.float32) * math.radians(5)
+    for margin in (0.0, 0.01):
+        task = _obstacle_task(safety_margin=margin)
+        s = task.reset(None, target, sphere)
+        gaps = []
+        for _ in range(30):
+            s = task.step(s, push)
+            gaps.append(float(clearance_chain(ARM, s.q, s.obstacles, task.link_radius)[0]))
+        if margin == 0.0:
+            assert bool(s.collided[0]) and int(s.t[0]) < 30
+        else:
+            assert not bool(s.collided[0]) and int(s.t[0]) == 30
+            assert min(gaps) > 0.0 and gaps[-1] == pytest.approx(0.01, abs=2e-3)
+
+
+def test_a_step_the_collision_check_flags_is_not_taken():
+    """A blocked move holds the pose; the dense check along the executed joint path finds no hit."""
+    task = _obstacle_task(safety_margin=0.01)
+    rng = np.random.default_rng(3)
+    targets = jnp.asarray(get_protocol("report-obstacles").train_targets()[:40].T, jnp.float32)
+    obs = get_protocol("report-obstacles").obstacles_for(np.asarray(targets.T))
+    o = jnp.asarray(np.transpose(obs, (1, 2, 0)), jnp.float32)
+    s = task.reset(None, targets, o)
+    dense = dataclasses.replace(task, collision_substeps=16, safety_margin=0.0)
+    step = jax.jit(task.step)
+    for _ in range(30):
+        a = jnp.asarray(rng.uniform(-1, 1, (4, 40)) * np.array([[math.radians(5)]] * 3 + [[0.0]]), jnp.float32)
+        s2 = step(s, a)
+        assert not bool(dense._collides(s.q, s2.q, o).any())
+        s = s2
+    assert not bool(s.collided.any())
+
+
+def test_safety_margin_needs_obstacles_and_a_stepping_mode():
+    with pytest.raises(ValueError, match="safety_margin"):
+        ReachTask(ARM, 30, inputs=("joints", "relative"), safety_margin=0.01)
+    with pytest.raises(ValueError, match="safety_margin"):
+        _obstacle_task(safety_margin=-0.01)
+
+
+def test_improved_obstacle_controller_without_its_network_reaches_most_report_scenarios():
+    """The base step (cylindrical path) and the safety filter alone, on the report's 96 scenarios:
+    no collision, and most scenarios reached within 5 cm (docs/protocols.md has the figures)."""
+    from neuroarm.reproduce.report import zero_residual
+
+    proto = get_protocol("report-obstacles-improved")
+    task = proto.make_task()
+    pts = get_protocol("report-obstacles").train_targets()
+    o = jnp.asarray(np.transpose(proto.obstacles_for(pts), (1, 2, 0)), jnp.float32)
+    s = task.reset(None, jnp.asarray(pts.T, jnp.float32), o)
+    step = jax.jit(lambda st: task.step(st, zero_residual(task, st)))
+    for _ in range(30):
+        s = step(s)
+    d = np.asarray(jnp.linalg.norm(s.tool - s.target, axis=0))
+    assert not bool(s.collided.any())
+    assert (d < 0.05).sum() >= 85
