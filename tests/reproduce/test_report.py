@@ -42,7 +42,7 @@ def test_reproduce_report_end_to_end(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     md = (out / "results.md").read_text()
-    for heading in ("§3.1", "§3.2", "Table 3.3", "improved protocols", "## Goals", "6.97 /"):
+    for heading in ("§3.1", "§3.2", "Table 3.3", "improved protocols", "## Goals", "6.97 /", "held by the safety filter"):
         assert heading in md, heading
     res = json.loads((out / "results.json").read_text())
     r = res["results"]

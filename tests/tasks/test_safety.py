@@ -97,6 +97,50 @@ def test_a_step_the_collision_check_flags_is_not_taken():
     assert not bool(s.collided.any())
 
 
+def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(monkeypatch):
+    """The hold on its own: with the barrier step made a no-op, a push into the sphere is flagged;
+    the filtered task keeps the pose and counts a held step, the unfiltered one ends in a collision."""
+    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]
+    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
+    push = jnp.asarray([[0.0], [1.0], [0.0], [0.0]], jnp.float32) * math.radians(5)
+    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, q, delta, obstacles: delta)
+    free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
+    s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)
+    for _ in range(30):
+        before = s_safe.q
+        s_free, s_safe = free.step(s_free, push), safe.step(s_safe, push)
+        if bool(s_free.collided[0]):
+            break
+    assert bool(s_free.collided[0]) and int(s_safe.held[0]) == 1 and not bool(s_safe.collided[0])
+    np.testing.assert_array_equal(np.asarray(s_safe.q), np.asarray(before))  # the flagged step was not taken
+    assert int(s_safe.t[0]) == int(s_free.t[0])  # a held step still counts against the 30
+
+
+def test_a_start_pose_inside_an_obstacle_is_a_collision_at_once():
+    on_shoulder = jnp.asarray([[0.0, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]  # on the base-shoulder link
+    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
+    for margin in (0.0, 0.01):
+        s = _obstacle_task(safety_margin=margin).reset(None, target, on_shoulder)
+        assert bool(s.collided[0]) and bool(s.done[0]) and int(s.t[0]) == 0
+
+
+def test_with_a_locked_joint_the_barrier_holds_with_the_free_joints_alone():
+    """The projection uses only joints that move: to first order the free joints' step keeps the
+    clearance's fall within SAFETY_RATE of its excess over the margin."""
+    from neuroarm.tasks.reach import SAFETY_RATE
+
+    task = _obstacle_task(safety_margin=0.01, locked=(1,))  # joint 2, the one nearest the sphere's gradient, locked
+    q = jnp.asarray(REPORT_START, jnp.float32)[:, None]
+    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.34]], jnp.float32)[:, :, None]  # 3 cm clear of the arm
+    clear = lambda x: clearance_chain(ARM, x, sphere, task.link_radius)[0]  # noqa: E731
+    c, g = float(clear(q)), np.asarray(jax.grad(clear)(q))[:3, 0]
+    delta = jnp.asarray([[0.0], [1.0], [1.0]], jnp.float32) * math.radians(5)
+    assert float(g @ np.asarray(delta)[:, 0]) < -SAFETY_RATE * (c - 0.01)  # unfiltered, the push closes too fast
+    d = np.asarray(task._safe_delta(q, delta, sphere))[:, 0]
+    free = [0, 2]  # joint 2's share is dropped by the lock
+    assert float(g[free] @ d[free]) >= -SAFETY_RATE * (c - 0.01) - 1e-5
+
+
 def test_safety_margin_needs_obstacles_and_a_stepping_mode():
     with pytest.raises(ValueError, match="safety_margin"):
         ReachTask(ARM, 30, inputs=("joints", "relative"), safety_margin=0.01)

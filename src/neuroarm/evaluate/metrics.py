@@ -50,8 +50,10 @@ def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
     """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness, the
     path length over the straight line (ratio of the means, over the episodes without a collision),
     and the obstacle counts (``collisions``: episodes that hit an obstacle; ``avoided``: episodes
-    that did not; ``reached_without_collision``: within 5 cm and no hit)."""
-    row = {f: np.asarray(getattr(ep, f)[k]) for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped")}
+    that did not; ``reached_without_collision``: within 5 cm and no hit; ``held_episodes``: episodes in
+    which the safety filter held the arm at least once, a step the collision check flagged)."""
+    row = {f: np.asarray(getattr(ep, f)[k])
+           for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped", "held")}
     out = distance_metrics(row["final_distance"], row["path_length"])
     out["mean_fitness"] = float(np.mean(report_fitness(row["d_start"].astype(np.float64), row["final_distance"],
                                                        row["path_length"], row["collided"])))
@@ -63,6 +65,7 @@ def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
     out["collisions"] = int(row["collided"].sum())
     out["avoided"] = int(free.sum())
     out["reached_without_collision"] = int(((row["final_distance"] <= 0.05) & ~row["collided"]).sum())
+    out["held_episodes"] = int((row["held"] > 0).sum())
     out["mean_steps"] = float(row["steps"].mean())
     out["stopped_fraction"] = float(row["stopped"].mean())
     return out

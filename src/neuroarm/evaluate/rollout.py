@@ -27,6 +27,7 @@ class Episodes:
     stopped: jax.Array  # ended by the stop signal
     d_start: jax.Array  # metres at reset
     collided: jax.Array  # ended by hitting an obstacle
+    held: jax.Array  # steps the safety filter held (ReachTask.safety_margin; 0 without it)
 
 
 def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
@@ -57,7 +58,7 @@ def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState)
 def _episodes(state: ReachState) -> Episodes:
     return Episodes(
         final_distance=distance(state), path_length=state.path_length, steps=state.t,
-        stopped=state.stopped, d_start=state.d_start, collided=state.collided,
+        stopped=state.stopped, d_start=state.d_start, collided=state.collided, held=state.held,
     )
 
 

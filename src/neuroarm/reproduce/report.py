@@ -132,7 +132,7 @@ def scenario_metrics(out: Path, names: list[str], protocol_name: str, seed: int 
             write_targets_csv(csv, pts)
     rows = [evaluate_run(run_dir(out, n), csv) for n in names]
     keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m",
-            "mean_path_length_no_collision_m")
+            "mean_path_length_no_collision_m", "held_episodes")
     return {"targets_seed": seed, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
 
 

@@ -113,19 +113,24 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     md += ["", "## Beyond the report: improved protocols (MLP + CMA-ES, mean ± std over runs)", ""]
     md += ["Each run's network on its protocol's training set, on the faithful protocol's own targets / scenarios "
            "(the report's 168 and 96) and on as many fresh ones drawn with another seed. The last row is "
-           "the obstacle controller with the network's output removed: its base step and safety filter alone.", ""]
+           "the obstacle controller with the network's output removed: its base step and safety filter alone. "
+           "With the filter a collision cannot end an episode: a step the collision check flags is held "
+           "instead, and the last column counts the episodes in which that happened (the arm then waits "
+           "there: the controller has no memory).", ""]
     rows = []
     for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
         for label, m in (("training set", res[s]["train"]), ("the report's", res[s]["report"]),
                          (f"fresh (seed {res['fresh'][s]['targets_seed']})", res["fresh"][s])):
+            held = _ms(m["held_episodes"], 1, 1) if "held_episodes" in m else "—"  # (run summaries before it)
             rows.append([proto, label, _ms(m["mean_distance_m"]), _ms(m["path_to_straight_ratio"], 1, 3),
-                         _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1)])
+                         _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1),
+                         held])
     z = b["imp-obst-zero"]
     rows.append(["report-obstacles-improved, network output zeroed", "the report's", f"{z['mean_distance_m'] * 100:.2f}",
                  f"{z['path_to_straight_ratio']:.3f}", f"{z['mean_path_length_m'] * 100:.2f}",
-                 str(z["reached_without_collision"]), str(z["collisions"])])
+                 str(z["reached_without_collision"]), str(z["collisions"]), str(z["held_episodes"])])
     md += _table(["protocol", "scenarios", "final distance", "path / straight line", "path", "reached (5 cm, no hit)",
-                  "collisions"], rows)
+                  "collisions", "held by the safety filter (episodes)"], rows)
     md += ["", "## Goals", ""] + _table(["goal", "measured", "met"],
                                         [[g["goal"], f"{g['measured']:.2f}", "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
                                          for g in info["goals"]])

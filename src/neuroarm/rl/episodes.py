@@ -69,7 +69,8 @@ def policy_episodes(act: Callable, protocol: str, targets: np.ndarray, goal: boo
         actions = np.asarray(act(observation(state, obs, goal)), np.float32)
         state, obs, _ = core.step(task, state, jnp.asarray(actions.T))
     return Episodes(final_distance=distance(state)[None], path_length=state.path_length[None], steps=state.t[None],
-                    stopped=state.stopped[None], d_start=state.d_start[None], collided=state.collided[None])
+                    stopped=state.stopped[None], d_start=state.d_start[None], collided=state.collided[None],
+                    held=state.held[None])
 
 
 def evaluate_policy(act: Callable, protocol: str, goal: bool = False) -> dict[str, dict]:

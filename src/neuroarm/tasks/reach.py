@@ -59,7 +59,8 @@ class ReachState:
     path_length: jax.Array  # (...) tool path travelled, metres
     d_start: jax.Array  # (...) tool-target distance at reset, metres
     obstacles: jax.Array  # (K, 4, ...) spheres x, y, z, radius (m); K = task.n_obstacles, may be 0
-    collided: jax.Array  # (...) bool, ended by a collision
+    collided: jax.Array  # (...) bool, ended by a collision (or started in one)
+    held: jax.Array  # (...) int32, steps the safety filter held because the collision check flagged them
 
 
 def _column(values, like: jax.Array) -> jax.Array:
@@ -199,10 +200,14 @@ class ReachTask:
         q = jnp.broadcast_to(jnp.asarray(q0, target.dtype), (self.arm.n_joints,) + batch)
         tool = tool_position_jf(self.arm, q)
         zero = jnp.zeros(batch, target.dtype)
+        obstacles = jnp.broadcast_to(obstacles, (self.n_obstacles, 4) + batch)
+        # a start pose already inside an obstacle is a collision at once (a scenario file's or q0's)
+        start_hit = collides_chain(self.arm, q, obstacles, self.link_radius) if self.n_obstacles \
+            else jnp.zeros(batch, bool)
         return ReachState(
-            q=q, tool=tool, target=target, t=jnp.zeros(batch, jnp.int32), done=jnp.zeros(batch, bool),
+            q=q, tool=tool, target=target, t=jnp.zeros(batch, jnp.int32), done=start_hit,
             stopped=jnp.zeros(batch, bool), path_length=zero, d_start=_norm(target - tool),
-            obstacles=jnp.broadcast_to(obstacles, (self.n_obstacles, 4) + batch), collided=jnp.zeros(batch, bool),
+            obstacles=obstacles, collided=start_hit, held=jnp.zeros(batch, jnp.int32),
         )
 
     def observe(self, state: ReachState) -> jax.Array:
@@ -261,8 +266,9 @@ class ReachTask:
         move = ~state.done & ~stop
         flagged = move & self._collides(state.q, q_new, state.obstacles)  # (a pose at rest never collides)
         if self.safety_margin:  # the filter holds the pose instead of taking a step the check flags
-            move, hit = move & ~flagged, jnp.zeros_like(flagged)
+            move, hit, held = move & ~flagged, jnp.zeros_like(flagged), state.held + flagged
         else:
+            held = state.held
             hit = flagged  # the trial stops where the arm hit
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)
@@ -272,7 +278,7 @@ class ReachTask:
             done=state.done | stop | hit | (t >= self.n_steps),
             stopped=state.stopped | (~state.done & stop),
             path_length=state.path_length + _norm(tool - state.tool),
-            d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit,
+            d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit, held=held,
         )
 
     def _displacement(self, state: ReachState, dx: jax.Array) -> jax.Array:
@@ -337,13 +343,16 @@ class ReachTask:
         the clearance c (:func:`clearance_chain`), to first order, keeps
         c + g . delta >= c - SAFETY_RATE (c - safety_margin), g = dc/dq by one JVP per active joint
         (a discrete control barrier function, Ames et al. 2019): far from the sphere nothing
-        changes, near it the step slides along the surface; then scaled to at most ``max_delta``."""
+        changes, near it the step slides along the surface; then scaled to at most ``max_delta``.
+        Locked joints take no part (their rows of g are zero)."""
         clear = lambda x: clearance_chain(self.arm, x, obstacles, self.link_radius)  # noqa: E731
         c = clear(q)
         g = []
         for j in self.arm.active_indices:
             g.append(jax.jvp(clear, (q,), (jnp.zeros_like(q).at[j].set(1.0),))[1])
         g = jnp.stack(g)
+        if self.locked:  # a locked joint's share of the step is dropped later: the projection may not use it
+            g = g * _column([j not in self.locked for j in self.arm.active_indices], g)
         short = -SAFETY_RATE * (c - self.safety_margin) - (g * delta).sum(axis=0)  # > 0: the step closes too fast
         d = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))
         biggest = jnp.max(jnp.abs(d), axis=0)
