@@ -219,10 +219,10 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              "behind a safety filter: the network (joints, target - tool in 10 cm, the sphere's centre - tool and radius: "
              "10-20-4) corrects a 10 cm step toward the target along the cylindrical path around the base, turned into "
              "joint deltas by damped least squares; a control barrier function keeps every link 1 cm clear of the "
-             "sphere; improved cost; 384 training scenarios", objective="report-improved", mode="cartesian",
+             "sphere; improved cost; 512 training scenarios", objective="report-improved", mode="cartesian",
              residual=True, residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=1,
              **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_relative"), targets="report-obstacles",
-                    n_train=384, default_evals=60_000)),
+                    n_train=512, default_evals=60_000)),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
