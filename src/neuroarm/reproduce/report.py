@@ -154,10 +154,10 @@ def comparisons(out: Path, runs: int) -> dict:
     fit = lambda s: [load_summary(out, n)["train"]["mean_fitness"] for n in names[s]]  # noqa: E731
     res["tests"] = {"cma-es > neat fitness (no obstacles)": rank_sum([-v for v in fit("cma-reach")], [-v for v in fit("neat-reach")]),
                     "cma-es > neat fitness (obstacles)": rank_sum([-v for v in fit("cma-obst")], [-v for v in fit("neat-obst")])}
+    res["fresh"] = {}
     for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
         res[s]["report"] = scenario_metrics(out, names[s], proto)  # the report's own targets / scenarios
-    res["fresh"] = {"imp-reach": scenario_metrics(out, names["imp-reach"], "report-reach-improved", FRESH_SCENARIO_SEED),
-                    "imp-obst": scenario_metrics(out, names["imp-obst"], "report-obstacles-improved", FRESH_SCENARIO_SEED)}
+        res["fresh"][s] = scenario_metrics(out, names[s], proto, FRESH_SCENARIO_SEED)
     res["baselines"]["imp-obst-zero"] = episodes_of(out, "report-obstacles-improved", zero_residual,
                                                     "report-obstacles")["metrics"]
     return res, ep

@@ -335,6 +335,11 @@ class ReachTask:
         dq = jnp.stack([sum(c[r] * y[r] for r in range(3)) for c in cols])
         if base is not None:
             dq = dq + base
+        return self._scaled_to_limit(dq)
+
+    def _scaled_to_limit(self, dq: jax.Array) -> jax.Array:
+        """Joint deltas (n_active, ...) scaled as a whole so that no joint moves more than
+        ``max_delta`` (the direction is kept)."""
         biggest = jnp.max(jnp.abs(dq), axis=0)
         return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
 
@@ -354,9 +359,7 @@ class ReachTask:
         if self.locked:  # a locked joint's share of the step is dropped later: the projection may not use it
             g = g * _column([j not in self.locked for j in self.arm.active_indices], g)
         short = -SAFETY_RATE * (c - self.safety_margin) - (g * delta).sum(axis=0)  # > 0: the step closes too fast
-        d = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))
-        biggest = jnp.max(jnp.abs(d), axis=0)
-        return d * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
+        return self._scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)))
 
     def _collides(self, q_from: jax.Array, q_to: jax.Array, obstacles: jax.Array) -> jax.Array:
         if not self.n_obstacles:
