@@ -28,13 +28,18 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def ray_head():
+def ray_token():
+    """A fresh RAY_AUTH_TOKEN for the head and every sweep this module starts: Ray >= 2.52 may
+    require one (local clusters do by default from 2.5x on)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
+        yield
+
+
+@pytest.fixture(scope="module")
+def ray_head(ray_token):
     """``ray start --head --block`` on free ports with its own temp dir, so it neither meets nor stops
-    another Ray on this machine (``ray stop`` would stop them all); SIGTERM ends it and its processes.
-    Ray >= 2.52 may require a token (local clusters do by default from 2.5x on): the head and every
-    sweep this module starts share a fresh one through RAY_AUTH_TOKEN."""
-    saved = os.environ.get("RAY_AUTH_TOKEN")
-    os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
+    another Ray on this machine (``ray stop`` would stop them all); SIGTERM ends it and its processes."""
     ports = {name: _free_port() for name in PORTS}
     temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths must fit 107 bytes
     log = Path(temp) / "head.log"
@@ -57,10 +62,12 @@ def ray_head():
         head.kill()
         head.wait()
     shutil.rmtree(temp, ignore_errors=True)
-    if saved is None:
-        os.environ.pop("RAY_AUTH_TOKEN", None)
-    else:
-        os.environ["RAY_AUTH_TOKEN"] = saved
+
+
+def _one_run_sweep(tmp_path) -> Path:
+    path = tmp_path / "s.yaml"
+    path.write_text("base: {protocol: toy-reach, evals: 100}\nruns: 1\n")
+    return path
 
 
 def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
@@ -69,8 +76,7 @@ def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
 
 
 def test_ray_bad_address_is_one_line_error(tmp_path):
-    path = tmp_path / "s.yaml"
-    path.write_text("base: {protocol: toy-reach, evals: 100}\nruns: 1\n")
+    path = _one_run_sweep(tmp_path)
     proc = subprocess.run(sweep_cmd(path, "--out", tmp_path / "o", "--ray", f"127.0.0.1:{_free_port()}"),
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
@@ -80,8 +86,7 @@ def test_ray_bad_address_is_one_line_error(tmp_path):
 
 
 def test_ray_without_the_heads_token_is_one_line_error(ray_head, tmp_path):
-    path = tmp_path / "s.yaml"
-    path.write_text("base: {protocol: toy-reach, evals: 100}\nruns: 1\n")
+    path = _one_run_sweep(tmp_path)
     env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(32), "RAY_AUTH_MODE": "token"}  # not the head's
     proc = subprocess.run(sweep_cmd(path, "--out", tmp_path / "o", "--ray", ray_head),
                           capture_output=True, text=True, timeout=120, env=env)

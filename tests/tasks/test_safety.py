@@ -50,6 +50,14 @@ def _obstacle_task(**kw):
     return ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START, n_obstacles=1, **kw)
 
 
+def _push_at_sphere():
+    """A sphere on the forearm's path from the start pose, a target, and joint 2 at full speed toward it."""
+    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]
+    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
+    push = jnp.asarray([[0.0], [1.0], [0.0], [0.0]], jnp.float32) * math.radians(5)
+    return sphere, target, push
+
+
 def test_far_from_the_sphere_the_filter_leaves_the_step_alone():
     task = _obstacle_task(safety_margin=0.01)
     q = jnp.asarray(REPORT_START, jnp.float32)[:, None]
@@ -62,9 +70,7 @@ def test_the_filter_slows_an_approach_to_the_margin_and_never_lets_the_arm_hit()
     """Joint 2 driven straight at a sphere on the forearm's path: without the filter the episode ends
     in a collision; with it the gap closes by at most half its excess over the margin per step
     (to first order), the arm stops short of the sphere, and the episode runs its 30 steps."""
-    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]
-    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
-    push = jnp.asarray([[0.0], [1.0], [0.0], [0.0]], jnp.float32) * math.radians(5)
+    sphere, target, push = _push_at_sphere()
     for margin in (0.0, 0.01):
         task = _obstacle_task(safety_margin=margin)
         s = task.reset(None, target, sphere)
@@ -100,9 +106,7 @@ def test_a_step_the_collision_check_flags_is_not_taken():
 def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(monkeypatch):
     """The hold on its own: with the barrier step made a no-op, a push into the sphere is flagged;
     the filtered task keeps the pose and counts a held step, the unfiltered one ends in a collision."""
-    sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]
-    target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
-    push = jnp.asarray([[0.0], [1.0], [0.0], [0.0]], jnp.float32) * math.radians(5)
+    sphere, target, push = _push_at_sphere()
     monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, q, delta, obstacles: delta)
     free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
     s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)

@@ -324,11 +324,7 @@ class ReachTask:
         """Active-joint deltas (n_active, ...) moving the tool by ``dx`` (3, ...) m to first order:
         damped least squares on the tool Jacobian (one JVP per active joint), plus ``base`` joint
         deltas if given, then scaled so the largest joint change is at most ``max_delta``."""
-        fk = lambda x: tool_position_jf(self.arm, x)  # noqa: E731
-        cols = []
-        for j in self.arm.active_indices:
-            tangent = jnp.zeros_like(q).at[j].set(1.0)
-            cols.append(jax.jvp(fk, (q,), (tangent,))[1])  # d tool / d q_j, (3, ...)
+        cols = self._active_jvps(lambda x: tool_position_jf(self.arm, x), q)  # d tool / d q_j, (3, ...) each
         a = [[sum(c[r] * c[k] for c in cols) + (DLS_DAMPING ** 2 if r == k else 0.0) for k in range(3)]
              for r in range(3)]
         y = _solve3(a, dx)
@@ -336,6 +332,11 @@ class ReachTask:
         if base is not None:
             dq = dq + base
         return self._scaled_to_limit(dq)
+
+    def _active_jvps(self, f, q: jax.Array) -> list[jax.Array]:
+        """df/dq_j at joint-first ``q`` for every active joint j, one forward-mode JVP each (the
+        batch stays in the trailing axes)."""
+        return [jax.jvp(f, (q,), (jnp.zeros_like(q).at[j].set(1.0),))[1] for j in self.arm.active_indices]
 
     def _scaled_to_limit(self, dq: jax.Array) -> jax.Array:
         """Joint deltas (n_active, ...) scaled as a whole so that no joint moves more than
@@ -352,10 +353,7 @@ class ReachTask:
         Locked joints take no part (their rows of g are zero)."""
         clear = lambda x: clearance_chain(self.arm, x, obstacles, self.link_radius)  # noqa: E731
         c = clear(q)
-        g = []
-        for j in self.arm.active_indices:
-            g.append(jax.jvp(clear, (q,), (jnp.zeros_like(q).at[j].set(1.0),))[1])
-        g = jnp.stack(g)
+        g = jnp.stack(self._active_jvps(clear, q))
         if self.locked:  # a locked joint's share of the step is dropped later: the projection may not use it
             g = g * _column([j not in self.locked for j in self.arm.active_indices], g)
         short = -SAFETY_RATE * (c - self.safety_margin) - (g * delta).sum(axis=0)  # > 0: the step closes too fast
