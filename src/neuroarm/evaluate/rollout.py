@@ -1,7 +1,9 @@
 """Batched rollout of population x targets x steps: one jitted ``lax.scan`` over time.
 
 Batch axes, in order: population P, episode (target) E, time T. Stopped episodes are frozen by
-the task's own step. The whole population sees the same targets (common random numbers).
+the task's own step. The whole population sees the same targets (common random numbers), and in
+a noisy task (``sensor_noise``, ``actuation_noise``) the same noise: one key per step, noise drawn
+per episode and shared along the population axis.
 """
 
 from __future__ import annotations
@@ -28,6 +30,33 @@ class Episodes:
     d_start: jax.Array  # metres at reset
     collided: jax.Array  # ended by hitting an obstacle
     held: jax.Array  # steps the safety filter held (ReachTask.safety_margin; 0 without it)
+    tracking_error: jax.Array  # metres: mean tool-target distance over the episode's second half
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class World:
+    """Per-episode data of a changing world (each optional, episode axis first):
+    ``target_path`` (E, M, 3) the target at steps 0..M-1, m; ``obstacle_vel`` (E, K, 3) each
+    sphere's displacement per step, m; ``free`` (E, J) bool, False for a joint locked in that episode."""
+
+    target_path: jax.Array | None = None
+    obstacle_vel: jax.Array | None = None
+    free: jax.Array | None = None
+
+    def reset_args(self, pop: int) -> dict:
+        """The :meth:`ReachTask.reset` arguments, feature axes first, batch (P, E)."""
+        out = {}
+        if self.target_path is not None:
+            p = jnp.transpose(jnp.asarray(self.target_path, jnp.float32), (2, 1, 0))[:, :, None, :]
+            out["target_path"] = jnp.broadcast_to(p, p.shape[:2] + (pop, p.shape[-1]))
+        if self.obstacle_vel is not None:
+            v = jnp.transpose(jnp.asarray(self.obstacle_vel, jnp.float32), (1, 2, 0))[:, :, None, :]
+            out["obstacle_vel"] = jnp.broadcast_to(v, v.shape[:2] + (pop, v.shape[-1]))
+        if self.free is not None:
+            f = jnp.asarray(self.free, bool).T[:, None, :]
+            out["free"] = jnp.broadcast_to(f, (f.shape[0], pop, f.shape[-1]))
+        return out
 
 
 def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
@@ -36,10 +65,11 @@ def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
 
 
 def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax.Array | None = None,
-                   starts: jax.Array | None = None) -> ReachState:
+                   starts: jax.Array | None = None, world: World | None = None) -> ReachState:
     """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3),
     ``obstacles`` (E, K, 4) spheres x, y, z, radius per episode (m) or ``None``, ``starts`` (E, J)
-    start pose of each episode (rad) or ``None`` (the task's start pose)."""
+    start pose of each episode (rad) or ``None`` (the task's start pose), ``world`` the moving
+    targets and obstacles and locked joints of each episode (:class:`World`) or ``None``."""
     e = targets.shape[0]
     tgt = jnp.broadcast_to(targets.T[:, None, :], (3, pop, e))
     obs = None
@@ -47,18 +77,39 @@ def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax
         obs = jnp.broadcast_to(jnp.transpose(obstacles.astype(jnp.float32), (1, 2, 0))[:, :, None, :],
                                (obstacles.shape[1], 4, pop, e))
     q0 = None if starts is None else jnp.asarray(starts, jnp.float32).T[:, None, :]
-    return task.reset(None, tgt, obs, q0)
+    return task.reset(None, tgt, obs, q0, **(world.reset_args(pop) if world is not None else {}))
 
 
-def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState) -> ReachState:
-    action = outputs_to_action(task, mlp.apply(theta, task.observe(state)))
-    return task.step(state, action)
+def step_keys(task: ReachTask, key: jax.Array | None) -> jax.Array | None:
+    """One key per step for a noisy task (``None`` for a noise-free one)."""
+    if not (task.sensor_noise or task.actuation_noise):
+        return None
+    if key is None:
+        raise ValueError("this task has sensor or actuation noise; pass a key")
+    return jax.random.split(key, task.n_steps)
 
 
-def _episodes(state: ReachState) -> Episodes:
+def act_and_step(task: ReachTask, act, state: ReachState, key: jax.Array | None) -> ReachState:
+    """One step of a controller ``act(reading) -> action``: the sensors read the state
+    (:meth:`ReachTask.sense`, noise drawn per episode and shared along the population axis), the
+    controller acts on the reading, the task executes the action on the true state."""
+    if key is None:
+        return task.step(state, act(state))
+    k_sense, k_act = jax.random.split(key)
+    seen = task.sense(state, k_sense)
+    return task.step(state, act(seen), seen=seen, key=k_act)
+
+
+def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState, key=None) -> ReachState:
+    return act_and_step(task, lambda s: outputs_to_action(task, mlp.apply(theta, task.observe(s))), state, key)
+
+
+def episodes_from_state(state: ReachState) -> Episodes:
+    """The per-episode outcome of a (final) state; leaves keep the state's batch shape."""
     return Episodes(
         final_distance=distance(state), path_length=state.path_length, steps=state.t,
         stopped=state.stopped, d_start=state.d_start, collided=state.collided, held=state.held,
+        tracking_error=state.track_sum / jnp.maximum(state.track_n, 1),
     )
 
 
@@ -67,51 +118,82 @@ def _pop_size(theta) -> int:
 
 
 def final_states(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
-                 starts: jax.Array | None = None) -> ReachState:
+                 starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None) -> ReachState:
     """The state after ``task.n_steps`` of every network in ``theta`` on every target (leaves (F, P, E)).
 
     Arguments as :func:`rollout`; traceable (call it inside ``jit``)."""
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts)
-    state, _ = jax.lax.scan(lambda s, _: (_policy_step(task, mlp, theta, s), None), state, None, length=task.n_steps)
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts, world)
+    state, _ = jax.lax.scan(lambda s, k: (_policy_step(task, mlp, theta, s, k), None), state, step_keys(task, key),
+                            length=task.n_steps)
     return state
 
 
 @partial(jax.jit, static_argnums=(0, 1))
 def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
-            starts: jax.Array | None = None) -> Episodes:
+            starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None) -> Episodes:
     """Run every network in ``theta`` on every target (E, 3) for ``task.n_steps``.
 
     ``mlp`` is any controller with ``apply(theta, x (n_in, P, E)) -> (n_out, P, E)``: an
     :class:`MLP` with ``theta`` (P, n_params), or a compiled NEAT population (a pytree of
     padded arrays with leading axis P). ``obstacles`` (E, K, 4): the spheres of each episode;
-    ``starts`` (E, J): each episode's start pose, rad (``None``: the task's start pose).
+    ``starts`` (E, J): each episode's start pose, rad (``None``: the task's start pose);
+    ``world``: moving targets and obstacles, locked joints (:class:`World`); ``key``: the noise of
+    a noisy task (required there, unused otherwise).
 
     Returns:
         :class:`Episodes` with arrays of shape (P, E).
     """
-    return _episodes(final_states(task, mlp, theta, targets, obstacles, starts))
+    return episodes_from_state(final_states(task, mlp, theta, targets, obstacles, starts, world, key))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Trace:
+    """What a traced rollout records at steps 0..T, time first: ``tools`` (T+1, P, E, 3),
+    ``qs`` (T+1, P, E, J), ``targets`` (T+1, P, E, 3), ``obstacles`` (T+1, P, E, K, 4); joint/xyz last."""
+
+    tools: jax.Array
+    qs: jax.Array
+    targets: jax.Array
+    obstacles: jax.Array
+
+
+def _traced(task: ReachTask, act, state: ReachState, key) -> tuple[Episodes, Trace]:
+    def record(s):
+        return s.tool, s.q, s.target, s.obstacles
+
+    def body(s, k):
+        s = act_and_step(task, act, s, k)
+        return s, record(s)
+
+    final, rec = jax.lax.scan(body, state, step_keys(task, key), length=task.n_steps)
+    first = record(state)
+    tools, qs, targets = (jnp.moveaxis(jnp.concatenate([a[None], b]), 1, -1) for a, b in zip(first[:3], rec[:3]))
+    obstacles = jnp.moveaxis(jnp.concatenate([first[3][None], rec[3]]), (1, 2), (-2, -1))
+    return episodes_from_state(final), Trace(tools, qs, targets, obstacles)
 
 
 @partial(jax.jit, static_argnums=(0, 1))
+def rollout_trace(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
+                  starts: jax.Array | None = None, world: World | None = None,
+                  key: jax.Array | None = None) -> tuple[Episodes, Trace]:
+    """Like :func:`rollout`, also returning what happened at every step (:class:`Trace`)."""
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts, world)
+    return _traced(task, lambda s: outputs_to_action(task, mlp.apply(theta, task.observe(s))), state, key)
+
+
 def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array,
-                  obstacles: jax.Array | None = None, starts: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
+                  obstacles: jax.Array | None = None, starts: jax.Array | None = None,
+                  world: World | None = None, key: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
     """Like :func:`rollout`, also returning tool paths (T+1, P, E, 3) and joint paths (T+1, P, E, J), joint last."""
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts)
-
-    def body(s, _):
-        s = _policy_step(task, mlp, theta, s)
-        return s, (s.tool, s.q)
-
-    final, (tools, qs) = jax.lax.scan(body, state, None, length=task.n_steps)
-    tools = jnp.moveaxis(jnp.concatenate([state.tool[None], tools]), 1, -1)
-    qs = jnp.moveaxis(jnp.concatenate([state.q[None], qs]), 1, -1)
-    return _episodes(final), tools, qs
+    ep, trace = rollout_trace(task, mlp, theta, targets, obstacles, starts, world, key)
+    return ep, trace.tools, trace.qs
 
 
 def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize: int,
                          min_episodes_per_device: int = 8192, obstacles: jax.Array | None = None,
-                         starts: jax.Array | None = None):
-    """``theta (P, n) -> Episodes (P, E)`` on fixed targets, split over the host's devices.
+                         starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None):
+    """``theta (P, n) -> Episodes (P, E)`` on fixed targets (and a fixed noise ``key``), split over the host's devices.
 
     With several devices (on CPU: ``--xla_force_host_platform_device_count``, set by the CLI
     to the core count) the population is padded to a multiple of the device count and each
@@ -127,7 +209,7 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
     starts = None if starts is None else jnp.asarray(starts, jnp.float32)
 
     def local(theta: jax.Array) -> Episodes:
-        return rollout(task, mlp, theta, targets, obstacles, starts)
+        return rollout(task, mlp, theta, targets, obstacles, starts, world, key)
 
     if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local
@@ -149,22 +231,20 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
 
 
 @partial(jax.jit, static_argnums=(0, 1))
-def rollout_policy(task: ReachTask, policy, targets: jax.Array,
-                   obstacles: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
+def policy_trace(task: ReachTask, policy, targets: jax.Array, obstacles: jax.Array | None = None,
+                 starts: jax.Array | None = None, world: World | None = None,
+                 key: jax.Array | None = None) -> tuple[Episodes, Trace]:
     """Run a state-feedback controller ``policy(task, state) -> action`` (a hashable callable, e.g.
-    the IK or potential-field baselines) on every target (E, 3) through the same task step.
+    the IK or potential-field baselines) on every target (E, 3) through the same task step (and
+    the same sensor reading: the policy sees :meth:`ReachTask.sense`'s state); population of one."""
+    state = initial_states(task, targets.astype(jnp.float32), 1, obstacles, starts, world)
+    return _traced(task, lambda s: policy(task, s), state, key)
 
-    Returns:
-        :class:`Episodes` (1, E), tool paths (T+1, 1, E, 3) and joint paths (T+1, 1, E, J), like
-        :func:`rollout_paths` with a population of one.
-    """
-    state = initial_states(task, targets.astype(jnp.float32), 1, obstacles)
 
-    def body(s, _):
-        s = task.step(s, policy(task, s))
-        return s, (s.tool, s.q)
-
-    final, (tools, qs) = jax.lax.scan(body, state, None, length=task.n_steps)
-    tools = jnp.moveaxis(jnp.concatenate([state.tool[None], tools]), 1, -1)
-    qs = jnp.moveaxis(jnp.concatenate([state.q[None], qs]), 1, -1)
-    return _episodes(final), tools, qs
+def rollout_policy(task: ReachTask, policy, targets: jax.Array, obstacles: jax.Array | None = None,
+                   starts: jax.Array | None = None, world: World | None = None,
+                   key: jax.Array | None = None) -> tuple[Episodes, jax.Array, jax.Array]:
+    """:func:`policy_trace` returning :class:`Episodes` (1, E), tool paths (T+1, 1, E, 3) and joint
+    paths (T+1, 1, E, J), like :func:`rollout_paths` with a population of one."""
+    ep, trace = policy_trace(task, policy, targets, obstacles, starts, world, key)
+    return ep, trace.tools, trace.qs

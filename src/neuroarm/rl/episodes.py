@@ -19,6 +19,7 @@ import numpy as np
 from neuroarm.envs import core
 from neuroarm.errors import UserError
 from neuroarm.evaluate import Episodes, episode_metrics
+from neuroarm.evaluate.rollout import episodes_from_state
 from neuroarm.experiments.protocols import Protocol, get_protocol
 from neuroarm.tasks import ReachState, ReachTask, distance
 
@@ -68,9 +69,7 @@ def policy_episodes(act: Callable, protocol: str, targets: np.ndarray, goal: boo
     for _ in range(get_protocol(protocol).n_steps):
         actions = np.asarray(act(observation(state, obs, goal)), np.float32)
         state, obs, _ = core.step(task, state, jnp.asarray(actions.T))
-    return Episodes(final_distance=distance(state)[None], path_length=state.path_length[None], steps=state.t[None],
-                    stopped=state.stopped[None], d_start=state.d_start[None], collided=state.collided[None],
-                    held=state.held[None])
+    return jax.tree.map(lambda x: x[None], episodes_from_state(state))
 
 
 def evaluate_policy(act: Callable, protocol: str, goal: bool = False) -> dict[str, dict]:

@@ -19,6 +19,15 @@ squares on the tool Jacobian, scaled down as a whole so no joint moves more than
 (the direction is kept), then steps as ``delta``. A finished
 episode's state is frozen. ``locked`` joints (thesis §5.4, disabled joints) keep their start
 angle whatever the controller outputs for them.
+
+Beyond both studies (issue "beyond"): a moving target (``reset(target_path=...)``: one position per
+step, the target moves during each step, so a controller reading the target lags it by one
+step), moving obstacles (``obstacle_vel``: a displacement per step, collisions checked against
+the moving spheres even while the arm holds still), a joint locked for one episode (``free``),
+episodes that ignore the stop value (``run_full``: the world goes on after the arm would stop)
+and noise: :meth:`ReachTask.sense` is what the sensors read (Gaussian noise on the target,
+obstacle and joint readings) and ``step(..., seen=, key=)`` turns the action into joint deltas
+from that reading and executes them, with Gaussian noise, on the true state.
 """
 
 from __future__ import annotations
@@ -31,14 +40,18 @@ import jax.numpy as jnp
 
 from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import tool_position_jf
-from neuroarm.tasks.obstacles import clearance_chain, collides_chain, sensor_readings_chain
+from neuroarm.tasks.obstacles import (
+    clearance_chain,
+    collides_chain,
+    sensor_readings_chain,
+)
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 RELATIVE_CM = 0.01  # m: ``relative_cm`` reads target - tool in centimetres
 INPUT_SIZES = {"joints": None, "tool_xyz": 3, "target_xy": 2, "target_xyz": 3, "target_polar": 2, "relative": 3, "relative_scaled": 3,
                "relative_cm": 3,
                "obstacle_relative": None,
-               "obstacle_sensors": None}
+               "obstacle_sensors": None, "obstacle_velocity": None, "target_velocity": 3, "joint_health": None}
 MODES = ("delta", "absolute", "cartesian")
 RESIDUAL_BASES = ("straight", "cylindrical", "ik")
 DLS_DAMPING = 0.02  # m: damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 dx (Wampler 1986)
@@ -61,6 +74,11 @@ class ReachState:
     obstacles: jax.Array  # (K, 4, ...) spheres x, y, z, radius (m); K = task.n_obstacles, may be 0
     collided: jax.Array  # (...) bool, ended by a collision (or started in one)
     held: jax.Array  # (...) int32, steps the safety filter held because the collision check flagged them
+    target_path: jax.Array  # (3, M, ...) the target at steps 0..M-1 (a moving target), M = 0: a fixed target
+    obstacle_vel: jax.Array  # (K, 3, ...) each sphere's displacement per step, metres (0: fixed)
+    free: jax.Array  # (J, ...) bool, joints that move in this episode (False: locked, a failed joint)
+    track_sum: jax.Array  # (...) sum of the tool-target distances after the steps of the episode's second half
+    track_n: jax.Array  # (...) int32, how many steps that sum has
 
 
 def _column(values, like: jax.Array) -> jax.Array:
@@ -82,7 +100,10 @@ class ReachTask:
             distance from the base, m, and azimuth, rad), ``relative`` (target - tool, m),
             ``relative_scaled`` (the same in units of 10 cm: larger signals near the target),
             ``relative_cm`` (the same in centimetres: sub-millimetre errors still move the net),
-            ``obstacle_relative`` (each obstacle's centre - tool and radius, in units of 10 cm).
+            ``obstacle_relative`` (each obstacle's centre - tool and radius, in units of 10 cm),
+            ``obstacle_velocity`` (each sphere's displacement per step, cm), ``target_velocity``
+            (the target's displacement over the last step, cm: what two camera frames give),
+            ``joint_health`` (1 for each working active joint, 0 for a locked one).
         start: start pose, radians, length J (``None``: the arm's fixed values).
         stop_threshold: the stop output ends the episode above this value.
         mode: ``"delta"`` (joint changes + stop) or ``"absolute"`` (joint angles, no stop).
@@ -109,6 +130,16 @@ class ReachTask:
             step (:meth:`_safe_delta`) keeps the linearised clearance above the margin, and a step
             the collision check would still flag is not taken (the arm holds its pose, as the path
             planner's look-ahead does); 0: off, a hit ends the episode.
+        run_full: the stop value is ignored and every episode runs ``n_steps`` (moving targets
+            or obstacles: the arm must hold on while the world goes on).
+        moving_obstacles: the spheres move (``obstacle_vel``): collisions are checked along the
+            spheres' motion too, also while the arm holds still, and the safety filter's barrier
+            uses where each sphere will be after the step.
+        sensor_noise: std (m) of the Gaussian noise on the target and obstacle position readings;
+            joint readings get std ``sensor_noise / arm.reach()`` rad (the same tool error at full
+            reach). Only :meth:`sense` applies it.
+        actuation_noise: std (rad) of the Gaussian noise added to every executed active-joint delta
+            (needs ``step(..., key=)``).
     """
 
     arm: Arm
@@ -128,6 +159,10 @@ class ReachTask:
     residual: bool = False
     residual_base: str = "straight"
     safety_margin: float = 0.0
+    run_full: bool = False
+    moving_obstacles: bool = False
+    sensor_noise: float = 0.0
+    actuation_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -135,13 +170,15 @@ class ReachTask:
         if self.residual_base not in RESIDUAL_BASES:
             raise ValueError(f"residual_base must be one of {RESIDUAL_BASES}, got {self.residual_base!r}")
         if self.residual_base == "ik":
-            from neuroarm.baselines.oscar_ik import check_oscar_wrist  # baselines import tasks
+            from neuroarm.baselines.oscar_ik import (
+                check_oscar_wrist,  # baselines import tasks
+            )
 
             check_oscar_wrist(self.arm)
         if self.safety_margin < 0 or (self.safety_margin and (not self.n_obstacles or self.mode == "absolute")):
             raise ValueError(f"safety_margin must be >= 0 and needs obstacles and a delta or cartesian mode, "
                              f"got {self.safety_margin} (n_obstacles {self.n_obstacles}, mode {self.mode!r})")
-        if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative"} & set(self.inputs):
+        if not self.n_obstacles and {"obstacle_sensors", "obstacle_relative", "obstacle_velocity"} & set(self.inputs):
             raise ValueError("obstacle inputs need n_obstacles > 0")
         bad = [j for j in self.locked if not 0 <= j < self.arm.n_joints]
         if bad:
@@ -149,6 +186,12 @@ class ReachTask:
         unknown = [k for k in self.inputs if k not in INPUT_SIZES]
         if unknown:
             raise ValueError(f"unknown input block(s) {unknown}; choose from {sorted(INPUT_SIZES)}")
+        if self.sensor_noise < 0 or self.actuation_noise < 0:
+            raise ValueError(f"noise levels must be >= 0, got sensor {self.sensor_noise}, actuation {self.actuation_noise}")
+        if self.actuation_noise and self.mode == "absolute":
+            raise ValueError("actuation_noise needs a delta or cartesian mode (it perturbs joint deltas)")
+        if self.moving_obstacles and not self.n_obstacles:
+            raise ValueError("moving_obstacles needs n_obstacles > 0")
         if self.n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
         if self.start is not None and len(self.start) != self.arm.n_joints:
@@ -157,7 +200,8 @@ class ReachTask:
     @property
     def obs_size(self) -> int:
         sizes = {"joints": self.arm.n_active, "obstacle_sensors": 3 * len(self.sensor_points),
-                 "obstacle_relative": 4 * self.n_obstacles}
+                 "obstacle_relative": 4 * self.n_obstacles, "obstacle_velocity": 3 * self.n_obstacles,
+                 "joint_health": self.arm.n_active}
         return sum(sizes.get(k) or INPUT_SIZES[k] for k in self.inputs)
 
     @property
@@ -180,11 +224,17 @@ class ReachTask:
         return self.arm.fixed if self.start is None else self.start
 
     def reset(self, key: jax.Array | None, target: jax.Array, obstacles: jax.Array | None = None,
-              q0: jax.Array | None = None) -> ReachState:
+              q0: jax.Array | None = None, target_path: jax.Array | None = None,
+              obstacle_vel: jax.Array | None = None, free: jax.Array | None = None) -> ReachState:
         """Start episodes at the start pose, or at ``q0`` (J, ...) radians, one pose per episode;
         ``target`` (3, ...) metres, ``obstacles`` (K, 4, ...) (required when ``n_obstacles`` > 0).
+        Moving worlds: ``target_path`` (3, M, ...) the target at steps 0..M-1 (it stays at the last
+        one after M-1 steps; ``target`` is then ignored), ``obstacle_vel`` (K, 3, ...) m per step;
+        ``free`` (J, ...) bool, False for a joint locked in that episode (on top of ``locked``).
         ``key`` is unused (deterministic reset)."""
         del key
+        if target_path is not None:
+            target = jnp.asarray(target_path)[:, 0]
         target = jnp.asarray(target)
         batch = target.shape[1:]
         if obstacles is None:
@@ -201,6 +251,12 @@ class ReachTask:
         tool = tool_position_jf(self.arm, q)
         zero = jnp.zeros(batch, target.dtype)
         obstacles = jnp.broadcast_to(obstacles, (self.n_obstacles, 4) + batch)
+        path = jnp.zeros((3, 0) + batch, target.dtype) if target_path is None else \
+            jnp.broadcast_to(jnp.asarray(target_path, target.dtype), (3, target_path.shape[1]) + batch)
+        vel = jnp.zeros((self.n_obstacles, 3) + batch, target.dtype) if obstacle_vel is None else \
+            jnp.broadcast_to(jnp.asarray(obstacle_vel, target.dtype), (self.n_obstacles, 3) + batch)
+        unlocked = _column([j not in self.locked for j in range(self.arm.n_joints)], q.astype(jnp.int32)) > 0
+        free = unlocked if free is None else unlocked & jnp.asarray(free, bool)
         # a start pose already inside an obstacle is a collision at once (a scenario file's or q0's)
         start_hit = collides_chain(self.arm, q, obstacles, self.link_radius) if self.n_obstacles \
             else jnp.zeros(batch, bool)
@@ -208,7 +264,22 @@ class ReachTask:
             q=q, tool=tool, target=target, t=jnp.zeros(batch, jnp.int32), done=start_hit,
             stopped=jnp.zeros(batch, bool), path_length=zero, d_start=_norm(target - tool),
             obstacles=obstacles, collided=start_hit, held=jnp.zeros(batch, jnp.int32),
+            target_path=path, obstacle_vel=vel, free=jnp.broadcast_to(free, q.shape), track_sum=zero,
+            track_n=jnp.zeros(batch, jnp.int32),
         )
+
+    def sense(self, state: ReachState, key: jax.Array) -> ReachState:
+        """What the sensors read (``sensor_noise``): the state with Gaussian noise on the target,
+        the obstacle centres and the joint angles (the tool recomputed from the read angles).
+        Controllers act on this reading; the world steps on the true state."""
+        if not self.sensor_noise:
+            return state
+        kt, ko, kq = jax.random.split(key, 3)
+        noise = lambda k, x: self.sensor_noise * episode_noise(k, x, state.done.ndim)
+        q = state.q + noise(kq, state.q) / self.arm.reach() * state.free
+        obstacles = state.obstacles.at[:, :3].add(noise(ko, state.obstacles[:, :3]))
+        return dataclasses.replace(state, q=q, tool=tool_position_jf(self.arm, q),
+                                   target=state.target + noise(kt, state.target), obstacles=obstacles)
 
     def observe(self, state: ReachState) -> jax.Array:
         """Observation (obs_size, ...) in the order of ``inputs``."""
@@ -225,6 +296,9 @@ class ReachTask:
             "obstacle_relative": lambda: jnp.concatenate(
                 [state.obstacles[:, :3] - state.tool[None], state.obstacles[:, 3:]], axis=1).reshape(
                 (-1,) + state.tool.shape[1:]) / RELATIVE_SCALE,
+            "obstacle_velocity": lambda: state.obstacle_vel.reshape((-1,) + state.tool.shape[1:]) / RELATIVE_CM,
+            "target_velocity": lambda: (state.target - _path_at(state.target_path, state.t - 1, state.target)) / RELATIVE_CM,
+            "joint_health": lambda: state.free[jnp.asarray(self.arm.active_indices)].astype(state.q.dtype),
         }
         return jnp.concatenate([blocks[k]() for k in self.inputs])
 
@@ -243,43 +317,62 @@ class ReachTask:
             raise ValueError("the obstacle_sensors input needs n_obstacles > 0")
         return sensor_readings_chain(self.arm, state.q, state.obstacles, self.sensor_range, self.sensor_points)
 
-    def step(self, state: ReachState, action: jax.Array) -> ReachState:
+    def step(self, state: ReachState, action: jax.Array, seen: ReachState | None = None,
+             key: jax.Array | None = None) -> ReachState:
         """Apply ``action`` (action_size, ...): active-joint deltas (rad) then the stop value,
-        or (``absolute``) active-joint angles (rad)."""
+        or (``absolute``) active-joint angles (rad). ``seen``: the reading the controller acted on
+        (:meth:`sense`; default the true state), from which ``cartesian`` deltas and the safety
+        filter are computed; ``key``: for the actuation noise (``actuation_noise`` > 0)."""
         lower, upper = _column(self.arm.lower, state.q), _column(self.arm.upper, state.q)
         if self.mode == "absolute":
             stop = jnp.zeros(state.done.shape, bool)
             full = self.expand(action)
             q_new = jnp.where(_column(self.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
         else:
-            stop = action[-1] > self.stop_threshold
-            delta = self._joint_step(state.q, self._displacement(state, action[:-1]), self._base_joint_step(state)) \
-                if self.mode == "cartesian" else action[:-1]
-            delta = jnp.clip(delta, -self.max_delta, self.max_delta)
-            if self.safety_margin:
-                delta = self._safe_delta(state.q, delta, state.obstacles)
+            stop = (action[-1] > self.stop_threshold) & (not self.run_full)
+            delta = self._command(state if seen is None else seen, action)
+            if self.actuation_noise:
+                if key is None:
+                    raise ValueError("this task has actuation noise; pass a key to step")
+                delta = delta + self.actuation_noise * episode_noise(key, delta, state.done.ndim)
             q_new = state.q + self.expand(delta)
-        q_new = jnp.clip(q_new, lower, upper)
-        if self.locked:
-            free = _column([j not in self.locked for j in range(self.arm.n_joints)], state.q.astype(jnp.int32)) > 0
-            q_new = jnp.where(free, q_new, state.q)
+        q_new = jnp.where(state.free, jnp.clip(q_new, lower, upper), state.q)
         move = ~state.done & ~stop
-        flagged = move & self._collides(state.q, q_new, state.obstacles)  # (a pose at rest never collides)
+        after = state.obstacles.at[:, :3].add(state.obstacle_vel) if self.moving_obstacles else state.obstacles
+        flagged = move & self._collides(state.q, q_new, state.obstacles, after)
         if self.safety_margin:  # the filter holds the pose instead of taking a step the check flags
             move, hit, held = move & ~flagged, jnp.zeros_like(flagged), state.held + flagged
         else:
             held = state.held
             hit = flagged  # the trial stops where the arm hit
+        if self.moving_obstacles:  # a moving sphere can run into an arm that holds still
+            hit = hit | (~state.done & ~move & self._collides(state.q, state.q, state.obstacles, after))
         q = jnp.where(move, q_new, state.q)
         tool = tool_position_jf(self.arm, q)
         t = state.t + jnp.where(state.done, 0, 1)
+        target = _path_at(state.target_path, t, state.target)  # the target moved during the step
+        scored = ~state.done & (t > self.n_steps // 2)
+        d = _norm(tool - target)
         return ReachState(
-            q=q, tool=tool, target=state.target, t=t,
+            q=q, tool=tool, target=target, t=t,
             done=state.done | stop | hit | (t >= self.n_steps),
             stopped=state.stopped | (~state.done & stop),
             path_length=state.path_length + _norm(tool - state.tool),
-            d_start=state.d_start, obstacles=state.obstacles, collided=state.collided | hit, held=held,
+            d_start=state.d_start, obstacles=jnp.where(state.done, state.obstacles, after), collided=state.collided | hit,
+            held=held, target_path=state.target_path, obstacle_vel=state.obstacle_vel, free=state.free,
+            track_sum=state.track_sum + jnp.where(scored, d, 0.0), track_n=state.track_n + scored,
         )
+
+    def _command(self, seen: ReachState, action: jax.Array) -> jax.Array:
+        """The active-joint deltas (n_active, ...) a ``delta`` or ``cartesian`` action asks for,
+        computed from the reading ``seen``: the Cartesian step's damped least squares, the clip to
+        +-``max_delta`` and the safety filter."""
+        delta = self._joint_step(seen.q, self._displacement(seen, action[:-1]), self._base_joint_step(seen)) \
+            if self.mode == "cartesian" else action[:-1]
+        delta = jnp.clip(delta, -self.max_delta, self.max_delta)
+        if self.safety_margin:
+            delta = self._safe_delta(seen, delta)
+        return delta
 
     def _displacement(self, state: ReachState, dx: jax.Array) -> jax.Array:
         """The tool displacement of a ``cartesian`` action: the action itself, or with ``residual``
@@ -302,7 +395,9 @@ class ReachTask:
         each within ``max_delta``; ``None`` for the other bases (they are tool displacements)."""
         if not (self.residual and self.residual_base == "ik"):
             return None
-        from neuroarm.baselines.oscar_ik import delta_to_nearest  # baselines import tasks
+        from neuroarm.baselines.oscar_ik import (
+            delta_to_nearest,  # baselines import tasks
+        )
 
         return jnp.clip(delta_to_nearest(self.arm, state.target, state.q[:3]), -self.max_delta, self.max_delta)
 
@@ -344,29 +439,53 @@ class ReachTask:
         biggest = jnp.max(jnp.abs(dq), axis=0)
         return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
 
-    def _safe_delta(self, q: jax.Array, delta: jax.Array, obstacles: jax.Array) -> jax.Array:
+    def _safe_delta(self, seen: ReachState, delta: jax.Array) -> jax.Array:
         """Active-joint deltas (n_active, ...) changed as little as possible (least squares) so that
         the clearance c (:func:`clearance_chain`), to first order, keeps
-        c + g . delta >= c - SAFETY_RATE (c - safety_margin), g = dc/dq by one JVP per active joint
-        (a discrete control barrier function, Ames et al. 2019): far from the sphere nothing
-        changes, near it the step slides along the surface; then scaled to at most ``max_delta``.
-        Locked joints take no part (their rows of g are zero)."""
-        clear = lambda x: clearance_chain(self.arm, x, obstacles, self.link_radius)  # noqa: E731
-        c = clear(q)
-        g = jnp.stack(self._active_jvps(clear, q))
-        if self.locked:  # a locked joint's share of the step is dropped later: the projection may not use it
-            g = g * _column([j not in self.locked for j in self.arm.active_indices], g)
-        short = -SAFETY_RATE * (c - self.safety_margin) - (g * delta).sum(axis=0)  # > 0: the step closes too fast
+        c' + g . delta >= c - SAFETY_RATE (c - safety_margin), c' and g = dc'/dq taken with the
+        spheres where they will be after the step (moving obstacles; c' = c for fixed ones), by
+        one JVP per active joint (a discrete control barrier function, Ames et al. 2019): far from
+        a sphere nothing changes, near it the step slides along the surface; then scaled to at
+        most ``max_delta``. Locked joints take no part (their rows of g are zero)."""
+        q = seen.q
+        c = clearance_chain(self.arm, q, seen.obstacles, self.link_radius)
+        after = seen.obstacles.at[:, :3].add(seen.obstacle_vel) if self.moving_obstacles else seen.obstacles
+        clear = lambda x: clearance_chain(self.arm, x, after, self.link_radius)
+        c_after = clear(q) if self.moving_obstacles else c
+        # a locked joint's share of the step is dropped later: the projection may not use it
+        g = jnp.stack(self._active_jvps(clear, q)) * seen.free[jnp.asarray(self.arm.active_indices)]
+        short = c - SAFETY_RATE * (c - self.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
         return self._scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)))
 
-    def _collides(self, q_from: jax.Array, q_to: jax.Array, obstacles: jax.Array) -> jax.Array:
+    def _collides(self, q_from: jax.Array, q_to: jax.Array, obs_from: jax.Array, obs_to: jax.Array) -> jax.Array:
+        """Whether the move from ``q_from`` to ``q_to`` touches a sphere, checked at
+        ``collision_substeps`` poses along it, the spheres moving from ``obs_from`` to ``obs_to``."""
         if not self.n_obstacles:
             return jnp.zeros(q_to.shape[1:], bool)
         hit = jnp.zeros(q_to.shape[1:], bool)
         for k in range(1, self.collision_substeps + 1):
-            q = q_from + (q_to - q_from) * (k / self.collision_substeps)
-            hit = hit | collides_chain(self.arm, q, obstacles, self.link_radius)
+            s = k / self.collision_substeps
+            obstacles = obs_to if obs_to is obs_from or s == 1 else obs_from + (obs_to - obs_from) * s
+            hit = hit | collides_chain(self.arm, q_from + (q_to - q_from) * s, obstacles, self.link_radius)
         return hit
+
+
+def episode_noise(key: jax.Array, like: jax.Array, n_batch: int) -> jax.Array:
+    """Standard normal noise shaped like ``like`` (features..., batch...) with ``n_batch`` trailing
+    batch axes: drawn per episode (the last batch axis) and shared along the other batch axes,
+    so every network of a population sees the same noise (common random numbers)."""
+    feat = like.shape[:like.ndim - n_batch]
+    shape = feat + (1,) * max(n_batch - 1, 0) + like.shape[like.ndim - 1:] if n_batch else feat
+    return jnp.broadcast_to(jax.random.normal(key, shape, like.dtype), like.shape)
+
+
+def _path_at(path: jax.Array, t: jax.Array, default: jax.Array) -> jax.Array:
+    """The target (3, ...) at step ``t`` (...) of ``path`` (3, M, ...), held at its last point past
+    M-1 and at its first before 0; ``default`` when the path is empty (a fixed target)."""
+    if path.shape[1] == 0:
+        return default
+    idx = jnp.clip(t, 0, path.shape[1] - 1)
+    return jnp.take_along_axis(path, jnp.broadcast_to(idx, (3,) + idx.shape)[:, None], axis=1)[:, 0]
 
 
 def _solve3(a: list[list[jax.Array]], b: jax.Array) -> list[jax.Array]:
