@@ -5,13 +5,16 @@ experiments use joints 1-3 with the tool at the wrist centre (``oscar6-wrist``).
 ``thesis6``: a reconstruction of the thesis arm (§3.1): the thesis gives joint axes and limits
 but no link lengths; the lengths below are our choice (about 0.80 m base to tool), see
 docs/protocols.md.
+``puma560``, ``ur5``: two arms from the literature, read from the DH files in ``arms/data/``
+(each file names the published source of its table and limits, and its start pose).
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
-from neuroarm.arms.spec import Arm, Gripper
+from neuroarm.arms.spec import Arm, Gripper, load_arm_file
 
 DEG = math.pi / 180.0
 
@@ -75,4 +78,8 @@ PLANAR2 = Arm(
     source="toy arm for tests and tutorials",
 )
 
-PRESETS: dict[str, Arm] = {arm.name: arm for arm in (OSCAR6, OSCAR6_WRIST, THESIS6, PLANAR2)}
+DATA = Path(__file__).parent / "data"  # shipped as package data (pyproject.toml)
+PUMA560 = load_arm_file(DATA / "puma560.yaml")
+UR5 = load_arm_file(DATA / "ur5.yaml")
+
+PRESETS: dict[str, Arm] = {arm.name: arm for arm in (OSCAR6, OSCAR6_WRIST, THESIS6, PLANAR2, PUMA560, UR5)}

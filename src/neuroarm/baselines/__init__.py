@@ -2,5 +2,6 @@
 the report arm comes with the report reproduction) used as experts and references."""
 
 from neuroarm.baselines.ik import approach_from_above, expert_demonstrations, solve_ik
+from neuroarm.baselines.resolving_ik import ResolvingIK
 
-__all__ = ["approach_from_above", "expert_demonstrations", "solve_ik"]
+__all__ = ["ResolvingIK", "approach_from_above", "expert_demonstrations", "solve_ik"]
