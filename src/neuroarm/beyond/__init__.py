@@ -1,0 +1,1 @@
+"""Beyond both studies: checks of evolved controllers outside the kinematic simulator."""
