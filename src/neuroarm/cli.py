@@ -356,7 +356,7 @@ def bench(
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
 
 
-STUDIES = ("thesis", "report", "pick-place")
+STUDIES = ("thesis", "report", "pick-place", "beyond")
 
 
 @app.command()
@@ -376,6 +376,8 @@ def reproduce(
         from neuroarm.reproduce.thesis import reproduce_thesis as run
     elif study == "report":
         from neuroarm.reproduce.report import reproduce_report as run
+    elif study == "beyond":
+        from neuroarm.reproduce.beyond import reproduce_beyond as run
     else:
         from neuroarm.reproduce.pick_place import reproduce_pick_place as run
 

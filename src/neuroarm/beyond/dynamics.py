@@ -199,5 +199,5 @@ def replay_run(run_dir: str | Path, targets=None, obstacles=None, step_s: float 
 
     meta, task, controller, params = controller_from_run(run_dir)
     if targets is None:
-        targets, obstacles = run_scenarios(meta, task, None)
+        targets, obstacles, _ = run_scenarios(meta, task, None)
     return replay_mujoco(task, controller, params, targets, obstacles, step_s, dynamics)

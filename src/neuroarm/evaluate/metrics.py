@@ -53,8 +53,9 @@ def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
     that did not; ``reached_without_collision``: within 5 cm and no hit; ``held_episodes``: episodes in
     which the safety filter held the arm at least once, a step the collision check flagged)."""
     row = {f: np.asarray(getattr(ep, f)[k])
-           for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped", "held")}
+           for f in ("final_distance", "path_length", "d_start", "collided", "steps", "stopped", "held", "tracking_error")}
     out = distance_metrics(row["final_distance"], row["path_length"])
+    out["mean_tracking_error_m"] = float(row["tracking_error"].mean())  # mean distance over each episode's second half
     out["mean_fitness"] = float(np.mean(report_fitness(row["d_start"].astype(np.float64), row["final_distance"],
                                                        row["path_length"], row["collided"])))
     free = ~row["collided"]  # path figures over the episodes that did not hit (a hit stops the arm early)

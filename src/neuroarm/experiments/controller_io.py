@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import io
 import json
 from pathlib import Path
@@ -17,7 +19,13 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 FORMAT_VERSION = 1
 INPUT_UNITS = {"joints": "rad", "tool_xyz": "m", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m",
                "relative_scaled": "0.1 m", "relative_cm": "0.01 m", "obstacle_relative": "0.1 m (centre - tool, radius per obstacle)",
-               "obstacle_sensors": "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)"}
+               "obstacle_sensors": "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)",
+               "obstacle_velocity": "0.01 m per step (each sphere's displacement)",
+               "target_velocity": "0.01 m per step (the target's displacement over the last step)",
+               "joint_health": "1 working, 0 locked (per active joint)"}
+# ReachTask settings saved in controller.json when they differ from the default, with their types
+WORLD_FIELDS = {"residual_fade": bool, "run_full": bool, "moving_obstacles": bool, "sensor_noise": float,
+                "actuation_noise": float}
 
 
 def arm_dict(arm: Arm) -> dict:
@@ -69,6 +77,8 @@ def task_meta(task) -> dict:
         meta.update(residual=task.residual, max_cartesian=task.max_cartesian, residual_base=task.residual_base)
     if task.safety_margin:
         meta["safety_margin"] = task.safety_margin
+    defaults = {f.name: f.default for f in dataclasses.fields(task)}
+    meta.update({k: getattr(task, k) for k in WORLD_FIELDS if getattr(task, k) != defaults[k]})
     return meta
 
 

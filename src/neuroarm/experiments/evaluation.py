@@ -12,7 +12,7 @@ from neuroarm.arms import Arm
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout, rollout_paths
-from neuroarm.experiments.controller_io import load_controller
+from neuroarm.experiments.controller_io import WORLD_FIELDS, load_controller
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
@@ -34,7 +34,8 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
                      n_obstacles=int(meta.get("n_obstacles", 0)), residual=bool(meta.get("residual", False)),
                      max_cartesian=float(meta.get("max_cartesian", 0.05)),
                      residual_base=meta.get("residual_base", "straight"),
-                     safety_margin=float(meta.get("safety_margin", 0.0)))
+                     safety_margin=float(meta.get("safety_margin", 0.0)),
+                     **{k: cast(meta[k]) for k, cast in WORLD_FIELDS.items() if k in meta})
     if meta.get("kind") == "neat":
         from neuroarm.controllers.neat_net import NeatNet
 
@@ -49,15 +50,20 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
 
 
 def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
-    """Targets (E, 3) and obstacles (E, K, 4) or None: a file's, else the protocol's test set."""
+    """Targets (E, 3), obstacles (E, K, 4) or None and the :class:`World` (or None): a file's
+    targets and obstacles, else the protocol's test set; a changing-world protocol's spheres and
+    world are drawn for the targets as its test set's are."""
     protocol = get_protocol(meta["protocol"])
     if targets is None:
-        points = protocol.test_targets()
-        return points, protocol.obstacles_for(points, task.arm, task.start_pose)
-    points, obstacles = load_scenarios(targets, task.arm)
+        points, obstacles = protocol.test_targets(task.arm), None
+    else:
+        points, obstacles = load_scenarios(targets, task.arm)
+    world_obstacles, world = protocol.world_for(points, TEST_SEED + 2, task.arm, task.start_pose)
+    if obstacles is None:
+        obstacles = world_obstacles
     if obstacles is None and protocol.n_obstacles:
         obstacles = protocol.obstacles_for(points, task.arm, task.start_pose)
-    return points, obstacles
+    return points, obstacles, world
 
 
 def with_obstacles(task: ReachTask, obstacles: np.ndarray | None, source: str) -> ReachTask:
@@ -74,20 +80,28 @@ def evaluate_run(run_dir: str | Path, targets: str | Path | None = None, locked:
     """Test metrics of a run's controller (default targets: its protocol's test set). A scenario
     file's obstacles are used even for a controller trained without them (it has no sensors)."""
     meta, task, controller, params = controller_from_run(run_dir, locked)
-    points, obstacles = run_scenarios(meta, task, targets)
+    points, obstacles, world = run_scenarios(meta, task, targets)
     task = with_obstacles(task, obstacles, str(targets))
-    starts = get_protocol(meta["protocol"]).starts_for(points, TEST_SEED + 1, task.arm)  # the run's own test starts
-    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts)
+    protocol = get_protocol(meta["protocol"])
+    starts = protocol.starts_for(points, TEST_SEED + 1, task.arm)  # the run's own test starts
+    ep = rollout(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts, world,
+                 protocol.noise_key("test"))
     return episode_metrics(ep)
 
 
-def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | None = None):
+def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | None = None, world=None):
     """Episodes, tool paths (T+1, E, 3) and joint paths (T+1, E, J) of the run's controller
-    (obstacles (E, K, 4): default, the protocol's rule for these targets)."""
+    (obstacles (E, K, 4): default, the protocol's rule for these targets; ``world``: a changing
+    world's episodes, :class:`~neuroarm.evaluate.World`)."""
     meta, task, controller, params = controller_from_run(run_dir)
+    protocol = get_protocol(meta["protocol"])
+    if world is None and protocol.world:  # a changing world drawn for these targets
+        world_obstacles, world = protocol.world_for(points, TEST_SEED + 2, task.arm, task.start_pose)
+        obstacles = world_obstacles if obstacles is None else obstacles
     if obstacles is None and task.n_obstacles:
-        obstacles = get_protocol(meta["protocol"]).obstacles_for(points, task.arm, task.start_pose)
+        obstacles = protocol.obstacles_for(points, task.arm, task.start_pose)
     task = with_obstacles(task, obstacles, str(run_dir))
-    starts = get_protocol(meta["protocol"]).starts_for(points, TEST_SEED + 1, task.arm)
-    ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts)
+    starts = protocol.starts_for(points, TEST_SEED + 1, task.arm)
+    ep, tools, qs = rollout_paths(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts, world,
+                                  protocol.noise_key("test"))
     return task, ep, np.asarray(tools[:, 0]), np.asarray(qs[:, 0])

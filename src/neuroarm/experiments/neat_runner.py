@@ -46,7 +46,7 @@ class GenomeEvaluator:
         self.max_nodes = net.max_nodes
         if net not in self.cache:
             ev = population_evaluator(self.setup.task, net, jnp.asarray(self.setup.train_targets, jnp.float32), len(genomes),
-                                      obstacles=self.setup.train_obstacles, starts=self.setup.train_starts)
+                                      **self.setup.split("train"))
             objective = self.setup.protocol.objective
             self.cache[net] = jax.jit(lambda p: episode_cost(objective, ev(p)))
         return np.asarray(self.cache[net]({k: jnp.asarray(v) for k, v in params.items()}))

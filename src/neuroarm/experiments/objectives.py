@@ -52,6 +52,8 @@ def episode_cost(objective: str, ep) -> jax.Array:
         return ep.final_distance.mean(axis=1)
     if objective == "report":
         return -report_fitness(ep.d_start, ep.final_distance, ep.path_length, ep.collided).mean(axis=1)
+    if objective == "tracking":  # metres: mean distance over the second half, + 1 m per hit
+        return (ep.tracking_error + ep.collided.astype(ep.final_distance.dtype)).mean(axis=1)
     if objective == "report-improved":  # metres: distance, + path beyond the straight line, + 1 m per hit
         excess = jnp.maximum(ep.path_length - ep.d_start, 0.0)
         return (ep.final_distance + PATH_WEIGHT * excess + ep.collided.astype(ep.final_distance.dtype)).mean(axis=1)
@@ -62,9 +64,8 @@ def make_objective(setup, popsize: int):
     """``(cost, extras)``: ``cost(theta (P, n)) -> (P,)``; ``extras(best (n,)) -> dict of scalars``."""
     task, mlp = setup.task, setup.mlp
     train = jnp.asarray(setup.train_targets, jnp.float32)
-    if setup.protocol.objective in ("distance", "report", "report-improved"):
-        evaluate = population_evaluator(task, mlp, train, popsize, obstacles=setup.train_obstacles,
-                                        starts=setup.train_starts)
+    if setup.protocol.objective in ("distance", "report", "report-improved", "tracking"):
+        evaluate = population_evaluator(task, mlp, train, popsize, **setup.split("train"))
         return (lambda theta: episode_cost(setup.protocol.objective, evaluate(theta))), (lambda best: {})
     if setup.protocol.objective != "imitation":
         raise ValueError(f"unknown objective {setup.protocol.objective!r}")

@@ -16,6 +16,12 @@ default budgets (docs/protocols.md).
 random poses (the IK pose over a random floor point, jittered, or the thesis start pose), so the
 arm need not return to the start pose between sub-tasks; the tool position is an input.
 ``toy-reach``: a two-link planar arm, tiny and fast, for tests.
+
+Beyond both studies (docs/protocols.md, "Beyond the studies"; worlds in :mod:`neuroarm.tasks.worlds`):
+``beyond-tracking`` (a target moving at 10 cm/s), ``beyond-moving-obstacles`` (1-3 spheres, some
+crossing the path), ``beyond-noise`` / ``beyond-noise-free`` (reaching with and without sensor and
+actuation noise in training), ``beyond-failures`` (a random joint locked per episode, thesis arm),
+``arm-reach`` (any arm: ``--arm puma560``, ``--arm ur5``).
 """
 
 from __future__ import annotations
@@ -110,6 +116,21 @@ def floor_pose_starts(rng: np.random.Generator, n: int, arm: Arm, start) -> np.n
 
 
 START_FAMILIES = {"floor-poses": floor_pose_starts}
+ARM_SWEEP = 60 * DEG  # arm-poses targets: every active joint uniform within +-60 deg of the start pose
+
+
+def arm_pose_targets(rng: np.random.Generator, n: int, arm: Arm, start) -> np.ndarray:
+    """Tool positions (n, 3) m of poses uniform within ``ARM_SWEEP`` of ``start`` on every active joint
+    (clipped to the limits): the reach space around the start pose of any arm, as the report's
+    targets are for OSCAR-6."""
+    q = np.tile(np.asarray(start, np.float64), (n, 1))
+    idx = list(arm.active_indices)
+    q[:, idx] += rng.uniform(-ARM_SWEEP, ARM_SWEEP, (n, len(idx)))
+    q = np.clip(q, arm.lower, arm.upper)
+    return np.asarray(tool_position(arm, q.astype(np.float32)), np.float64)
+
+
+ARM_TARGET_FAMILIES = {"arm-poses": arm_pose_targets}
 
 TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
     "thesis": thesis_targets, "report": report_targets, "report-obstacles": report_obstacle_targets,
@@ -143,12 +164,19 @@ class Protocol:
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
     starts: str | None = None  # start-pose family (START_FAMILIES) per episode; None: every episode at ``start``
+    world: str | None = None  # changing world (WORLDS): "tracking", "moving-spheres", "failures"; None: fixed
+    residual_fade: bool = True  # cartesian residual fades near the target (ReachTask.residual_fade)
+    run_full: bool = False  # the stop value is ignored; every episode runs n_steps
+    sensor_noise: float = 0.0  # m, training's sensor noise (ReachTask.sensor_noise)
+    actuation_noise: float = 0.0  # rad, training's executed-delta noise (ReachTask.actuation_noise)
 
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
                          max_cartesian=self.max_cartesian, residual_base=self.residual_base,
-                         safety_margin=self.safety_margin)
+                         safety_margin=self.safety_margin, residual_fade=self.residual_fade, run_full=self.run_full,
+                         moving_obstacles=self.world == "moving-spheres", sensor_noise=self.sensor_noise,
+                         actuation_noise=self.actuation_noise)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles
@@ -156,6 +184,26 @@ class Protocol:
         if not self.n_obstacles:
             return None
         return midpoint_obstacles(arm or get_arm(self.arm), self.start if start is None else start, targets)
+
+    def world_for(self, targets: np.ndarray, seed: int, arm: Arm | None = None, start=None):
+        """``(obstacles (E, K, 4) or None, World or None)`` of a changing-world protocol for
+        ``targets``, drawn with ``seed`` (:mod:`neuroarm.tasks.worlds`); ``(None, None)`` otherwise."""
+        if self.world is None:
+            return None, None
+        arm = arm or get_arm(self.arm)
+        start = self.start_for(arm) if start is None else start
+        return WORLDS[self.world](self, np.random.default_rng(seed), targets, arm, start)
+
+    def start_for(self, arm: Arm) -> tuple[float, ...]:
+        return tuple(arm.fixed) if self.start is None else self.start
+
+    def noise_key(self, split: str):
+        """The fixed noise key of the ``train`` or ``test`` set of a noisy protocol, else ``None``."""
+        if not (self.sensor_noise or self.actuation_noise):
+            return None
+        import jax
+
+        return jax.random.PRNGKey({"train": TRAIN_SEED, "test": TEST_SEED}[split] + 3)
 
     def starts_for(self, targets: np.ndarray, seed: int, arm: Arm | None = None) -> np.ndarray | None:
         """Each episode's start pose (E, J) rad, drawn with ``seed``, or ``None`` (all at ``start``)."""
@@ -166,15 +214,52 @@ class Protocol:
     def make_mlp(self, task: ReachTask, hidden: tuple[int, ...] | None = None) -> MLP:
         return MLP(task.obs_size, tuple(self.hidden if hidden is None else hidden), task.action_size)
 
-    def train_targets(self) -> np.ndarray:
+    def train_targets(self, arm: Arm | None = None) -> np.ndarray:
         rng = np.random.default_rng(TRAIN_SEED)
         if self.stratified_train:
             return THESIS_SECTOR.stratified(rng, *self.grid)
-        return TARGET_FAMILIES[self.targets](rng, self.n_train)
+        return self._targets(rng, self.n_train, arm)
 
-    def test_targets(self) -> np.ndarray:
-        return TARGET_FAMILIES[self.targets](np.random.default_rng(TEST_SEED), self.n_test)
+    def test_targets(self, arm: Arm | None = None) -> np.ndarray:
+        return self._targets(np.random.default_rng(TEST_SEED), self.n_test, arm)
 
+    def _targets(self, rng: np.random.Generator, n: int, arm: Arm | None) -> np.ndarray:
+        if self.targets in ARM_TARGET_FAMILIES:  # the arm's own reach space (arm-reach --arm ...)
+            arm = arm or get_arm(self.arm)
+            return ARM_TARGET_FAMILIES[self.targets](rng, n, arm, self.start_for(arm))
+        return TARGET_FAMILIES[self.targets](rng, n)
+
+
+def _tracking_world(protocol: Protocol, rng, targets, arm, start):
+    from neuroarm.evaluate.rollout import World
+    from neuroarm.tasks.worlds import tracking_paths
+
+    return None, World(target_path=tracking_paths(rng, targets, protocol.n_steps, TRACKING_SPEED).astype(np.float32))
+
+
+def _sphere_world(protocol: Protocol, rng, targets, arm, start, n_spheres=None, n_moving=None):
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.evaluate.rollout import World
+    from neuroarm.tasks.worlds import moving_spheres
+
+    q0 = np.asarray(start, np.float32)
+    chain0 = np.asarray(chain_points_jf(arm, q0[:, None]))[:, :, 0]
+    tool0 = np.asarray(tool_position(arm, q0[None]), np.float64)[0]
+    obstacles, vel = moving_spheres(rng, chain0, tool0, np.asarray(targets, np.float64), protocol.n_steps,
+                                    protocol.n_obstacles, n_spheres, n_moving)
+    return obstacles.astype(np.float32), World(obstacle_vel=vel.astype(np.float32))
+
+
+def _failure_world(protocol: Protocol, rng, targets, arm, start):
+    from neuroarm.evaluate.rollout import World
+    from neuroarm.tasks.worlds import failed_joints
+
+    return None, World(free=failed_joints(rng, len(targets), arm.active, FAILURE_INTACT_SHARE))
+
+
+TRACKING_SPEED = 0.10  # m/s, beyond-tracking's target speed
+FAILURE_INTACT_SHARE = 1 / 7  # beyond-failures: episodes with no joint locked (one in seven, as one of six joints each)
+WORLDS = {"tracking": _tracking_world, "moving-spheres": _sphere_world, "failures": _failure_world}
 
 _THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
                n_train=50, n_test=1000, stratified_train=True)
@@ -223,6 +308,38 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              residual=True, residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=1,
              **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_relative"), targets="report-obstacles",
                     n_train=512, default_evals=60_000)),
+    Protocol("beyond-tracking", "beyond both studies: the report arm follows a target moving at 10 cm/s on a random "
+             "smooth path (40 steps of 0.1 s; cost: mean distance over the second half); a residual Cartesian "
+             "controller reading the target's last displacement (joints, target - tool in 10 cm, target velocity "
+             "in cm per step: 9-20-4)", objective="tracking", mode="cartesian", residual=True,
+             residual_base="cylindrical", residual_fade=False, max_cartesian=0.10, run_full=True, world="tracking",
+             **dict(_REPORT, n_steps=40, inputs=("joints", "relative_scaled", "target_velocity"), n_train=256,
+                    default_evals=60_000)),
+    Protocol("beyond-moving-obstacles", "beyond both studies: report-obstacles-improved among 1-3 spheres placed between "
+             "start and target, about half of them crossing the path at 5-10 cm/s; 40 steps, every one run; the "
+             "network reads each sphere's position and displacement (joints, target - tool, 3 x (centre - tool, "
+             "radius), 3 x velocity: 27-20-4)", objective="report-improved", mode="cartesian", residual=True,
+             residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=3, run_full=True,
+             world="moving-spheres",
+             **dict(_REPORT, n_steps=40, inputs=("joints", "relative_scaled", "obstacle_relative", "obstacle_velocity"),
+                    targets="report-obstacles", n_train=256, default_evals=40_000)),
+    Protocol("beyond-noise", "beyond both studies: report-reach-improved (9-20-4, joint deltas) evolved with 1 cm "
+             "sensor noise (target; joints 1 cm / reach) and 0.25 deg noise on every executed joint step",
+             objective="report-improved", sensor_noise=0.01, actuation_noise=0.25 * DEG,
+             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=150_000)),
+    Protocol("beyond-noise-free", "beyond both studies: beyond-noise's task, network and targets evolved without noise",
+             objective="report-improved",
+             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=150_000)),
+    Protocol("beyond-failures", "beyond both studies: thesis multi-step with one random joint locked per episode "
+             "(none in one of seven) and the joints' health as input (joints, target x y, target - tool in 10 cm, "
+             "health: 17-20-7), 30 steps, 200 stratified targets",
+             inputs=("joints", "target_xy", "relative_scaled", "joint_health"), world="failures",
+             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000)),
+    Protocol("arm-reach", "beyond both studies: any arm (--arm; default ur5) from its start pose to targets of poses "
+             "within +-60 deg of it on every active joint; joints, target xyz, target - tool in 10 cm in; joint "
+             "deltas + stop out; 30 steps; improved cost", arm="ur5", n_steps=30,
+             inputs=("joints", "target_xyz", "relative_scaled"), start=None, hidden=(20,), targets="arm-poses",
+             n_train=256, n_test=1000, objective="report-improved", default_evals=150_000),
     Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),

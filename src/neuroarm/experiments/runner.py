@@ -242,10 +242,8 @@ def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, par
                   extra: dict) -> dict:
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
     test sets; write ``evaluation.npz`` and ``summary.json``."""
-    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), setup.train_obstacles,
-                    setup.train_starts)
-    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), setup.test_obstacles,
-                   setup.test_starts)
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), **setup.split("test"))
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,

@@ -11,6 +11,7 @@ import numpy as np
 from neuroarm.arms import Arm, get_arm
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
+from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
 from neuroarm.optimizers import Optimizer, get_optimizer
@@ -31,6 +32,14 @@ class Setup:
     test_obstacles: np.ndarray | None = None
     train_starts: np.ndarray | None = None  # (E, J) start pose of each training episode (rad), or None
     test_starts: np.ndarray | None = None
+    train_world: World | None = None  # moving targets/spheres, locked joints of each training episode, or None
+    test_world: World | None = None
+
+    def split(self, name: str) -> dict:
+        """The rollout arguments after ``targets`` of the ``train`` or ``test`` set:
+        obstacles, starts, world and the noise key."""
+        return {"obstacles": getattr(self, f"{name}_obstacles"), "starts": getattr(self, f"{name}_starts"),
+                "world": getattr(self, f"{name}_world"), "key": self.protocol.noise_key(name)}
 
 
 def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
@@ -58,15 +67,21 @@ def load_scenarios(path: str | Path, arm: Arm) -> tuple[np.ndarray, np.ndarray |
     return targets, obstacles
 
 
-def _scenarios(protocol: Protocol, arm: Arm, path: str | None, default: np.ndarray):
-    """A target set and its obstacles: a file's own obstacles, else the protocol's rule."""
+def _scenarios(protocol: Protocol, arm: Arm, path: str | None, default: np.ndarray, seed: int):
+    """A target set, its obstacles and world: a file's own obstacles, else the protocol's rule
+    (a changing-world protocol draws its spheres and world with ``seed``)."""
     targets, obstacles = load_scenarios(path, arm) if path else (default, None)
+    world_obstacles, world = protocol.world_for(targets, seed, arm)
+    if world_obstacles is not None and obstacles is None:
+        obstacles = world_obstacles
+    elif world_obstacles is not None and world is not None and world.obstacle_vel is not None:
+        raise UserError(f"{path}: protocol {protocol.name!r} draws its own moving spheres; give a targets file without obstacles")
     if protocol.n_obstacles and obstacles is None:
         obstacles = protocol.obstacles_for(targets, arm, protocol.start)
     if obstacles is not None and obstacles.shape[1] != protocol.n_obstacles:
         raise UserError(f"{path}: has {obstacles.shape[1]} obstacle(s) per target; protocol {protocol.name!r} "
                         f"uses {protocol.n_obstacles} (choose an obstacle protocol, e.g. report-obstacles)")
-    return targets, obstacles
+    return targets, obstacles, world
 
 
 def build(config: EvolveConfig) -> Setup:
@@ -77,11 +92,13 @@ def build(config: EvolveConfig) -> Setup:
     arm = disable_joints(arm, config.disabled_joints)
     task = protocol.make_task(arm)
     mlp = protocol.make_mlp(task, config.hidden)
-    train, train_obs = _scenarios(protocol, arm, config.train_targets, None if config.train_targets else protocol.train_targets())
-    test, test_obs = _scenarios(protocol, arm, config.test_targets, None if config.test_targets else protocol.test_targets())
+    train, train_obs, train_world = _scenarios(protocol, arm, config.train_targets,
+                                               None if config.train_targets else protocol.train_targets(arm), TRAIN_SEED + 2)
+    test, test_obs, test_world = _scenarios(protocol, arm, config.test_targets,
+                                            None if config.test_targets else protocol.test_targets(arm), TEST_SEED + 2)
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
-                  test_starts=protocol.starts_for(test, TEST_SEED + 1, arm))
+                  test_starts=protocol.starts_for(test, TEST_SEED + 1, arm), train_world=train_world, test_world=test_world)
     if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
         return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs, **starts)
     cls = get_optimizer(config.algo)

@@ -130,6 +130,9 @@ class ReachTask:
             step (:meth:`_safe_delta`) keeps the linearised clearance above the margin, and a step
             the collision check would still flag is not taken (the arm holds its pose, as the path
             planner's look-ahead does); 0: off, a hit ends the episode.
+        residual_fade: the residual fades out within ``max_cartesian`` of the target (where the
+            base step finishes exactly); False keeps it whole (tracking: the network must lead a
+            moving target even when the tool is on it).
         run_full: the stop value is ignored and every episode runs ``n_steps`` (moving targets
             or obstacles: the arm must hold on while the world goes on).
         moving_obstacles: the spheres move (``obstacle_vel``): collisions are checked along the
@@ -159,6 +162,7 @@ class ReachTask:
     residual: bool = False
     residual_base: str = "straight"
     safety_margin: float = 0.0
+    residual_fade: bool = True
     run_full: bool = False
     moving_obstacles: bool = False
     sensor_noise: float = 0.0
@@ -367,7 +371,7 @@ class ReachTask:
         """The active-joint deltas (n_active, ...) a ``delta`` or ``cartesian`` action asks for,
         computed from the reading ``seen``: the Cartesian step's damped least squares, the clip to
         +-``max_delta`` and the safety filter."""
-        delta = self._joint_step(seen.q, self._displacement(seen, action[:-1]), self._base_joint_step(seen)) \
+        delta = self._joint_step(seen.q, self._displacement(seen, action[:-1]), self._base_joint_step(seen), seen.free) \
             if self.mode == "cartesian" else action[:-1]
         delta = jnp.clip(delta, -self.max_delta, self.max_delta)
         if self.safety_margin:
@@ -383,7 +387,7 @@ class ReachTask:
         e = state.target - state.tool
         d = _norm(e)
         # the residual fades within max_cartesian of the target, where the base step finishes exactly
-        fade = jnp.minimum(1.0, d / self.max_cartesian)
+        fade = jnp.minimum(1.0, d / self.max_cartesian) if self.residual_fade else 1.0
         if self.residual_base == "straight":
             return dx * fade + e * jnp.minimum(1.0, self.max_cartesian / jnp.maximum(d, 1e-12))
         if self.residual_base == "ik":
@@ -415,11 +419,15 @@ class ReachTask:
         way = jnp.stack([r * jnp.cos(a), r * jnp.sin(a), tool[2] + s * dz])
         return jnp.where(s >= 1.0, target - tool, way - tool)
 
-    def _joint_step(self, q: jax.Array, dx: jax.Array, base: jax.Array | None = None) -> jax.Array:
+    def _joint_step(self, q: jax.Array, dx: jax.Array, base: jax.Array | None = None,
+                    free: jax.Array | None = None) -> jax.Array:
         """Active-joint deltas (n_active, ...) moving the tool by ``dx`` (3, ...) m to first order:
-        damped least squares on the tool Jacobian (one JVP per active joint), plus ``base`` joint
-        deltas if given, then scaled so the largest joint change is at most ``max_delta``."""
+        damped least squares on the tool Jacobian (one JVP per active joint; a locked joint's
+        column is zero when ``free`` (J, ...) says so, so the working joints make up for it), plus
+        ``base`` joint deltas if given, then scaled so the largest joint change is at most ``max_delta``."""
         cols = self._active_jvps(lambda x: tool_position_jf(self.arm, x), q)  # d tool / d q_j, (3, ...) each
+        if free is not None:
+            cols = [c * free[j] for c, j in zip(cols, self.arm.active_indices)]
         a = [[sum(c[r] * c[k] for c in cols) + (DLS_DAMPING ** 2 if r == k else 0.0) for k in range(3)]
              for r in range(3)]
         y = _solve3(a, dx)

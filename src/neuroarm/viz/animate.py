@@ -64,13 +64,18 @@ def _writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
     return animation.FFMpegWriter(fps=fps)
 
 
+def _spheres(ax, obstacles: np.ndarray) -> list:
+    return [ax.plot_surface(*sphere_mesh(o[:3], o[3]), color="tab:orange", alpha=0.35, linewidth=0) for o in obstacles]
+
+
 def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.ndarray, path: str | Path,
                      obstacles: np.ndarray | None = None, steps: np.ndarray | None = None, fps: int = 8,
                      hold: int = 4, size: tuple[float, float] = (5.0, 4.2), dpi: int = 80) -> int:
     """Write an animation of episodes one after another; returns the number of frames.
 
     ``qs`` (T+1, E, J) rad and ``tools`` (T+1, E, 3) m are joint and tool paths, ``targets`` (E, 3),
-    ``obstacles`` (E, K, 4) spheres or ``None``, ``steps`` (E,) the steps each episode took (frames
+    or (T+1, E, 3) for moving targets (their path is drawn too), ``obstacles`` (E, K, 4) spheres,
+    (T+1, E, K, 4) for moving ones, or ``None``, ``steps`` (E,) the steps each episode took (frames
     after it are dropped: a finished episode is frozen); each episode's last frame is held ``hold``
     extra frames. ``path`` ends in .gif or .mp4 (needs ffmpeg)."""
     path = Path(path)
@@ -78,7 +83,10 @@ def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.nd
     n_steps, n_ep = qs.shape[0] - 1, qs.shape[1]
     steps = np.full(n_ep, n_steps) if steps is None else np.minimum(np.asarray(steps, int), n_steps)
     arms = chains(arm, qs)
-    lo, hi = scene_bounds(np.concatenate([arms.reshape(-1, 3), tools.reshape(-1, 3), targets]), obstacles)
+    goals = np.broadcast_to(targets, (n_steps + 1,) + targets.shape[-2:]) if targets.ndim == 2 else targets
+    moving = obstacles is not None and obstacles.ndim == 4
+    lo, hi = scene_bounds(np.concatenate([arms.reshape(-1, 3), tools.reshape(-1, 3), goals.reshape(-1, 3)]),
+                          None if obstacles is None else obstacles.reshape((-1,) + obstacles.shape[-2:]))
     fig = plt.figure(figsize=size)
     ax = fig.add_subplot(projection="3d")
     ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
@@ -88,23 +96,28 @@ def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.nd
     (link,) = ax.plot([], [], [], "o-", color="0.25", lw=3, ms=4, label="arm")
     (trail,) = ax.plot([], [], [], "-", color="tab:blue", lw=1.5, label="tool path")
     (goal,) = ax.plot([], [], [], "x", color="tab:red", ms=9, mew=2, label="target")
+    (goal_trail,) = ax.plot([], [], [], ":", color="tab:red", lw=1)
     ax.legend(loc="upper left", fontsize=7)
     frames = 0
     with writer.saving(fig, str(path), dpi):
         for e in range(n_ep):
-            spheres = [] if obstacles is None else [
-                ax.plot_surface(*sphere_mesh(o[:3], o[3]), color="tab:orange", alpha=0.35, linewidth=0)
-                for o in obstacles[e]]
-            goal.set_data_3d(*targets[e, :, None])
+            spheres = [] if obstacles is None or moving else _spheres(ax, obstacles[e])
             for t in list(range(steps[e] + 1)) + [steps[e]] * hold:
                 link.set_data_3d(*arms[t, e].T)
                 trail.set_data_3d(*tools[: t + 1, e].T)
-                d = np.linalg.norm(tools[t, e] - targets[e]) * 100
+                goal.set_data_3d(*goals[t, e, :, None])
+                if targets.ndim == 3:
+                    goal_trail.set_data_3d(*goals[: t + 1, e].T)
+                if moving:
+                    for sph in spheres:
+                        sph.remove()
+                    spheres = _spheres(ax, obstacles[t, e])
+                d = np.linalg.norm(tools[t, e] - goals[t, e]) * 100
                 ax.set_title(f"episode {e + 1}/{n_ep}   step {t}/{n_steps}   distance {d:.1f} cm", fontsize=9)
                 writer.grab_frame()
                 frames += 1
-            for s in spheres:
-                s.remove()
+            for sph in spheres:
+                sph.remove()
     plt.close(fig)
     return frames
 

@@ -27,7 +27,8 @@ def plot_convergence(metrics: dict[str, np.ndarray], path: Path, objective: str 
     sign, scale, label = {"distance": (1, 100, "training cost: mean final distance (cm)"),
                           "report": (-1, 1, "training fitness: mean 0.6 TDR + 0.4 PLR"),
                           "imitation": (1, 1, "training cost: imitation MSE (rad²)"),
-                          "report-improved": (1, 100, "training cost: distance + path excess + collisions (cm)")}[objective]
+                          "report-improved": (1, 100, "training cost: distance + path excess + collisions (cm)"),
+                          "tracking": (1, 100, "training cost: mean distance, second half (cm)")}[objective]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(metrics["evals"], sign * metrics["best_so_far"] * scale, label="best so far")
     ax.plot(metrics["evals"], sign * metrics["best"] * scale, alpha=0.5, lw=0.8, label="best of generation")
@@ -115,7 +116,8 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> 
         test_obstacles = ev["test_obstacles"] if "test_obstacles" in ev.files else None
     plot_histogram(test_d, figs / "distance_hist.png")
     pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
-    obstacles = None if test_obstacles is None else test_obstacles[pick]
+    # a changing world's spheres are drawn again with their motion for the plotted targets
+    obstacles = None if test_obstacles is None or (proto and proto.world) else test_obstacles[pick]
     task, ep, tools, qs = paths_for(run_dir, test_targets[pick], obstacles)
     plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
     k = min(n_animated, len(pick))
