@@ -63,7 +63,8 @@ def test_far_from_the_sphere_the_filter_leaves_the_step_alone():
     q = jnp.asarray(REPORT_START, jnp.float32)[:, None]
     far = jnp.asarray([[-0.8, 0.0, 0.3, 0.05]], jnp.float32)[:, :, None]  # behind the base
     delta = jnp.asarray([[0.05], [-0.03], [0.08]], jnp.float32)
-    np.testing.assert_allclose(np.asarray(task._safe_delta(q, delta, far)), np.asarray(delta), atol=1e-7)
+    seen = task.reset(None, jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32), far, q)
+    np.testing.assert_allclose(np.asarray(task._safe_delta(seen, delta)), np.asarray(delta), atol=1e-7)
 
 
 def test_the_filter_slows_an_approach_to_the_margin_and_never_lets_the_arm_hit():
@@ -98,7 +99,7 @@ def test_a_step_the_collision_check_flags_is_not_taken():
     for _ in range(30):
         a = jnp.asarray(rng.uniform(-1, 1, (4, 40)) * np.array([[math.radians(5)]] * 3 + [[0.0]]), jnp.float32)
         s2 = step(s, a)
-        assert not bool(dense._collides(s.q, s2.q, o).any())
+        assert not bool(dense._collides(s.q, s2.q, o, o).any())
         s = s2
     assert not bool(s.collided.any())
 
@@ -107,7 +108,7 @@ def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(m
     """The hold on its own: with the barrier step made a no-op, a push into the sphere is flagged;
     the filtered task keeps the pose and counts a held step, the unfiltered one ends in a collision."""
     sphere, target, push = _push_at_sphere()
-    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, q, delta, obstacles: delta)
+    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, seen, delta: delta)
     free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
     s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)
     for _ in range(30):
@@ -140,7 +141,8 @@ def test_with_a_locked_joint_the_barrier_holds_with_the_free_joints_alone():
     c, g = float(clear(q)), np.asarray(jax.grad(clear)(q))[:3, 0]
     delta = jnp.asarray([[0.0], [1.0], [1.0]], jnp.float32) * math.radians(5)
     assert float(g @ np.asarray(delta)[:, 0]) < -SAFETY_RATE * (c - 0.01)  # unfiltered, the push closes too fast
-    d = np.asarray(task._safe_delta(q, delta, sphere))[:, 0]
+    seen = task.reset(None, jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32), sphere, q)
+    d = np.asarray(task._safe_delta(seen, delta))[:, 0]
     free = [0, 2]  # joint 2's share is dropped by the lock
     assert float(g[free] @ d[free]) >= -SAFETY_RATE * (c - 0.01) - 1e-5
 

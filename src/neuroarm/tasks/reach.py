@@ -73,7 +73,8 @@ class ReachState:
     d_start: jax.Array  # (...) tool-target distance at reset, metres
     obstacles: jax.Array  # (K, 4, ...) spheres x, y, z, radius (m); K = task.n_obstacles, may be 0
     collided: jax.Array  # (...) bool, ended by a collision (or started in one)
-    held: jax.Array  # (...) int32, steps the safety filter held because the collision check flagged them
+    held: jax.Array  # (...) int32, steps the collision check flagged, which the safety filter held (or, among
+    # moving spheres, replaced by a step away from them)
     target_path: jax.Array  # (3, M, ...) the target at steps 0..M-1 (a moving target), M = 0: a fixed target
     obstacle_vel: jax.Array  # (K, 3, ...) each sphere's displacement per step, metres (0: fixed)
     free: jax.Array  # (J, ...) bool, joints that move in this episode (False: locked, a failed joint)
@@ -345,7 +346,11 @@ class ReachTask:
         after = state.obstacles.at[:, :3].add(state.obstacle_vel) if self.moving_obstacles else state.obstacles
         flagged = move & self._collides(state.q, q_new, state.obstacles, after)
         if self.safety_margin:  # the filter holds the pose instead of taking a step the check flags
-            move, hit, held = move & ~flagged, jnp.zeros_like(flagged), state.held + flagged
+            held = state.held + flagged
+            if self.moving_obstacles:  # ... or, as a sphere may run into a still arm, steps straight away from it
+                q_new = jnp.where(flagged, self._escape(state, after, lower, upper), q_new)
+                flagged = flagged & self._collides(state.q, q_new, state.obstacles, after)
+            move, hit = move & ~flagged, jnp.zeros_like(flagged)
         else:
             held = state.held
             hit = flagged  # the trial stops where the arm hit
@@ -464,6 +469,15 @@ class ReachTask:
         g = jnp.stack(self._active_jvps(clear, q)) * seen.free[jnp.asarray(self.arm.active_indices)]
         short = c - SAFETY_RATE * (c - self.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
         return self._scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)))
+
+    def _escape(self, state: ReachState, after: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
+        """The pose (J, ...) one step straight up the clearance gradient (toward where the spheres
+        will be after the step), each joint within ``max_delta``: where the safety filter goes when
+        the collision check flags a step among moving spheres (holding still may be hit)."""
+        clear = lambda x: clearance_chain(self.arm, x, after, self.link_radius)  # noqa: E731
+        g = jnp.stack(self._active_jvps(clear, state.q)) * state.free[jnp.asarray(self.arm.active_indices)]
+        step = g * (self.max_delta / jnp.maximum(jnp.max(jnp.abs(g), axis=0), 1e-12))
+        return jnp.where(state.free, jnp.clip(state.q + self.expand(step), lower, upper), state.q)
 
     def _collides(self, q_from: jax.Array, q_to: jax.Array, obs_from: jax.Array, obs_to: jax.Array) -> jax.Array:
         """Whether the move from ``q_from`` to ``q_to`` touches a sphere, checked at
