@@ -31,11 +31,11 @@ class Shell:
     [r_min, r_max] (m), height within [z_min, z_max] (m), x >= x_min (in front of the base);
     ``home`` is the point a target turns toward when it would leave."""
 
-    centre_of_reach: tuple[float, float, float] = (0.0, 0.0, 0.46)  # OSCAR-6's shoulder
+    centre_of_reach: tuple[float, float, float] = (0.0, 0.0, 0.46)  # OSCAR-6's shoulder (reach 1.01 m from it)
     r_min: float = 0.35
-    r_max: float = 0.90
-    z_min: float = 0.10
-    z_max: float = 1.20
+    r_max: float = 1.00
+    z_min: float = -0.25
+    z_max: float = 1.40
     x_min: float = 0.05
     home: tuple[float, float, float] = (0.55, 0.0, 0.60)
 
