@@ -19,8 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, reproduce_study, run_dir
+from neuroarm.reproduce.runs import RunSpec, check_budget, reproduce_study, run_dir
 from neuroarm.reproduce.stats import mean_std
 
 BUDGETS = {"paper": 1.0, "quick": 0.05}
@@ -36,8 +35,7 @@ REACHED_M = 0.02  # "reach within 2 cm"
 
 
 def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
-    if budget not in BUDGETS:
-        raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    check_budget(BUDGETS, budget)
     from neuroarm.experiments.protocols import get_protocol
 
     f = BUDGETS[budget] * scale

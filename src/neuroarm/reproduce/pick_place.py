@@ -18,8 +18,7 @@ import json
 import time
 from pathlib import Path
 
-from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, check_plan, load_summary, run_all, run_dir
+from neuroarm.reproduce.runs import RunSpec, check_budget, check_plan, load_summary, run_all, run_dir
 from neuroarm.tasks.pick_place import OUTCOMES
 
 BUDGETS = ("paper", "quick")
@@ -46,8 +45,7 @@ LIMIT_S = {"paper": 3600, "quick": 300}
 
 def plan(budget: str, scale: float = 1.0) -> tuple[list[RunSpec], dict]:
     """Movement runs and pipeline configs (field dicts of PickPlaceConfig) of one budget."""
-    if budget not in BUDGETS:
-        raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    check_budget(BUDGETS, budget)
     from neuroarm.experiments.pickplace import PIPELINES
 
     b = BUDGETS.index(budget)

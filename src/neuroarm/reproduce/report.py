@@ -15,8 +15,7 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, load_summary, reproduce_study, run_dir
+from neuroarm.reproduce.runs import RunSpec, check_budget, load_summary, reproduce_study, run_dir
 from neuroarm.reproduce.stats import mean_std, rank_sum
 
 BUDGETS = {"paper": 1.0, "quick": 0.05}
@@ -35,8 +34,7 @@ SETTINGS = {"neat-reach": ("report-reach", "neat"), "cma-reach": ("report-reach"
 
 
 def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
-    if budget not in BUDGETS:
-        raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    check_budget(BUDGETS, budget)
     from neuroarm.experiments.protocols import get_protocol
 
     f = BUDGETS[budget] * scale

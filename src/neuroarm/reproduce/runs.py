@@ -35,6 +35,12 @@ class RunSpec:
     config: dict
 
 
+def check_budget(budgets, budget: str) -> None:
+    """``--budget`` must name one of ``budgets`` (a mapping or a sequence of names)."""
+    if budget not in budgets:
+        raise UserError(f"--budget must be one of {', '.join(budgets)}, got {budget!r}")
+
+
 def run_dir(root: Path, name: str) -> Path:
     return Path(root) / "runs" / name
 

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, reproduce_study, run_dir, setting
+from neuroarm.reproduce.runs import RunSpec, check_budget, reproduce_study, run_dir, setting
 from neuroarm.reproduce.stats import mean_std, rank_sum
 
 BUDGETS = {"paper": 1.0, "quick": 0.06}  # fraction of the thesis's evaluation budgets
@@ -33,8 +32,7 @@ PUBLISHED = {  # thesis Table 5.2 (m) and §5.5 (cm -> m)
 
 def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
     """Every run of the reproduction, in an order where seeds come before the runs they seed."""
-    if budget not in BUDGETS:
-        raise UserError(f"--budget must be one of {', '.join(BUDGETS)}, got {budget!r}")
+    check_budget(BUDGETS, budget)
     from neuroarm.experiments.protocols import get_protocol
 
     f = BUDGETS[budget] * scale
