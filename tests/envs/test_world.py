@@ -111,7 +111,7 @@ def test_among_moving_spheres_a_flagged_step_escapes_instead_of_holding(monkeypa
     filter steps away from the sphere (counted as a held step) and the arm is never hit."""
     from neuroarm.tasks import ReachTask as Task
 
-    monkeypatch.setattr(Task, "_safe_delta", lambda self, seen, delta: delta)
+    monkeypatch.setattr(Task, "_safe_delta", lambda self, seen, delta, barrier=None: delta)
     target, sphere, world = _incoming()
     task = _sphere_task(safety_margin=0.01, collision_substeps=3)  # a task not compiled before (jit caches by task)
     ep, _ = policy_trace(task, hold, target, sphere, world=world)

@@ -108,7 +108,7 @@ def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(m
     """The hold on its own: with the barrier step made a no-op, a push into the sphere is flagged;
     the filtered task keeps the pose and counts a held step, the unfiltered one ends in a collision."""
     sphere, target, push = _push_at_sphere()
-    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, seen, delta: delta)
+    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, seen, delta, barrier=None: delta)
     free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
     s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)
     for _ in range(30):

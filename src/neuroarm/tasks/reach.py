@@ -282,7 +282,7 @@ class ReachTask:
         kt, ko, kq = jax.random.split(key, 3)
         noise = lambda k, x: self.sensor_noise * episode_noise(k, x, state.done.ndim)
         q = state.q + noise(kq, state.q) / self.arm.reach() * state.free
-        obstacles = state.obstacles.at[:, :3].add(noise(ko, state.obstacles[:, :3]))
+        obstacles = _moved(state.obstacles, noise(ko, state.obstacles[:, :3]))
         return dataclasses.replace(state, q=q, tool=tool_position_jf(self.arm, q),
                                    target=state.target + noise(kt, state.target), obstacles=obstacles)
 
@@ -335,7 +335,9 @@ class ReachTask:
             q_new = jnp.where(_column(self.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
         else:
             stop = (action[-1] > self.stop_threshold) & (not self.run_full)
-            delta = self._command(state if seen is None else seen, action)
+            view = state if seen is None else seen
+            barrier = self._barrier(view) if self.safety_margin else None
+            delta = self._command(view, action, barrier)
             if self.actuation_noise:
                 if key is None:
                     raise ValueError("this task has actuation noise; pass a key to step")
@@ -343,13 +345,17 @@ class ReachTask:
             q_new = state.q + self.expand(delta)
         q_new = jnp.where(state.free, jnp.clip(q_new, lower, upper), state.q)
         move = ~state.done & ~stop
-        after = state.obstacles.at[:, :3].add(state.obstacle_vel) if self.moving_obstacles else state.obstacles
+        after = _moved(state.obstacles, state.obstacle_vel) if self.moving_obstacles else state.obstacles
         flagged = move & self._collides(state.q, q_new, state.obstacles, after)
         if self.safety_margin:  # the filter holds the pose instead of taking a step the check flags
             held = state.held + flagged
             if self.moving_obstacles:  # ... or, as a sphere may run into a still arm, steps straight away from it
-                q_new = jnp.where(flagged, self._escape(state, after, lower, upper), q_new)
-                flagged = flagged & self._collides(state.q, q_new, state.obstacles, after)
+                # the escape is checked on its own, not after the select: XLA on CPU ran the check of
+                # where(flagged, q_esc, q_new) 12x slower (measured: 32 ms against 2.7 ms a step)
+                q_esc = self._escape(state.q, barrier[2], state.free, lower, upper)
+                esc_hit = self._collides(state.q, q_esc, state.obstacles, after)
+                q_new = jnp.where(flagged, q_esc, q_new)
+                flagged = flagged & esc_hit
             move, hit = move & ~flagged, jnp.zeros_like(flagged)
         else:
             held = state.held
@@ -372,7 +378,7 @@ class ReachTask:
             track_sum=state.track_sum + jnp.where(scored, d, 0.0), track_n=state.track_n + scored,
         )
 
-    def _command(self, seen: ReachState, action: jax.Array) -> jax.Array:
+    def _command(self, seen: ReachState, action: jax.Array, barrier=None) -> jax.Array:
         """The active-joint deltas (n_active, ...) a ``delta`` or ``cartesian`` action asks for,
         computed from the reading ``seen``: the Cartesian step's damped least squares, the clip to
         +-``max_delta`` and the safety filter."""
@@ -380,7 +386,7 @@ class ReachTask:
             if self.mode == "cartesian" else action[:-1]
         delta = jnp.clip(delta, -self.max_delta, self.max_delta)
         if self.safety_margin:
-            delta = self._safe_delta(seen, delta)
+            delta = self._safe_delta(seen, delta, barrier)
         return delta
 
     def _displacement(self, state: ReachState, dx: jax.Array) -> jax.Array:
@@ -452,32 +458,34 @@ class ReachTask:
         biggest = jnp.max(jnp.abs(dq), axis=0)
         return dq * jnp.minimum(1.0, self.max_delta / jnp.maximum(biggest, 1e-12))
 
-    def _safe_delta(self, seen: ReachState, delta: jax.Array) -> jax.Array:
-        """Active-joint deltas (n_active, ...) changed as little as possible (least squares) so that
-        the clearance c (:func:`clearance_chain`), to first order, keeps
-        c' + g . delta >= c - SAFETY_RATE (c - safety_margin), c' and g = dc'/dq taken with the
-        spheres where they will be after the step (moving obstacles; c' = c for fixed ones), by
-        one JVP per active joint (a discrete control barrier function, Ames et al. 2019): far from
-        a sphere nothing changes, near it the step slides along the surface; then scaled to at
-        most ``max_delta``. Locked joints take no part (their rows of g are zero)."""
-        q = seen.q
-        c = clearance_chain(self.arm, q, seen.obstacles, self.link_radius)
-        after = seen.obstacles.at[:, :3].add(seen.obstacle_vel) if self.moving_obstacles else seen.obstacles
-        clear = lambda x: clearance_chain(self.arm, x, after, self.link_radius)
-        c_after = clear(q) if self.moving_obstacles else c
+    def _barrier(self, seen: ReachState) -> tuple[jax.Array, jax.Array, jax.Array]:
+        """``(c, c', g)``: the clearance now (:func:`clearance_chain`), the clearance with the
+        spheres where they will be after the step (c' = c for fixed ones), each (...), and
+        g = dc'/dq (n_active, ...) by one JVP per active joint, zero for locked joints."""
+        c = clearance_chain(self.arm, seen.q, seen.obstacles, self.link_radius)
+        after = _moved(seen.obstacles, seen.obstacle_vel) if self.moving_obstacles else seen.obstacles
+        clear = lambda x: clearance_chain(self.arm, x, after, self.link_radius)  # noqa: E731
+        c_after = clear(seen.q) if self.moving_obstacles else c
         # a locked joint's share of the step is dropped later: the projection may not use it
-        g = jnp.stack(self._active_jvps(clear, q)) * seen.free[jnp.asarray(self.arm.active_indices)]
+        g = jnp.stack(self._active_jvps(clear, seen.q)) * seen.free[jnp.asarray(self.arm.active_indices)]
+        return c, c_after, g
+
+    def _safe_delta(self, seen: ReachState, delta: jax.Array, barrier=None) -> jax.Array:
+        """Active-joint deltas (n_active, ...) changed as little as possible (least squares) so that
+        the clearance, to first order, keeps c' + g . delta >= c - SAFETY_RATE (c - safety_margin)
+        (:meth:`_barrier`; a discrete control barrier function, Ames et al. 2019): far from a
+        sphere nothing changes, near it the step slides along the surface; then scaled to at
+        most ``max_delta``. Locked joints take no part (their rows of g are zero)."""
+        c, c_after, g = self._barrier(seen) if barrier is None else barrier
         short = c - SAFETY_RATE * (c - self.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
         return self._scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)))
 
-    def _escape(self, state: ReachState, after: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
-        """The pose (J, ...) one step straight up the clearance gradient (toward where the spheres
-        will be after the step), each joint within ``max_delta``: where the safety filter goes when
-        the collision check flags a step among moving spheres (holding still may be hit)."""
-        clear = lambda x: clearance_chain(self.arm, x, after, self.link_radius)  # noqa: E731
-        g = jnp.stack(self._active_jvps(clear, state.q)) * state.free[jnp.asarray(self.arm.active_indices)]
+    def _escape(self, q: jax.Array, g: jax.Array, free: jax.Array, lower: jax.Array, upper: jax.Array) -> jax.Array:
+        """The pose (J, ...) one step from ``q`` straight up the clearance gradient ``g``
+        (:meth:`_barrier`), each joint within ``max_delta``: where the safety filter goes when the
+        collision check flags a step among moving spheres (holding still may be hit)."""
         step = g * (self.max_delta / jnp.maximum(jnp.max(jnp.abs(g), axis=0), 1e-12))
-        return jnp.where(state.free, jnp.clip(state.q + self.expand(step), lower, upper), state.q)
+        return jnp.where(free, jnp.clip(q + self.expand(step), lower, upper), q)
 
     def _collides(self, q_from: jax.Array, q_to: jax.Array, obs_from: jax.Array, obs_to: jax.Array) -> jax.Array:
         """Whether the move from ``q_from`` to ``q_to`` touches a sphere, checked at
@@ -490,6 +498,12 @@ class ReachTask:
             obstacles = obs_to if obs_to is obs_from or s == 1 else obs_from + (obs_to - obs_from) * s
             hit = hit | collides_chain(self.arm, q_from + (q_to - q_from) * s, obstacles, self.link_radius)
         return hit
+
+
+def _moved(obstacles: jax.Array, vel: jax.Array) -> jax.Array:
+    """Spheres (K, 4, ...) one step on: centres + ``vel`` (K, 3, ...), radii kept (a concatenation:
+    XLA on CPU runs it far faster than a scatter-add)."""
+    return jnp.concatenate([obstacles[:, :3] + vel, obstacles[:, 3:]], axis=1)
 
 
 def episode_noise(key: jax.Array, like: jax.Array, n_batch: int) -> jax.Array:
