@@ -322,19 +322,19 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
              residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=3, run_full=True,
              world="moving-spheres",
              **dict(_REPORT, n_steps=40, inputs=("joints", "relative_scaled", "obstacle_relative", "obstacle_velocity"),
-                    targets="report-obstacles", n_train=256, default_evals=40_000)),
+                    targets="report-obstacles", n_train=256, default_evals=25_000)),
     Protocol("beyond-noise", "beyond both studies: report-reach-improved (9-20-4, joint deltas) evolved with 1 cm "
              "sensor noise (target; joints 1 cm / reach) and 0.25 deg noise on every executed joint step",
              objective="report-improved", sensor_noise=0.01, actuation_noise=0.25 * DEG,
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=150_000)),
+             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=100_000)),
     Protocol("beyond-noise-free", "beyond both studies: beyond-noise's task, network and targets evolved without noise",
              objective="report-improved",
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=150_000)),
+             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=100_000)),
     Protocol("beyond-failures", "beyond both studies: thesis multi-step with one random joint locked per episode "
              "(none in one of seven) and the joints' health as input (joints, target x y, target - tool in 10 cm, "
              "health: 17-20-7), 30 steps, 200 stratified targets",
              inputs=("joints", "target_xy", "relative_scaled", "joint_health"), world="failures",
-             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000)),
+             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=200_000)),
     Protocol("arm-reach", "beyond both studies: any arm (--arm; default ur5) from its start pose to targets of poses "
              "within +-60 deg of it on every active joint; joints, target xyz, target - tool in 10 cm in; joint "
              "deltas + stop out; 30 steps; improved cost", arm="ur5", n_steps=30,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import jax
@@ -67,6 +68,8 @@ def cached(out: Path, part: str, compute) -> dict:
     path = out / "evals" / f"{part}.json"
     if path.is_file():
         return json.loads(path.read_text())
+    if sys.stderr.isatty():  # the evolution's progress bar has ended; say what the wait is for
+        print(f"beyond: measuring {part.replace('_', ' ')} ...", file=sys.stderr, flush=True)
     res = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, (json.dumps(res, indent=2) + "\n").encode())
