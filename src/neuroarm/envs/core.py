@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
+from neuroarm.experiments.protocols import get_protocol
 from neuroarm.tasks import ReachState, ReachTask, distance
 from neuroarm.tasks.bounds import observation_bounds
 
@@ -35,7 +35,7 @@ def env_task(protocol: str, inputs: tuple[str, ...] | None = None) -> ReachTask:
 
 def sample_targets(protocol: str, rng: np.random.Generator, n: int) -> np.ndarray:
     """``n`` targets (n, 3) metres from the protocol's family (thesis: uniform on the floor sector)."""
-    return TARGET_FAMILIES[get_protocol(protocol).targets](rng, n)
+    return get_protocol(protocol).draw_targets(rng, n)
 
 
 def check_tolerance(tolerance: float) -> float:

@@ -218,12 +218,13 @@ class Protocol:
         rng = np.random.default_rng(TRAIN_SEED)
         if self.stratified_train:
             return THESIS_SECTOR.stratified(rng, *self.grid)
-        return self._targets(rng, self.n_train, arm)
+        return self.draw_targets(rng, self.n_train, arm)
 
     def test_targets(self, arm: Arm | None = None) -> np.ndarray:
-        return self._targets(np.random.default_rng(TEST_SEED), self.n_test, arm)
+        return self.draw_targets(np.random.default_rng(TEST_SEED), self.n_test, arm)
 
-    def _targets(self, rng: np.random.Generator, n: int, arm: Arm | None) -> np.ndarray:
+    def draw_targets(self, rng: np.random.Generator, n: int, arm: Arm | None = None) -> np.ndarray:
+        """``n`` targets (n, 3) m of the protocol's family drawn with ``rng`` (``arm``: the arm-poses family's arm)."""
         if self.targets in ARM_TARGET_FAMILIES:  # the arm's own reach space (arm-reach --arm ...)
             arm = arm or get_arm(self.arm)
             return ARM_TARGET_FAMILIES[self.targets](rng, n, arm, self.start_for(arm))

@@ -49,9 +49,11 @@ class Controller:
             h = np.maximum(h, 0.0) if k < last else 0.5 * (1.0 + np.tanh(0.5 * h))
         return self._offset + self._scale * h
 
-    def observe(self, joints=None, target=None, tool=None) -> np.ndarray:
+    def observe(self, joints=None, target=None, tool=None, target_motion=None, health=None) -> np.ndarray:
         """Assemble the observation from its blocks (``io.json`` "observation"): ``joints`` =
-        active joint angles (rad), ``target`` = (x, y, z) m, ``tool`` = tool point (x, y, z) m."""
+        active joint angles (rad), ``target`` = (x, y, z) m, ``tool`` = tool point (x, y, z) m,
+        ``target_motion`` = the target's displacement over the last step (m, default none),
+        ``health`` = 1 per working active joint, 0 per locked one (default all working)."""
         parts = {
             "joints": lambda: joints,
             "target_xy": lambda: np.asarray(target, np.float32)[:2],
@@ -61,6 +63,8 @@ class Controller:
             "relative_scaled": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.1,
             "relative_cm": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.01,
             "tool_xyz": lambda: tool,
+            "target_velocity": lambda: np.zeros(3) if target_motion is None else np.asarray(target_motion) / 0.01,
+            "joint_health": lambda: np.ones(len(joints)) if health is None else health,
         }
         blocks = [np.asarray(parts[b["block"]](), np.float32).reshape(-1) for b in self.layout["observation"]]
         return np.concatenate(blocks)

@@ -9,6 +9,7 @@ the same test targets.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from functools import partial
 
@@ -66,9 +67,13 @@ def policy_episodes(act: Callable, protocol: str, targets: np.ndarray, goal: boo
     """
     task = env_task(protocol, goal)
     state, obs, _ = core.reset(task, jnp.asarray(np.asarray(targets, np.float32).T))
-    for _ in range(get_protocol(protocol).n_steps):
+    n = get_protocol(protocol).n_steps
+    track = 0.0  # the envs have no step limit, so the task's own second-half sum stays empty: add it here
+    for k in range(1, n + 1):
         actions = np.asarray(act(observation(state, obs, goal)), np.float32)
         state, obs, _ = core.step(task, state, jnp.asarray(actions.T))
+        track = track + (distance(state) if k > n // 2 else 0.0)
+    state = dataclasses.replace(state, track_sum=jnp.asarray(track, jnp.float32), track_n=jnp.full_like(state.t, n - n // 2))
     return jax.tree.map(lambda x: x[None], episodes_from_state(state))
 
 
