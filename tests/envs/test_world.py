@@ -116,3 +116,11 @@ def test_among_moving_spheres_a_flagged_step_escapes_instead_of_holding(monkeypa
     task = _sphere_task(safety_margin=0.01, collision_substeps=3)  # a task not compiled before (jit caches by task)
     ep, _ = policy_trace(task, hold, target, sphere, world=world)
     assert not bool(ep.collided[0, 0]) and int(ep.held[0, 0]) > 0
+
+
+def test_an_episode_that_stops_early_scores_its_final_distance_over_the_second_half():
+    task = ReachTask(ARM, n_steps=6, start=START)
+    stop_now = lambda task, s: jnp.ones((task.action_size,) + s.done.shape)  # noqa: E731
+    ep, _ = policy_trace(task, stop_now, jnp.asarray([[0.3, 0.4, 0.0]]))
+    assert int(ep.steps[0, 0]) == 0 or bool(ep.stopped[0, 0])
+    assert float(ep.tracking_error[0, 0]) == pytest.approx(float(ep.final_distance[0, 0]), rel=1e-6)

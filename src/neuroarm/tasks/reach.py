@@ -79,7 +79,9 @@ class ReachState:
     obstacle_vel: jax.Array  # (K, 3, ...) each sphere's displacement per step, metres (0: fixed)
     free: jax.Array  # (J, ...) bool, joints that move in this episode (False: locked, a failed joint)
     track_sum: jax.Array  # (...) sum of the tool-target distances after the steps of the episode's second half
+    # (an episode that ended earlier adds its final distance: the world's clock runs on)
     track_n: jax.Array  # (...) int32, how many steps that sum has
+    clock: jax.Array  # (...) int32, steps the world has taken, also after the episode ended
 
 
 def _column(values, like: jax.Array) -> jax.Array:
@@ -270,7 +272,7 @@ class ReachTask:
             stopped=jnp.zeros(batch, bool), path_length=zero, d_start=_norm(target - tool),
             obstacles=obstacles, collided=start_hit, held=jnp.zeros(batch, jnp.int32),
             target_path=path, obstacle_vel=vel, free=jnp.broadcast_to(free, q.shape), track_sum=zero,
-            track_n=jnp.zeros(batch, jnp.int32),
+            track_n=jnp.zeros(batch, jnp.int32), clock=jnp.zeros(batch, jnp.int32),
         )
 
     def sense(self, state: ReachState, key: jax.Array) -> ReachState:
@@ -366,7 +368,8 @@ class ReachTask:
         tool = tool_position_jf(self.arm, q)
         t = state.t + jnp.where(state.done, 0, 1)
         target = _path_at(state.target_path, t, state.target)  # the target moved during the step
-        scored = ~state.done & (t > self.n_steps // 2)
+        clock = state.clock + 1
+        scored = clock > self.n_steps // 2
         d = _norm(tool - target)
         return ReachState(
             q=q, tool=tool, target=target, t=t,
@@ -375,7 +378,7 @@ class ReachTask:
             path_length=state.path_length + _norm(tool - state.tool),
             d_start=state.d_start, obstacles=jnp.where(state.done, state.obstacles, after), collided=state.collided | hit,
             held=held, target_path=state.target_path, obstacle_vel=state.obstacle_vel, free=state.free,
-            track_sum=state.track_sum + jnp.where(scored, d, 0.0), track_n=state.track_n + scored,
+            track_sum=state.track_sum + jnp.where(scored, d, 0.0), track_n=state.track_n + scored, clock=clock,
         )
 
     def _command(self, seen: ReachState, action: jax.Array, barrier=None) -> jax.Array:
