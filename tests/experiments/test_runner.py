@@ -122,7 +122,8 @@ def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert 10 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 200
+    # cut mid-run; the checkpoint may trail the metrics by the generation being written when the signal came
+    assert 9 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 200
     subprocess.run(cmd(tmp_path / "cut") + ["--resume"], check=True, env=env, capture_output=True)
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
     cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
