@@ -110,7 +110,7 @@ def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
 
     def cmd(out):
         return [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--algo", "neat",
-                "--evals", "6000", "--popsize", "30", "--seed", "2", "--checkpoint-every", "1000", "--out", str(out),
+                "--evals", "15000", "--popsize", "30", "--seed", "2", "--checkpoint-every", "1000", "--out", str(out),
                 "--no-progress", "--no-report"]
 
     subprocess.run(cmd(tmp_path / "full"), check=True, env=env, capture_output=True)
@@ -122,12 +122,13 @@ def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=60)
     assert proc.returncode == 130
-    # cut mid-run; the checkpoint may trail the metrics by the generation being written when the signal came
-    assert 9 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 200
+    # cut mid-run (500 generations: with 200 a clean-clone CI run finished before the signal came);
+    # the checkpoint may trail the metrics by the generation being written when the signal came
+    assert 9 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 500
     subprocess.run(cmd(tmp_path / "cut") + ["--resume"], check=True, env=env, capture_output=True)
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
     cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
-    assert full["best_train_cost"] == cut["best_train_cost"] and full["generations"] == cut["generations"] == 200
+    assert full["best_train_cost"] == cut["best_train_cost"] and full["generations"] == cut["generations"] == 500
     best = [[json.loads(l)["best"] for l in (tmp_path / d / "metrics.jsonl").read_text().splitlines()] for d in ("full", "cut")]
     assert best[0] == best[1]
     meta = json.loads((tmp_path / "full" / "controller.json").read_text())
