@@ -19,16 +19,17 @@ import socket
 import threading
 from pathlib import Path
 
+import neuroarm
+from neuroarm._platform import enable_compilation_cache
 from neuroarm.errors import UserError
-from neuroarm.reproduce.runs import RunSpec, Tracker, execute
+from neuroarm.reproduce.progress import Tracker
+from neuroarm.reproduce.spec import RunSpec, execute
 
 ONE_DEVICE = "--xla_force_host_platform_device_count=1"
 CANCEL_WAIT_S = 30.0  # how long cancelled tasks get to write their checkpoints
 
 
 def _task(spec: RunSpec, root: str) -> tuple[dict, float, bool]:
-    from neuroarm._platform import enable_compilation_cache
-
     enable_compilation_cache()  # runs of a cell differ in their seed only: later ones load the program
     return execute(spec, Path(root))
 
@@ -60,8 +61,6 @@ def connect(address: str):
     """``(ray, owned)``: ray connected to the cluster at ``address`` (``auto``: the one running on this
     machine); ``owned`` when this call made the connection (and should close it)."""
     ray = check_address(address)
-    import neuroarm
-
     if ray.is_initialized():
         return ray, False
     on_term = signal.getsignal(signal.SIGTERM)

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from neuroarm.experiments.checkpoint import atomic_write_bytes
-from neuroarm.reproduce.runs import load_summary
+from neuroarm.reproduce.spec import load_summary
 from neuroarm.reproduce.stats import describe, mean_std, rank_sum
 from neuroarm.sweep.spec import Cell, Comparison, format_value
 

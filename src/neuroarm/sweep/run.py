@@ -11,7 +11,9 @@ import yaml
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.config import make_config
-from neuroarm.reproduce.runs import RunSpec, load_summary, run_all, run_dir
+from neuroarm.reproduce.ray_runs import check_address
+from neuroarm.reproduce.runs import run_all
+from neuroarm.reproduce.spec import RunSpec, load_summary, run_dir
 from neuroarm.sweep.results import write_results
 from neuroarm.sweep.spec import comparisons, expand, load_sweep, run_specs
 
@@ -41,8 +43,6 @@ def run_sweep(path: str | Path, out: str | Path, ray: str | None = None, progres
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a directory")
     if ray is not None:
-        from neuroarm.reproduce.ray_runs import check_address
-
         check_address(ray)  # before DIR is made
     check_finished(specs, out)
     out.mkdir(parents=True, exist_ok=True)

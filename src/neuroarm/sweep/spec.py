@@ -39,8 +39,9 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from neuroarm.errors import UserError
-from neuroarm.experiments.config import EvolveConfig, make_config
-from neuroarm.reproduce.runs import RunSpec
+from neuroarm.experiments.config import EvolveConfig, make_config, read_yaml_mapping
+from neuroarm.experiments.setup import build
+from neuroarm.reproduce.spec import RunSpec
 from neuroarm.reproduce.stats import ALPHA
 
 PARAM_PREFIX = "algo_params."
@@ -189,8 +190,6 @@ def _error(exc: ValidationError, source: str, prefix: str = "") -> UserError:
 
 
 def load_sweep(path: str | Path) -> Sweep:
-    from neuroarm.experiments.config import read_yaml_mapping
-
     path = Path(path)
     data = read_yaml_mapping(path, "sweep", "a mapping with base, grid, random, seeds or runs, compare", allow_empty=False)
     try:
@@ -253,8 +252,6 @@ def _check_values(sweep: Sweep, base: dict, source: str) -> None:
 def expand(sweep: Sweep, source: str, base_dir: Path) -> list[Cell]:
     """The cells of the sweep, grid-major; every one is checked by building its run (protocol,
     algorithm, parameters, target files), so a bad cell fails before any run starts."""
-    from neuroarm.experiments.setup import build
-
     base = _resolve_paths(sweep.base, base_dir)
     _check_values(sweep, base, source)
     points = [dict(zip(sweep.grid, combo)) for combo in itertools.product(*sweep.grid.values())]

@@ -1,0 +1,56 @@
+"""One evolution run of a reproduction or a sweep: its spec, its directory ``DIR/runs/<name>`` and
+its execution (a fresh start, or a resume from the run's checkpoint).
+
+A run with a ``summary.json`` is finished and never redone; one with a ``checkpoint.pkl`` is
+resumed; anything else in its directory is a run killed before its first checkpoint and is
+started again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+from neuroarm.errors import UserError
+from neuroarm.experiments.config import make_config
+from neuroarm.experiments.runner import run_evolution
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run: ``name`` (its directory under ``DIR/runs``), ``experiment`` (shown in progress), ``config``
+    (EvolveConfig fields; a relative ``seed_from`` names another run of the same list, which must come
+    earlier; an absolute one is a run directory outside it)."""
+
+    name: str
+    experiment: str
+    config: dict
+
+
+def check_budget(budgets, budget: str) -> None:
+    """``--budget`` must name one of ``budgets`` (a mapping or a sequence of names)."""
+    if budget not in budgets:
+        raise UserError(f"--budget must be one of {', '.join(budgets)}, got {budget!r}")
+
+
+def run_dir(root: Path, name: str) -> Path:
+    return Path(root) / "runs" / name
+
+
+def load_summary(root: Path, name: str) -> dict | None:
+    path = run_dir(root, name) / "summary.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def execute(spec: RunSpec, root: Path) -> tuple[dict, float, bool]:
+    """Run (or resume, from its checkpoint) one spec under ``root``; returns ``(summary, seconds, resumed)``."""
+    cfg = dict(spec.config)
+    if cfg.get("seed_from") and not Path(cfg["seed_from"]).is_absolute():
+        cfg["seed_from"] = str(run_dir(Path(root).resolve(), cfg["seed_from"]))  # the same however --out is spelled
+    out = run_dir(root, spec.name)
+    resume = (out / "checkpoint.pkl").is_file()
+    t0 = time.perf_counter()
+    summary = run_evolution(make_config(cfg), out, resume=resume, overwrite=not resume, progress=False)
+    return summary, time.perf_counter() - t0, resume
