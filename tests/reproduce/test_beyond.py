@@ -8,7 +8,7 @@ import pytest
 
 from neuroarm.errors import UserError
 from neuroarm.reproduce.beyond import SETTINGS, plan
-from neuroarm.reproduce.beyond_results import goals
+from neuroarm.reproduce.beyond.results import goals
 
 
 def test_plan_has_every_setting_per_run_at_the_protocols_budgets():

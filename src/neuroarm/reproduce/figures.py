@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from neuroarm.reproduce.runs import run_dir  # noqa: E402
+from neuroarm.reproduce.spec import run_dir  # noqa: E402
 
 
 def figure_order(name: str) -> tuple:

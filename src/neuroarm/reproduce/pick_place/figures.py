@@ -11,7 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from neuroarm.experiments.pickplace import PickPlaceConfig, world  # noqa: E402
 from neuroarm.tasks.pick_place import OUTCOMES  # noqa: E402
+from neuroarm.viz.pick_place import animate_pick_place  # noqa: E402
 
 COLOURS = {"success": "tab:green", "wrong_subtask": "tab:red", "failed_grasp": "tab:orange",
            "inaccurate_release": "tab:purple"}
@@ -76,9 +78,6 @@ def episode_map(pipeline: Path, path: Path, title: str) -> None:
 
 def animation(pipeline: Path, summary: dict, path: Path) -> int:
     """GIF of the first episodes (a failed one among them when there is one)."""
-    from neuroarm.experiments.pickplace import PickPlaceConfig, world
-    from neuroarm.viz.pick_place import animate_pick_place
-
     cfg = PickPlaceConfig(**json.loads((pipeline / "config.json").read_text()))
     pp = world(cfg, Path(summary["movement_run"]))
     with np.load(pipeline / "episodes.npz") as d:

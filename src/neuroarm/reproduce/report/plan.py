@@ -10,13 +10,8 @@ training set; so do we, and give mean ± std over runs beside it.
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import jax.numpy as jnp
-import numpy as np
-
-from neuroarm.reproduce.runs import RunSpec, check_budget, load_summary, reproduce_study, run_dir
-from neuroarm.reproduce.stats import mean_std, rank_sum
+from neuroarm.experiments.protocols import get_protocol
+from neuroarm.reproduce.spec import RunSpec, check_budget
 
 BUDGETS = {"paper": 1.0, "quick": 0.05}
 NEAT_GENERATIONS, NEAT_POP = 400, 150
@@ -31,12 +26,11 @@ PUBLISHED = {  # report Tables 3.1-3.3, §3.1, §3.2, chapter 4
 SETTINGS = {"neat-reach": ("report-reach", "neat"), "cma-reach": ("report-reach", "cmaes"),
             "neat-obst": ("report-obstacles", "neat"), "cma-obst": ("report-obstacles", "cmaes"),
             "imp-reach": ("report-reach-improved", "cmaes"), "imp-obst": ("report-obstacles-improved", "cmaes")}
+FAITHFUL = {"report-reach-improved": "report-reach", "report-obstacles-improved": "report-obstacles"}
 
 
 def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
     check_budget(BUDGETS, budget)
-    from neuroarm.experiments.protocols import get_protocol
-
     f = BUDGETS[budget] * scale
     specs = []
     for k in range(runs):
@@ -46,116 +40,3 @@ def plan(budget: str, runs: int = 5, scale: float = 1.0) -> list[RunSpec]:
             specs.append(RunSpec(f"{name}-{k}", f"{protocol} {algo}", {"protocol": protocol, "algo": algo,
                                                                          "evals": evals, "seed": k}))
     return specs
-
-
-def reproduce_report(out: str | Path, budget: str = "quick", runs: int = 5, scale: float = 1.0,
-                     progress: bool = True) -> dict:
-    """Run (or resume) the whole report reproduction into ``out``; writes results.md/json and figures."""
-    from neuroarm.reproduce.report_results import write_results
-
-    return reproduce_study("report", plan(budget, runs, scale), out, budget, runs, scale, progress, write_results)
-
-
-def setting_metrics(out: Path, names: list[str], split: str = "train") -> dict:
-    """Mean ± std over runs of the episode metrics of each run's best network."""
-    rows = [load_summary(out, n)[split] for n in names]
-    keys = ("mean_fitness", "mean_distance_m", "mean_path_length_m", "mean_path_length_no_collision_m",
-            "path_to_straight_ratio", "collisions", "avoided", "reached_without_collision")
-    return {k: mean_std([r[k] for r in rows]) for k in keys} | {"runs": names}
-
-
-def best_run(out: Path, names: list[str]) -> str:
-    """The run whose best network has the highest training fitness (the report's "best network")."""
-    return max(names, key=lambda n: load_summary(out, n)["train"]["mean_fitness"])
-
-
-def episodes_of(out: Path, protocol_name: str, controller, scenarios: str | None = None) -> dict:
-    """Training-set episodes of a run directory's network or a baseline policy: metrics, tool and
-    joint paths (``scenarios``: the protocol whose training set to use, default ``protocol_name``)."""
-    from neuroarm.evaluate import episode_metrics, rollout_policy
-    from neuroarm.experiments.evaluation import paths_for
-    from neuroarm.experiments.protocols import get_protocol
-
-    proto = get_protocol(protocol_name)
-    targets = get_protocol(scenarios or protocol_name).train_targets()
-    obstacles = proto.obstacles_for(targets)
-    if isinstance(controller, (str, Path)):
-        _, ep, tools, qs = paths_for(controller, targets, obstacles)
-    else:
-        ep, tools, qs = rollout_policy(proto.make_task(), controller, jnp.asarray(targets, jnp.float32),
-                                       None if obstacles is None else jnp.asarray(obstacles, jnp.float32))
-        tools, qs = np.asarray(tools[:, 0]), np.asarray(qs[:, 0])
-    from neuroarm.evaluate.metrics import report_fitness
-
-    fit = np.asarray(report_fitness(np.asarray(ep.d_start[0], np.float64), np.asarray(ep.final_distance[0]),
-                                    np.asarray(ep.path_length[0]), np.asarray(ep.collided[0])))
-    return {"metrics": episode_metrics(ep), "tools": np.asarray(tools), "qs": np.asarray(qs), "fitness": fit,
-            "targets": targets, "obstacles": obstacles}
-
-
-def zero_residual(task, state) -> jnp.ndarray:
-    """The improved obstacle controller with the network's share removed: a zero displacement
-    residual and no stop, so the base step and the safety filter act alone."""
-    return jnp.zeros((task.action_size,) + state.done.shape, state.tool.dtype)
-
-
-def joint_distances(qs_nn: np.ndarray, qs_ik: np.ndarray) -> dict:
-    """Report Table 3.1: per joint (1-3), the mean over targets of the mean / RMS / max absolute
-    difference (degrees) between the two joint trajectories over the episode's time steps."""
-    d = np.degrees(np.abs(qs_nn[..., :3] - qs_ik[..., :3]))  # (T+1, E, 3)
-    return {"L1": d.mean(axis=0).mean(axis=0).tolist(), "L2": np.sqrt((d ** 2).mean(axis=0)).mean(axis=0).tolist(),
-            "Linf": d.max(axis=0).mean(axis=0).tolist()}
-
-
-FAITHFUL = {"report-reach-improved": "report-reach", "report-obstacles-improved": "report-obstacles"}
-
-
-def scenario_metrics(out: Path, names: list[str], protocol_name: str, seed: int | None = None) -> dict:
-    """Improved runs on the scenarios of their faithful protocol (``FAITHFUL``): its training set
-    (the report's 168 targets or 96 scenarios), or as many drawn with ``seed`` (``neuroarm targets
-    --seed``: fresh scenarios). The scenario file is written under ``out/evals``."""
-    from neuroarm.experiments.evaluation import evaluate_run
-    from neuroarm.experiments.protocols import TARGET_FAMILIES, get_protocol
-    from neuroarm.tasks import write_scenarios_csv, write_targets_csv
-
-    proto = get_protocol(FAITHFUL[protocol_name])
-    csv = out / "evals" / f"{proto.name}-{'train' if seed is None else f'seed{seed}'}.csv"
-    if not csv.is_file():
-        csv.parent.mkdir(exist_ok=True)
-        pts = proto.train_targets() if seed is None else \
-            TARGET_FAMILIES[proto.targets](np.random.default_rng(seed), proto.n_train)
-        if proto.n_obstacles:
-            write_scenarios_csv(csv, pts, proto.obstacles_for(pts))
-        else:
-            write_targets_csv(csv, pts)
-    rows = [evaluate_run(run_dir(out, n), csv) for n in names]
-    keys = ("mean_distance_m", "path_to_straight_ratio", "collisions", "reached_without_collision", "mean_path_length_m",
-            "mean_path_length_no_collision_m", "held_episodes")
-    return {"targets_seed": seed, "n": proto.n_train} | {k: mean_std([r[k] for r in rows]) for k in keys}
-
-
-def comparisons(out: Path, runs: int) -> dict:
-    from neuroarm.baselines.controllers import IKController, PathPlanner, PotentialField
-
-    names = {s: [f"{s}-{k}" for k in range(runs)] for s in SETTINGS}
-    res = {s: {"train": setting_metrics(out, n), "test": setting_metrics(out, n, "test")} for s, n in names.items()}
-    best = {s: best_run(out, names[s]) for s in ("neat-reach", "neat-obst", "cma-reach", "cma-obst")}
-    ep = {"nn-reach": episodes_of(out, "report-reach", run_dir(out, best["neat-reach"])),
-          "nn-obst": episodes_of(out, "report-obstacles", run_dir(out, best["neat-obst"])),
-          "ik": episodes_of(out, "report-reach", IKController()),
-          "pf": episodes_of(out, "report-reach", PotentialField()),
-          "planner": episodes_of(out, "report-obstacles", PathPlanner())}
-    res["best"] = best
-    res["baselines"] = {k: ep[k]["metrics"] for k in ("ik", "pf", "planner")}
-    res["best_metrics"] = {k: ep[k]["metrics"] for k in ("nn-reach", "nn-obst")}
-    res["ik_joint_distance_deg"] = joint_distances(ep["nn-reach"]["qs"], ep["ik"]["qs"])
-    fit = lambda s: [load_summary(out, n)["train"]["mean_fitness"] for n in names[s]]  # noqa: E731
-    res["tests"] = {"cma-es > neat fitness (no obstacles)": rank_sum([-v for v in fit("cma-reach")], [-v for v in fit("neat-reach")]),
-                    "cma-es > neat fitness (obstacles)": rank_sum([-v for v in fit("cma-obst")], [-v for v in fit("neat-obst")])}
-    res["fresh"] = {}
-    for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
-        res[s]["report"] = scenario_metrics(out, names[s], proto)  # the report's own targets / scenarios
-        res["fresh"][s] = scenario_metrics(out, names[s], proto, FRESH_SCENARIO_SEED)
-    res["baselines"]["imp-obst-zero"] = episodes_of(out, "report-obstacles-improved", zero_residual,
-                                                    "report-obstacles")["metrics"]
-    return res, ep

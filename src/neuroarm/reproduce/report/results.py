@@ -8,17 +8,15 @@ from pathlib import Path
 import numpy as np
 
 from neuroarm.reproduce import figures as figs
-from neuroarm.reproduce.report import PUBLISHED, comparisons
+from neuroarm.reproduce.markdown import table
+from neuroarm.reproduce.report.measure import comparisons
+from neuroarm.reproduce.report.plan import PUBLISHED
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.stats import describe
 
 
 def _ms(stat: dict, scale: float = 100.0, digits: int = 2) -> str:
     return f"{stat['mean'] * scale:.{digits}f} ± {stat['std'] * scale:.{digits}f}"
-
-
-def _table(header, rows) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
 
 
 def make_figures(out: Path, res: dict, ep: dict, runs: int) -> list[str]:
@@ -87,14 +85,14 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
         m = res[s]["train"]
         rows.append([label, _ms(m["mean_fitness"], 1, 3), _ms(m["mean_distance_m"]), _ms(m["mean_path_length_m"]),
                      _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1)])
-    md += _table(["setting", "fitness", "final distance", "path length", "reached (5 cm, no hit)", "collisions"], rows)
+    md += table(["setting", "fitness", "final distance", "path length", "reached (5 cm, no hit)", "collisions"], rows)
     md += ["", f"- CMA-ES fitness > NEAT fitness, no obstacles: {describe(res['tests']['cma-es > neat fitness (no obstacles)'])}",
            f"- CMA-ES fitness > NEAT fitness, obstacles: {describe(res['tests']['cma-es > neat fitness (obstacles)'])}",
            "", "## §3.1 No obstacles: best network vs IK and potential field (Tables 3.1, 3.2; Figs. 3.3-3.6)", ""]
     jd = res["ik_joint_distance_deg"]
-    md += _table(["distance (deg)", "joint 1 (report / ours)", "joint 2", "joint 3"],
+    md += table(["distance (deg)", "joint 1 (report / ours)", "joint 2", "joint 3"],
                  [[k, *(f"{P['ik_joint_distance_deg'][k][j]:.2f} / {jd[k][j]:.2f}" for j in range(3))] for k in ("L1", "L2", "Linf")])
-    md += [""] + _table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)", "fitness (ours)"],
+    md += [""] + table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)", "fitness (ours)"],
                         [["best network (NEAT)", f"{P['reach']['path_cm']:.2f}", f"{bm['nn-reach']['mean_path_length_m'] * 100:.2f}",
                           f"{P['reach']['distance_cm']:.2f}", f"{bm['nn-reach']['mean_distance_m'] * 100:.2f}", f"{bm['nn-reach']['mean_fitness']:.3f}"],
                          ["potential field", f"{P['potential_field']['path_cm']:.2f}", f"{b['pf']['mean_path_length_m'] * 100:.2f}",
@@ -102,7 +100,7 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                          ["analytical IK", "—", f"{b['ik']['mean_path_length_m'] * 100:.2f}", "—",
                           f"{b['ik']['mean_distance_m'] * 100:.2f}", f"{b['ik']['mean_fitness']:.3f}"]])
     md += ["", "## §3.2 Obstacles: best network vs path planner (Table 3.3; Figs. 3.9-3.11)", ""]
-    md += _table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)",
+    md += table(["controller", "path (report)", "path (ours)", "final distance (report)", "final distance (ours)",
                   "without collision /96 (report / ours)", "reached without collision /96 (ours)"],
                  [["best network (NEAT)", f"{P['obstacles']['path_cm']:.2f}", f"{bm['nn-obst']['mean_path_length_m'] * 100:.2f}",
                    f"{P['obstacles']['distance_cm']:.2f}", f"{bm['nn-obst']['mean_distance_m'] * 100:.2f}",
@@ -129,9 +127,9 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     rows.append(["report-obstacles-improved, network output zeroed", "the report's", f"{z['mean_distance_m'] * 100:.2f}",
                  f"{z['path_to_straight_ratio']:.3f}", f"{z['mean_path_length_m'] * 100:.2f}",
                  str(z["reached_without_collision"]), str(z["collisions"]), str(z["held_episodes"])])
-    md += _table(["protocol", "scenarios", "final distance", "path / straight line", "path", "reached (5 cm, no hit)",
+    md += table(["protocol", "scenarios", "final distance", "path / straight line", "path", "reached (5 cm, no hit)",
                   "collisions", "held by the safety filter (episodes)"], rows)
-    md += ["", "## Goals", ""] + _table(["goal", "measured", "met"],
+    md += ["", "## Goals", ""] + table(["goal", "measured", "met"],
                                         [[g["goal"], f"{g['measured']:.2f}", "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
                                          for g in info["goals"]])
     md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]

@@ -6,9 +6,11 @@ import time
 from pathlib import Path
 
 from neuroarm.reproduce import figures as figs
+from neuroarm.reproduce.markdown import table
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.stats import describe
-from neuroarm.reproduce.thesis import PUBLISHED, comparisons
+from neuroarm.reproduce.thesis.measure import comparisons
+from neuroarm.reproduce.thesis.plan import PUBLISHED
 
 
 def _cm(stat: dict) -> str:
@@ -66,10 +68,6 @@ def goals(res: dict) -> list[dict]:
     return [{"goal": g, "measured_m": v, "limit_m": lim, "met": bool(v <= lim)} for g, v, lim in rows]
 
 
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
-
-
 def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     ss = res["singlestep"]
     t = res["tests"]
@@ -80,7 +78,7 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
           "distances in cm (mean ± std over runs; test = 1000 unseen targets). Published values: thesis Table 5.2 and §5.5; "
           "Table 5.1's DE / PSO figures are not in the thesis text.", "",
           "## §5.1 Single-step: CMA-ES vs DE vs PSO (Table 5.1, Figs. 5.1, 5.2)", ""]
-    md += _table(["algorithm", "train (ours)", "test (ours)", "test (thesis)"],
+    md += table(["algorithm", "train (ours)", "test (ours)", "test (thesis)"],
                  [[a, _cm(ss[a]["train"]), _cm(ss[a]["test"]), _pub("singlestep", "test") if a == "cmaes" else "not in text"]
                   for a in ("cmaes", "de", "pso")])
     md += ["", f"- CMA-ES < DE: {describe(t['cmaes < de (single-step test)'])}",
@@ -88,12 +86,12 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
            "## §5.2 Single-step vs multi-step (Table 5.2, Figs. 5.3-5.5)", ""]
     rows = [("single-step", ss["cmaes"], "singlestep"), ("multi-step (relative position)", res["multistep"], "multistep"),
             ("multi-step (no relative position)", res["multistep-norel"], "multistep-norel")]
-    md += _table(["approach", "train (thesis)", "train (ours)", "test (thesis)", "test (ours)"],
+    md += table(["approach", "train (thesis)", "train (ours)", "test (thesis)", "test (ours)"],
                  [[lab, _pub(k, "train"), _cm(s["train"]), _pub(k, "test"), _cm(s["test"])] for lab, s, k in rows])
     md += ["", f"- multi-step < single-step: {describe(t['multi-step < single-step (test)'])}",
            f"- single-step < multi-step without relative position: {describe(t['single-step < multi-step without relative (test)'])}",
            "", "## §5.3 Imitation and seeding (Figs. 5.6-5.8)", ""]
-    md += _table(["setting", "train (ours)", "test (ours)"],
+    md += table(["setting", "train (ours)", "test (ours)"],
                  [["imitation network on the single-step task", _cm(res["imitation"]["train"]), _cm(res["imitation"]["test"])],
                   ["single-step, no seed", _cm(ss["cmaes"]["train"]), _cm(ss["cmaes"]["test"])],
                   ["single-step, imitation seed", _cm(res["seeded-singlestep"]["train"]), _cm(res["seeded-singlestep"]["test"])]])
@@ -101,22 +99,22 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
            f"- seeded vs unseeded (thesis: no significant difference): {describe(t['seeded vs unseeded single-step (test)'])}",
            "", "## §5.4 Disabled joints (Figs. 5.9-5.11)", ""]
     dis = res["disabled"]
-    md += _table(["disabled at test time", "single-step test", "multi-step test"],
+    md += table(["disabled at test time", "single-step test", "multi-step test"],
                  [[j, _cm(dis["singlestep"][j]), _cm(dis["multistep"][j])] for j in dis["singlestep"]])
     md += ["", "Joint 6 (Fig. 5.11):", ""]
-    md += _table(["network", "single-step test", "multi-step test"],
+    md += table(["network", "single-step test", "multi-step test"],
                  [["I: trained with all joints", _cm(ss["cmaes"]["test"]), _cm(res["multistep"]["test"])],
                   ["II: all joints, joint 6 disabled at test", _cm(dis["singlestep"]["6"]), _cm(dis["multistep"]["6"])],
                   ["III: trained without joint 6", _cm(res["singlestep-noj6"]["test"]), _cm(res["multistep-noj6"]["test"])]])
     md += ["", "## §5.5 Final networks", ""]
-    md += _table(["network", "test (thesis)", "test (ours)"],
+    md += table(["network", "test (thesis)", "test (ours)"],
                  [["single-step, imitation seed", _pub("final-singlestep", "test"), _cm(res["final-singlestep"]["test"])],
                   ["multi-step", _pub("final-multistep", "test"), _cm(res["final-multistep"]["test"])]])
     md += ["", "## Beyond the thesis: improved protocols", ""]
-    md += _table(["protocol", "train", "test", f"fresh targets (seed {res['fresh']['multistep-improved']['targets_seed']})"],
+    md += table(["protocol", "train", "test", f"fresh targets (seed {res['fresh']['multistep-improved']['targets_seed']})"],
                  [[f"thesis-{k}", _cm(res[k]["train"]), _cm(res[k]["test"]), _cm(res["fresh"][k])]
                   for k in ("singlestep-improved", "multistep-improved")])
-    md += ["", "## Goals", ""] + _table(["goal", "measured (cm)", "met"],
+    md += ["", "## Goals", ""] + table(["goal", "measured (cm)", "met"],
                                         [[g["goal"], f"{g['measured_m'] * 100:.2f}", "yes" if g["met"] else "**no**"]
                                          for g in info["goals"]])
     md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
