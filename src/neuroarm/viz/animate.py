@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import matplotlib
 
 matplotlib.use("Agg")
@@ -21,15 +23,14 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from neuroarm.arms import Arm, chain_points  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
+from neuroarm.experiments.evaluation import controller_from_run, paths_for  # noqa: E402
+from neuroarm.experiments.protocols import get_protocol  # noqa: E402
 
 FORMATS = (".gif", ".mp4")
 
 
 def chains(arm: Arm, qs: np.ndarray) -> np.ndarray:
     """Arm polylines (T+1, E, n_points, 3) m for joint paths ``qs`` (T+1, E, J) rad."""
-    import jax
-    import jax.numpy as jnp
-
     # jitted: one compilation instead of one per primitive (eager mode cost ~3 s per new shape)
     return np.asarray(jax.jit(chain_points, static_argnums=0)(arm, jnp.asarray(qs, jnp.float32)))
 
@@ -54,7 +55,8 @@ def sphere_mesh(centre, radius: float, n: int = 16) -> tuple[np.ndarray, np.ndar
             centre[2] + radius * np.cos(v))
 
 
-def _writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
+def movie_writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
+    """matplotlib's writer for ``path``: Pillow for .gif, ffmpeg for .mp4 (a UserError if it is missing)."""
     if path.suffix.lower() not in FORMATS:
         raise UserError(f"{path}: unknown animation format {path.suffix!r}; use .gif or .mp4")
     if path.suffix.lower() == ".gif":
@@ -79,7 +81,7 @@ def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.nd
     after it are dropped: a finished episode is frozen); each episode's last frame is held ``hold``
     extra frames. ``path`` ends in .gif or .mp4 (needs ffmpeg)."""
     path = Path(path)
-    writer = _writer(path, fps)
+    writer = movie_writer(path, fps)
     n_steps, n_ep = qs.shape[0] - 1, qs.shape[1]
     steps = np.full(n_ep, n_steps) if steps is None else np.minimum(np.asarray(steps, int), n_steps)
     arms = chains(arm, qs)
@@ -140,12 +142,9 @@ def view_episode(run_dir: str | Path, target: str, obstacle: str | None = None, 
     """Animate the run's controller reaching ``target`` ("x,y,z" m), optionally among one sphere
     ``obstacle`` ("x,y,z,r" m; default: the protocol's own obstacle, if it has one). Returns the
     animation's path (default RUN/view.gif), its frame count and the episode's outcome."""
-    from neuroarm.experiments.evaluation import controller_from_run, paths_for
-    from neuroarm.experiments.protocols import get_protocol
-
     run_dir = Path(run_dir)
     out = run_dir / "view.gif" if out is None else Path(out)
-    _writer(out, fps)  # a bad suffix or a missing ffmpeg fails before the rollout
+    movie_writer(out, fps)  # a bad suffix or a missing ffmpeg fails before the rollout
     point = parse_numbers(target, "x,y,z", "--target")
     obstacles = None
     if obstacle is not None:

@@ -9,6 +9,7 @@ import html
 from pathlib import Path
 
 import numpy as np
+import plotly.graph_objects as go
 
 from neuroarm.arms import Arm
 from neuroarm.viz.animate import chains, scene_bounds, sphere_mesh
@@ -30,8 +31,6 @@ def paths_figure(arm: Arm, tools: np.ndarray, qs: np.ndarray, targets: np.ndarra
                  obstacles: np.ndarray | None = None):
     """Plotly figure: tool paths (T+1, E, 3) m, targets (E, 3), the arm at its start and final poses
     (joint paths ``qs`` (T+1, E, J) rad) and obstacle spheres (E, K, 4), equal scale on all axes."""
-    import plotly.graph_objects as go
-
     arms = chains(arm, qs[[0, -1]])
     fig = go.Figure()
     fig.add_trace(go.Scatter3d(**_xyz(arms[0, 0]), mode="lines+markers", name="arm at start",

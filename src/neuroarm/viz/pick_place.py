@@ -12,11 +12,16 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
-import numpy as np
+import matplotlib
 
-from neuroarm.arms.kinematics import tool_pose
-from neuroarm.tasks.pick_place import OBJECT_SIZE, SUBTASKS
-from neuroarm.viz.animate import _writer, chains, scene_bounds
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from neuroarm.arms.kinematics import tool_pose  # noqa: E402
+from neuroarm.evaluate.rollout import rollout_paths  # noqa: E402
+from neuroarm.tasks.pick_place import OBJECT_SIZE, SUBTASKS  # noqa: E402
+from neuroarm.viz.animate import chains, movie_writer, scene_bounds  # noqa: E402
 
 TWEEN = 4  # frames for a grasp, a release or a return to the start pose
 MOVE_STRIDE = 2  # draw every second step of a move (the last one always)
@@ -25,8 +30,6 @@ MOVE_STRIDE = 2  # draw every second step of a move (the last one always)
 def replay(pp, obj, target, choices) -> list[dict]:
     """Frames of one episode (object, target (2,) m; choices (4,) sub-task indices): each frame holds
     ``q`` (J,), ``fingers`` (rad), ``obj`` (3,) m, ``label`` (the sub-task being run)."""
-    from neuroarm.evaluate.rollout import rollout_paths
-
     mv = pp.move
     apply = jax.jit(pp.apply)  # one compilation for the episode's twelve calls (bound method of a hashable world)
     state = pp.reset(jnp.asarray(obj, jnp.float32).reshape(2, 1), jnp.asarray(target, jnp.float32).reshape(2, 1))
@@ -84,8 +87,6 @@ def _fingers(arm, qs: np.ndarray, phi: np.ndarray) -> np.ndarray:
 def animate_pick_place(pp, episodes: list[tuple], path: str | Path, fps: int = 8, dpi: int = 72) -> int:
     """Write a GIF/MP4 of ``episodes`` [(obj (2,), target (2,), choices (4,), outcome name), ...]
     played one after another; returns the number of frames."""
-    import matplotlib.pyplot as plt
-
     path = Path(path)
     scenes = []
     for i, (obj, target, choices, outcome) in enumerate(episodes):
@@ -112,7 +113,7 @@ def animate_pick_place(pp, episodes: list[tuple], path: str | Path, fps: int = 8
         ax.set_title(f"episode {i + 1} ({outcome.replace('_', ' ')}): {f['label']}", fontsize=9)
         ax.legend(loc="upper left", fontsize=8)
 
-    writer = _writer(path, fps)
+    writer = movie_writer(path, fps)
     with writer.saving(fig, path, dpi):  # one draw per frame (FuncAnimation.save draws each twice)
         for k in range(len(scenes)):
             draw(k)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import jax.numpy as jnp
 import matplotlib
 
 matplotlib.use("Agg")
@@ -13,6 +14,10 @@ import numpy as np  # noqa: E402
 
 from neuroarm.arms import chain_points  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
+from neuroarm.experiments.evaluation import paths_for  # noqa: E402
+from neuroarm.experiments.protocols import PROTOCOLS  # noqa: E402
+from neuroarm.viz.animate import animate_episodes  # noqa: E402
+from neuroarm.viz.html import paths_figure, write_html  # noqa: E402
 
 
 def _read_metrics(path: Path) -> dict[str, np.ndarray]:
@@ -60,8 +65,6 @@ def plot_histogram(distances_m: np.ndarray, path: Path) -> None:
 
 def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path: Path) -> None:
     """Tool paths (T+1, E, 3) with the arm at its start and final poses."""
-    import jax.numpy as jnp
-
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
     start = np.asarray(chain_points(task.arm, jnp.asarray(qs[0, 0])))
@@ -96,11 +99,6 @@ def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
 def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> Path:
     """Write ``report.md``, ``report.html`` (self-contained) and ``figures/*`` (PNG, and a GIF of
     ``n_animated`` of the ``n_paths`` plotted test episodes) for a finished run; returns report.md's path."""
-    from neuroarm.experiments.evaluation import paths_for
-    from neuroarm.experiments.protocols import PROTOCOLS
-    from neuroarm.viz.animate import animate_episodes
-    from neuroarm.viz.html import paths_figure, write_html
-
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
