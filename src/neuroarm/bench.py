@@ -21,21 +21,36 @@ Workloads:
 from __future__ import annotations
 
 import dataclasses
-
+import json
 import math
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 
+import jax
+import jax.numpy as jnp
+import neat
 import numpy as np
 
+from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes
 from neuroarm.errors import UserError
+from neuroarm.evaluate.rollout import population_evaluator, rollout
+from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.protocols import get_protocol
+from neuroarm.experiments.runner import run_evolution
+from neuroarm.experiments.setup import build
+from neuroarm.tasks.inputs import RELATIVE_CM, RELATIVE_SCALE
+
+# Several workloads run one per fresh interpreter. XLA fixes its host devices when jax is first
+# imported, and this module imports jax, so the worker exposes them before importing it.
+WORKER = ("import sys; from neuroarm._platform import configure_host_devices; configure_host_devices(); "
+          "from neuroarm.bench import worker; worker(sys.argv[1:])")
 
 
 def machine() -> str:
-    import jax
-
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return f"{platform.machine()} {cores} cores, {jax.device_count()} {jax.devices()[0].platform} device(s)"
 
@@ -59,8 +74,6 @@ def _numpy_dh_tool(arm, q: np.ndarray) -> np.ndarray:
 
 def _numpy_observation(task, q: np.ndarray, targets: np.ndarray, tool: np.ndarray) -> np.ndarray:
     """The baselines' observation (B, F) in the order of ``task.inputs`` (the non-obstacle blocks)."""
-    from neuroarm.tasks.reach import RELATIVE_CM, RELATIVE_SCALE
-
     rel = targets - tool
     blocks = {"joints": lambda: q[:, np.asarray(task.arm.active_indices)], "target_xy": lambda: targets[:, :2],
               "target_xyz": lambda: targets, "relative": lambda: rel,
@@ -105,12 +118,6 @@ def _best_time(fn, repeats: int) -> float:
 
 
 def bench_report_reach(repeats: int = 5) -> dict:
-    import jax
-    import jax.numpy as jnp
-
-    from neuroarm.evaluate.rollout import population_evaluator
-    from neuroarm.experiments.protocols import get_protocol
-
     proto = get_protocol("report-reach")
     # The workload is fixed (oscar6 joints 1-3, 30 steps, 168 targets, MLP 9-20-4) so that figures
     # stay comparable across commits: the protocol itself now feeds 6 inputs (joints + target - tool in 10 cm).
@@ -137,13 +144,7 @@ def bench_report_reach(repeats: int = 5) -> dict:
 
 def pycma_run(evals: int, seed: int = 0) -> tuple[float, float]:
     """pycma on the thesis-multistep rollout; returns (wall_s, best train cost)."""
-    import cma
-    import jax
-    import jax.numpy as jnp
-
-    from neuroarm.evaluate.rollout import rollout
-    from neuroarm.experiments.config import EvolveConfig
-    from neuroarm.experiments.setup import build
+    import cma  # pycma: a test extra (pip install -e '.[test]')
 
     setup = build(EvolveConfig(protocol="thesis-multistep", evals=evals, seed=seed))
     targets = jnp.asarray(setup.train_targets, jnp.float32)
@@ -162,9 +163,6 @@ def pycma_run(evals: int, seed: int = 0) -> tuple[float, float]:
 
 
 def bench_thesis_100k(repeats: int = 1) -> dict:
-    from neuroarm.experiments.config import EvolveConfig
-    from neuroarm.experiments.runner import run_evolution
-
     del repeats  # one run each: the workload is a whole experiment
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -179,8 +177,6 @@ def bench_thesis_100k(repeats: int = 1) -> dict:
 
 def neat_genomes(n: int, n_in: int, n_out: int, mutations: int = 15, seed: int = 0):
     """``n`` neat-python genomes grown by ``mutations`` random mutations each (hidden nodes included)."""
-    from neuroarm.controllers.neat_net import neat_config, random_genomes
-
     config = neat_config(n_in, n_out, pop_size=n, weight_init_stdev=1.0, conn_add_prob=0.6, node_add_prob=0.4)
     return config, random_genomes(config, n, mutations, seed)
 
@@ -188,8 +184,6 @@ def neat_genomes(n: int, n_in: int, n_out: int, mutations: int = 15, seed: int =
 def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarray:
     """Baseline: neat-python's FeedForwardNetwork.activate per genome, target and step, on the
     NumPy simulator; returns final distances (P, E)."""
-    import neat
-
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
     out = np.zeros((len(genomes), len(targets)))
@@ -215,13 +209,6 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
 def bench_neat_report(repeats: int = 3) -> dict:
     """Population 150 of grown NEAT genomes on the report reach task (168 targets, 30 steps):
     compile + batched rollout against neat-python's activate loop on the same genomes."""
-    import jax
-    import jax.numpy as jnp
-
-    from neuroarm.controllers.neat_net import compile_genomes
-    from neuroarm.evaluate.rollout import population_evaluator
-    from neuroarm.experiments.protocols import get_protocol
-
     proto = get_protocol("report-reach")
     # fixed inputs (metres, as when the workload was introduced), so figures compare across commits.
     # With the protocol's 10 cm inputs, 2 of 6000 episodes of these grown random genomes end 1.5 cm
@@ -290,23 +277,14 @@ def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:
         raise UserError(f"--workload: unknown {unknown[0]!r}; choose from {', '.join(WORKLOADS)}")
     if len(names) == 1:
         return [WORKLOADS[names[0]](repeats)]
-    import json
-    import subprocess
-    import sys
-
     results = []
     for name in names:
-        proc = subprocess.run([sys.executable, "-m", "neuroarm.bench", name, str(repeats)],
+        proc = subprocess.run([sys.executable, "-c", WORKER, name, str(repeats)],
                               capture_output=True, text=True, check=True)
         results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     return results
 
 
-if __name__ == "__main__":
-    import json
-    import sys
-
-    from neuroarm._platform import configure_host_devices
-
-    configure_host_devices()
-    print(json.dumps(WORKLOADS[sys.argv[1]](int(sys.argv[2]))))
+def worker(argv: list[str]) -> None:
+    """One workload in this process (``WORKER``): ``argv`` = [name, repeats]; prints its result as JSON."""
+    print(json.dumps(WORKLOADS[argv[0]](int(argv[1]))))

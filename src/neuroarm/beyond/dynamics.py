@@ -36,6 +36,7 @@ from neuroarm.evaluate.rollout import (
     rollout,
     rollout_policy,
 )
+from neuroarm.experiments.evaluation import controller_from_run, run_scenarios
 from neuroarm.tasks.obstacles import collides_chain
 from neuroarm.tasks.reach import ReachState, ReachTask, distance
 
@@ -195,8 +196,6 @@ def replay_run(run_dir: str | Path, targets=None, obstacles=None, step_s: float 
                dynamics: Dynamics | None = None) -> dict:
     """:func:`replay_mujoco` of a saved run's controller; ``targets`` ``None``: the run's
     protocol test set and its obstacles (:func:`neuroarm.experiments.evaluation.run_scenarios`)."""
-    from neuroarm.experiments.evaluation import controller_from_run, run_scenarios
-
     meta, task, controller, params = controller_from_run(run_dir)
     if targets is None:
         targets, obstacles, _ = run_scenarios(meta, task, None)

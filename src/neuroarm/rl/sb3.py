@@ -21,6 +21,8 @@ from typing import Any
 import gymnasium as gym
 import jax.numpy as jnp
 import numpy as np
+import stable_baselines3
+import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
@@ -208,9 +210,6 @@ def _prepare_dir(out: Path, overwrite: bool) -> None:
 def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
     """Train for ``config.minutes`` of wall clock, save the model, test it deterministically on the
     protocol's targets; returns the summary written to ``out/summary.json``."""
-    import stable_baselines3
-    import torch
-
     t0 = time.perf_counter()
     torch.set_num_threads(config.torch_threads)
     out = Path(out)
