@@ -155,16 +155,17 @@ def test_standalone_observe_assembles_every_exportable_block_as_the_task_does():
     from neuroarm.arms import get_arm
     from neuroarm.export.standalone import Controller
     from neuroarm.tasks import ReachTask
-    from neuroarm.tasks.reach import INPUT_SIZES
+    from neuroarm.tasks.inputs import BLOCKS, export_layout
 
-    blocks = tuple(k for k in INPUT_SIZES if not k.startswith("obstacle_"))
+    blocks = tuple(k for k, b in BLOCKS.items() if b.export is not None)
+    assert len(blocks) == 10  # every block but the three obstacle ones
     q = np.radians([10.0, 25.0, 60.0, -5.0, 50.0, 15.0])
     task = ReachTask(get_arm("thesis6"), inputs=blocks, start=tuple(q))
     target = np.array([0.3, -0.12, 0.02], np.float32)
     state = task.reset(None, jnp.asarray(target))
     ours = np.asarray(task.observe(state))
     layout = {"observation_size": task.obs_size, "action_size": 1, "action_scale": [1.0], "action_offset": [0.0],
-              "observation": [{"block": k} for k in blocks]}
+              "observation": export_layout(task)}
     policy = Controller([], layout)
     theirs = policy.observe(joints=np.asarray(q, np.float32), target=target, tool=np.asarray(state.tool))
     np.testing.assert_allclose(theirs, ours, rtol=1e-5, atol=1e-5)

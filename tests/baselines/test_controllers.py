@@ -6,7 +6,7 @@ import pytest
 
 from neuroarm.arms import frame_positions, get_arm
 from neuroarm.baselines.controllers import IKController, PotentialField
-from neuroarm.baselines.oscar_ik import oscar_ik
+from neuroarm.arms.oscar_ik import oscar_ik, oscar_lengths
 from neuroarm.evaluate import rollout_policy
 from neuroarm.experiments.protocols import get_protocol
 
@@ -17,7 +17,7 @@ def test_all_four_ik_solutions_reproduce_the_wrist_position():
     q = np.zeros((300, 6))
     q[:, :3] = rng.uniform(-np.pi, np.pi, (300, 3))
     p = np.asarray(frame_positions(arm, q))[:, 4]
-    sols = np.asarray(oscar_ik(jnp.asarray(p.T)))  # (4, 3, N)
+    sols = np.asarray(oscar_ik(jnp.asarray(p.T), *oscar_lengths(arm)))  # (4, 3, N)
     for k in range(4):
         qk = np.zeros_like(q)
         qk[:, :3] = sols[k].T

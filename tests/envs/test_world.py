@@ -109,9 +109,9 @@ def test_actuation_noise_perturbs_executed_deltas_and_needs_a_key():
 def test_among_moving_spheres_a_flagged_step_escapes_instead_of_holding(monkeypatch):
     """With the barrier made a no-op, holding still in front of an incoming sphere is flagged; the
     filter steps away from the sphere (counted as a held step) and the arm is never hit."""
-    from neuroarm.tasks import ReachTask as Task
+    from neuroarm.tasks import safety
 
-    monkeypatch.setattr(Task, "_safe_delta", lambda self, seen, delta, barrier=None: delta)
+    monkeypatch.setattr(safety, "safe_delta", lambda task, params, seen, delta, bar=None: delta)
     target, sphere, world = _incoming()
     task = _sphere_task(safety_margin=0.01, collision_substeps=3)  # a task not compiled before (jit caches by task)
     ep, _ = policy_trace(task, hold, target, sphere, world=world)

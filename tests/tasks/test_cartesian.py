@@ -8,7 +8,9 @@ import pytest
 
 from neuroarm.arms import get_arm
 from neuroarm.tasks import ReachTask
-from neuroarm.tasks.reach import _solve3
+from neuroarm.arms.jacobian import dls_step, scaled_to_limit
+from neuroarm.arms.jacobian import solve3 as _solve3
+from neuroarm.tasks.actions import cylindrical_step
 
 ARM = get_arm("oscar6-wrist")
 START = tuple(math.radians(v) for v in (10, -45, -60, 0, 0, 0))  # away from the stretched start pose (singular in x, z)
@@ -39,8 +41,8 @@ def test_small_displacement_moves_the_tool_by_it():
 def test_joint_speed_limit_keeps_the_direction():
     task = _task()
     s = task.reset(None, jnp.asarray([[0.6], [0.2], [0.5]], jnp.float32))
-    big = task._joint_step(s.q, jnp.asarray([[0.5], [0.0], [0.0]], jnp.float32))
-    small = task._joint_step(s.q, jnp.asarray([[0.005], [0.0], [0.0]], jnp.float32))
+    big = scaled_to_limit(dls_step(task.arm, s.q, jnp.asarray([[0.5], [0.0], [0.0]], jnp.float32)), task.max_delta)
+    small = scaled_to_limit(dls_step(task.arm, s.q, jnp.asarray([[0.005], [0.0], [0.0]], jnp.float32)), task.max_delta)
     assert float(jnp.max(jnp.abs(big))) == pytest.approx(math.radians(5), rel=1e-5)
     np.testing.assert_allclose(np.asarray(big / jnp.linalg.norm(big)), np.asarray(small / jnp.linalg.norm(small)),
                                atol=1e-4)
@@ -60,7 +62,7 @@ def test_cylindrical_step_keeps_azimuth_radius_and_height_in_proportion():
     task = _task(residual=True, residual_base="cylindrical", max_cartesian=0.10)
     tool = np.array([0.8, 0.0, 0.9])
     target = np.array([0.0, 0.6, 0.1])  # a quarter turn, 20 cm closer to the axis, 80 cm lower
-    step = np.asarray(task._cylindrical_step(jnp.asarray(tool[:, None]), jnp.asarray(target[:, None])))[:, 0]
+    step = np.asarray(cylindrical_step(jnp.asarray(tool[:, None]), jnp.asarray(target[:, None]), task.max_cartesian))[:, 0]
     way = tool + step
     length = math.sqrt((0.7 * math.pi / 2) ** 2 + 0.2 ** 2 + 0.8 ** 2)  # mean radius 0.7 m
     s = 0.10 / length
@@ -68,7 +70,7 @@ def test_cylindrical_step_keeps_azimuth_radius_and_height_in_proportion():
     np.testing.assert_allclose(math.hypot(way[0], way[1]), 0.8 - s * 0.2, rtol=1e-5)
     np.testing.assert_allclose(way[2], 0.9 - s * 0.8, rtol=1e-5)
     near = target + np.array([0.03, -0.02, 0.01])
-    last = np.asarray(task._cylindrical_step(jnp.asarray(near[:, None]), jnp.asarray(target[:, None])))[:, 0]
+    last = np.asarray(cylindrical_step(jnp.asarray(near[:, None]), jnp.asarray(target[:, None]), task.max_cartesian))[:, 0]
     np.testing.assert_allclose(last, target - near, atol=1e-7)  # the last step lands on the target
 
 

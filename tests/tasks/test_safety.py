@@ -11,7 +11,7 @@ import pytest
 from neuroarm.arms import get_arm
 from neuroarm.arms.kinematics import chain_points_jf
 from neuroarm.experiments.protocols import REPORT_START, get_protocol
-from neuroarm.tasks import ReachTask
+from neuroarm.tasks import ReachTask, safety
 from neuroarm.tasks.obstacles import clearance_chain, collides_chain, link_distances
 
 ARM = get_arm("oscar6-wrist")
@@ -64,7 +64,7 @@ def test_far_from_the_sphere_the_filter_leaves_the_step_alone():
     far = jnp.asarray([[-0.8, 0.0, 0.3, 0.05]], jnp.float32)[:, :, None]  # behind the base
     delta = jnp.asarray([[0.05], [-0.03], [0.08]], jnp.float32)
     seen = task.reset(None, jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32), far, q)
-    np.testing.assert_allclose(np.asarray(task._safe_delta(seen, delta)), np.asarray(delta), atol=1e-7)
+    np.testing.assert_allclose(np.asarray(safety.safe_delta(task, task.params, seen, delta)), np.asarray(delta), atol=1e-7)
 
 
 def test_the_filter_slows_an_approach_to_the_margin_and_never_lets_the_arm_hit():
@@ -99,7 +99,7 @@ def test_a_step_the_collision_check_flags_is_not_taken():
     for _ in range(30):
         a = jnp.asarray(rng.uniform(-1, 1, (4, 40)) * np.array([[math.radians(5)]] * 3 + [[0.0]]), jnp.float32)
         s2 = step(s, a)
-        assert not bool(dense._collides(s.q, s2.q, o, o).any())
+        assert not bool(safety.collides_move(dense, dense.params, s.q, s2.q, o, o).any())
         s = s2
     assert not bool(s.collided.any())
 
@@ -108,7 +108,7 @@ def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(m
     """The hold on its own: with the barrier step made a no-op, a push into the sphere is flagged;
     the filtered task keeps the pose and counts a held step, the unfiltered one ends in a collision."""
     sphere, target, push = _push_at_sphere()
-    monkeypatch.setattr(ReachTask, "_safe_delta", lambda self, seen, delta, barrier=None: delta)
+    monkeypatch.setattr(safety, "safe_delta", lambda task, params, seen, delta, bar=None: delta)
     free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
     s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)
     for _ in range(30):
@@ -131,20 +131,18 @@ def test_a_start_pose_inside_an_obstacle_is_a_collision_at_once():
 
 def test_with_a_locked_joint_the_barrier_holds_with_the_free_joints_alone():
     """The projection uses only joints that move: to first order the free joints' step keeps the
-    clearance's fall within SAFETY_RATE of its excess over the margin."""
-    from neuroarm.tasks.reach import SAFETY_RATE
-
+    clearance's fall within safety.SAFETY_RATE of its excess over the margin."""
     task = _obstacle_task(safety_margin=0.01, locked=(1,))  # joint 2, the one nearest the sphere's gradient, locked
     q = jnp.asarray(REPORT_START, jnp.float32)[:, None]
     sphere = jnp.asarray([[0.8, 0.0, 0.46, 0.34]], jnp.float32)[:, :, None]  # 3 cm clear of the arm
     clear = lambda x: clearance_chain(ARM, x, sphere, task.link_radius)[0]  # noqa: E731
     c, g = float(clear(q)), np.asarray(jax.grad(clear)(q))[:3, 0]
     delta = jnp.asarray([[0.0], [1.0], [1.0]], jnp.float32) * math.radians(5)
-    assert float(g @ np.asarray(delta)[:, 0]) < -SAFETY_RATE * (c - 0.01)  # unfiltered, the push closes too fast
+    assert float(g @ np.asarray(delta)[:, 0]) < -safety.SAFETY_RATE * (c - 0.01)  # unfiltered, the push closes too fast
     seen = task.reset(None, jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32), sphere, q)
-    d = np.asarray(task._safe_delta(seen, delta))[:, 0]
+    d = np.asarray(safety.safe_delta(task, task.params, seen, delta))[:, 0]
     free = [0, 2]  # joint 2's share is dropped by the lock
-    assert float(g[free] @ d[free]) >= -SAFETY_RATE * (c - 0.01) - 1e-5
+    assert float(g[free] @ d[free]) >= -safety.SAFETY_RATE * (c - 0.01) - 1e-5
 
 
 def test_safety_margin_needs_obstacles_and_a_stepping_mode():

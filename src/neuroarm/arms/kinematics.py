@@ -87,7 +87,7 @@ def _base_rotation(arm: Arm) -> list[list[Scalar]]:
     return [[_const(float(v)) for v in row] for row in rpy_matrix(arm.base_rpy)]
 
 
-def _chain(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:
+def chain_frames(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:
     """Frame origins 0..upto (each a 3-tuple) and the rotation of frame ``upto`` (3x3 nested list).
 
     ``qs`` is indexable by joint: ``qs[i]`` is the batch of angles of joint i (any shape).
@@ -151,20 +151,20 @@ def frame_positions(arm: Arm, q) -> jax.Array:
 
 def frames(arm: Arm, q: jax.Array, upto: int | None = None) -> jax.Array:
     """Frame origins 0..upto for ``q`` of any batch shape (..., J); returns (..., upto+1, 3), metres."""
-    origins, _ = _chain(arm, _joints_last(q), arm.n_joints if upto is None else upto)
+    origins, _ = chain_frames(arm, _joints_last(q), arm.n_joints if upto is None else upto)
     like = q[..., 0]
     return jnp.stack([_stack3(p, like) for p in origins], axis=-2)
 
 
-def _tool_point(arm: Arm, origins, r) -> tuple[Scalar, Scalar, Scalar]:
+def tool_point(arm: Arm, origins, r) -> tuple[Scalar, Scalar, Scalar]:
     o = arm.tool_offset
     return tuple(_add(origins[-1][k], *(_mul(r[k][j], float(o[j])) for j in range(3))) for k in range(3))
 
 
 def tool_position(arm: Arm, q: jax.Array) -> jax.Array:
     """Tool point for configurations ``q`` (..., J), metres, shape (..., 3)."""
-    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
-    return _stack3(_tool_point(arm, origins, r), q[..., 0])
+    origins, r = chain_frames(arm, _joints_last(q), arm.tool_frame)
+    return _stack3(tool_point(arm, origins, r), q[..., 0])
 
 
 def tool_position_jf(arm: Arm, q: jax.Array) -> jax.Array:
@@ -172,8 +172,8 @@ def tool_position_jf(arm: Arm, q: jax.Array) -> jax.Array:
 
     The layout of task states: feature axis first keeps the batch axes contiguous.
     """
-    origins, r = _chain(arm, q, arm.tool_frame)
-    return jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), q.shape[1:]) for x in _tool_point(arm, origins, r)])
+    origins, r = chain_frames(arm, q, arm.tool_frame)
+    return jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), q.shape[1:]) for x in tool_point(arm, origins, r)])
 
 
 def chain_points(arm: Arm, q: jax.Array) -> jax.Array:
@@ -181,23 +181,23 @@ def chain_points(arm: Arm, q: jax.Array) -> jax.Array:
 
     These are the polyline vertices used for plots and for collision along the whole arm.
     """
-    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
+    origins, r = chain_frames(arm, _joints_last(q), arm.tool_frame)
     like = q[..., 0]
-    return jnp.stack([_stack3(p, like) for p in origins + [_tool_point(arm, origins, r)]], axis=-2)
+    return jnp.stack([_stack3(p, like) for p in origins + [tool_point(arm, origins, r)]], axis=-2)
 
 
 def tool_pose(arm: Arm, q: jax.Array) -> tuple[jax.Array, jax.Array]:
     """Tool point (..., 3) m and the rotation of the tool frame (..., 3, 3) for ``q`` (..., J);
     column k of the rotation is the frame's k-th axis in base coordinates (column 2 = approach)."""
-    origins, r = _chain(arm, _joints_last(q), arm.tool_frame)
+    origins, r = chain_frames(arm, _joints_last(q), arm.tool_frame)
     like = q[..., 0]
     rot = jnp.stack([_stack3(tuple(r[k][j] for k in range(3)), like) for j in range(3)], axis=-1)
-    return _stack3(_tool_point(arm, origins, r), like), rot
+    return _stack3(tool_point(arm, origins, r), like), rot
 
 
 def chain_points_jf(arm: Arm, q: jax.Array) -> jax.Array:
     """Joint-first :func:`chain_points`: ``q`` (J, ...) -> (tool_frame+2, 3, ...), metres (task-state layout)."""
-    origins, r = _chain(arm, q, arm.tool_frame)
+    origins, r = chain_frames(arm, q, arm.tool_frame)
     batch = q.shape[1:]
-    pts = origins + [_tool_point(arm, origins, r)]
+    pts = origins + [tool_point(arm, origins, r)]
     return jnp.stack([jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), batch) for x in p]) for p in pts])

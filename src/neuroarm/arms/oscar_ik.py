@@ -24,17 +24,46 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from neuroarm.arms import Arm
+import math
 
-L1, L2, L3 = 0.46, 0.51, 0.50
+from neuroarm.arms.spec import Arm
+
+# OSCAR-6's DH structure (report Table 2.1) for joints 1-4: alpha (deg) and which of d, a are zero;
+# the IK below holds for any lengths d1, a2, d4 on this structure.
+OSCAR_ALPHA_DEG = (-90.0, 0.0, -90.0)
+OSCAR_ZERO_D = (1, 2)  # d2 = d3 = 0
+OSCAR_ZERO_A = (0, 2, 3)  # a1 = a3 = a4 = 0
 
 
 def _wrap(a):
     return jnp.mod(a + jnp.pi, 2 * jnp.pi) - jnp.pi
 
 
-def oscar_ik(p: jnp.ndarray, l1: float = L1, l2: float = L2, l3: float = L3) -> jnp.ndarray:
-    """All four solutions (4, 3, ...) rad for wrist positions ``p`` (3, ...) m; order:
+def oscar_lengths(arm: Arm) -> tuple[float, float, float]:
+    """(l1, l2, l3) = (d1, a2, d4) m of an arm with OSCAR-6's DH structure for joints 1-3 and the
+    tool at the wrist centre; ValueError naming the first row that differs (the IK would be wrong).
+
+    >>> from neuroarm.arms import get_arm
+    >>> oscar_lengths(get_arm("oscar6-wrist"))
+    (0.46, 0.51, 0.5)
+    """
+    if arm.active_indices != (0, 1, 2) or arm.tool_frame != 4 or arm.n_joints < 4:
+        raise ValueError(f"arm {arm.name!r}: the analytical IK solves OSCAR-6 joints 1-3 with the tool at the wrist "
+                         "centre (oscar6-wrist)")
+    for i, alpha in enumerate(OSCAR_ALPHA_DEG):
+        if abs(math.degrees(arm.alpha[i]) - alpha) > 1e-9 or arm.theta_offset[i] != 0.0:
+            raise ValueError(f"arm {arm.name!r}: DH row {i + 1} differs from OSCAR-6's (alpha {alpha:g} deg, theta "
+                             "offset 0): the analytical IK does not apply")
+    bad = [f"d{i + 1}" for i in OSCAR_ZERO_D if arm.d[i]] + [f"a{i + 1}" for i in OSCAR_ZERO_A if arm.a[i]]
+    if bad or any(arm.tool_offset) or any(arm.base_xyz) or any(arm.base_rpy):
+        raise ValueError(f"arm {arm.name!r}: {(bad or ['tool offset or base pose'])[0]} differs from OSCAR-6's "
+                         "(0): the analytical IK does not apply")
+    return float(arm.d[0]), float(arm.a[1]), float(arm.d[3])
+
+
+def oscar_ik(p: jnp.ndarray, l1: float, l2: float, l3: float) -> jnp.ndarray:
+    """All four solutions (4, 3, ...) rad for wrist positions ``p`` (3, ...) m of an arm with
+    lengths ``l1, l2, l3`` (:func:`oscar_lengths`); order:
     (q1 toward the target, elbow +), (toward, elbow -), (over the base, +), (over the base, -)."""
     x, y, z = p[0], p[1], p[2]
     r = jnp.sqrt(x * x + y * y)
@@ -53,7 +82,7 @@ def oscar_ik(p: jnp.ndarray, l1: float = L1, l2: float = L2, l3: float = L3) -> 
 def nearest_solution(arm: Arm, p: jnp.ndarray, q: jnp.ndarray) -> jnp.ndarray:
     """The IK solution (3, ...) within the joint limits nearest (L2 over wrapped angle differences)
     to the current joints ``q`` (3, ...); without one inside the limits, the nearest after clipping."""
-    sols = oscar_ik(p)  # (4, 3, ...)
+    sols = oscar_ik(p, *oscar_lengths(arm))  # (4, 3, ...)
     lo = jnp.asarray(arm.lower[:3]).reshape((1, 3) + (1,) * (p.ndim - 1))
     hi = jnp.asarray(arm.upper[:3]).reshape((1, 3) + (1,) * (p.ndim - 1))
     inside = jnp.all((sols >= lo - 1e-6) & (sols <= hi + 1e-6), axis=1)
@@ -64,9 +93,9 @@ def nearest_solution(arm: Arm, p: jnp.ndarray, q: jnp.ndarray) -> jnp.ndarray:
 
 
 def check_oscar_wrist(arm: Arm) -> None:
-    """ValueError unless ``arm`` moves OSCAR-6 joints 1-3 with the tool at the wrist centre."""
-    if arm.active_indices != (0, 1, 2) or arm.tool_frame != 4:
-        raise ValueError("the analytical IK solves OSCAR-6 joints 1-3 with the tool at the wrist centre (oscar6-wrist)")
+    """ValueError unless ``arm`` has OSCAR-6's structure, moves joints 1-3 and has its tool at the
+    wrist centre (:func:`oscar_lengths`)."""
+    oscar_lengths(arm)
 
 
 def delta_to_nearest(arm: Arm, p: jnp.ndarray, q: jnp.ndarray) -> jnp.ndarray:

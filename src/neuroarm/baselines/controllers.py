@@ -5,7 +5,7 @@ Each is a frozen dataclass ``policy(task, state) -> action`` for a delta-mode :c
 :func:`neuroarm.evaluate.rollout.rollout_policy` and is scored by the same metrics.
 
 - :class:`IKController`: moves each joint toward the analytical IK solution nearest to the
-  current pose (:mod:`neuroarm.baselines.oscar_ik`), at most ``max_delta`` per step (the task
+  current pose (:mod:`neuroarm.arms.oscar_ik`), at most ``max_delta`` per step (the task
   clips), and stops once every joint is within ``tol``.
 - :class:`PotentialField`: the attractive potential U = 1/2 |p(q) - target|^2 descended in joint
   space through the Jacobian transpose, dq = alpha J^T e with the step alpha = (e.JJ^T e)/|JJ^T e|^2
@@ -20,9 +20,10 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.kinematics import tool_position
-from neuroarm.baselines.oscar_ik import check_oscar_wrist, delta_to_nearest
+from neuroarm.arms.kinematics import chain_points_jf, tool_position
+from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
 from neuroarm.tasks import ReachTask
+from neuroarm.tasks.obstacles import link_distances
 from neuroarm.tasks.reach import ReachState
 
 
@@ -73,9 +74,6 @@ class PotentialField:
 
 def _clearances(task: ReachTask, q_full: jax.Array, obstacles: jax.Array) -> jax.Array:
     """Clearance (links, K) m between every link capsule and every sphere, for one pose (J,)."""
-    from neuroarm.arms.kinematics import chain_points_jf
-    from neuroarm.tasks.obstacles import link_distances
-
     pts = chain_points_jf(task.arm, q_full[:, None])  # (M, 3, 1)
     return link_distances(pts, obstacles[..., None])[..., 0] - task.link_radius - obstacles[None, :, 3]
 

@@ -22,9 +22,9 @@ import functools
 import jax
 import jax.numpy as jnp
 
+from neuroarm.arms.jacobian import column, dls_from_columns, jacobian_columns, norm, scaled_to_limit
 from neuroarm.arms.kinematics import tool_position_jf
-from neuroarm.tasks import ReachTask
-from neuroarm.tasks.reach import ReachState, _column, _norm, _solve3
+from neuroarm.tasks.reach import ReachState, ReachTask
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,7 +53,7 @@ class ResolvingIK:
         solution = self.solve(task, state.q, state.target)
         idx = jnp.asarray(task.arm.active_indices)
         delta = solution[idx] - state.q[idx]
-        stop = (_norm(state.target - state.tool) < self.tol) & self.stop
+        stop = (norm(state.target - state.tool) < self.tol) & self.stop
         return jnp.concatenate([delta, stop.astype(delta.dtype)[None]])
 
     def solve(self, task: ReachTask, q: jax.Array, target: jax.Array) -> jax.Array:
@@ -61,19 +61,14 @@ class ResolvingIK:
         the free active joints, within the joint limits; returns the joint angles (J, ...) rad."""
         arm = task.arm
         free = [j for j in arm.active_indices if j not in task.locked]
-        lower, upper = _column(arm.lower, q), _column(arm.upper, q)
+        lower, upper = column(arm.lower, q), column(arm.upper, q)
         tool = functools.partial(tool_position_jf, arm)
 
         def iterate(_, x):
             e = target - tool(x)
-            # one forward-mode JVP per free joint: the columns dp/dq_j (3, ...) of J
-            cols = [jax.jvp(tool, (x,), (jnp.zeros_like(x).at[j].set(1.0),))[1] for j in free]
-            # (J J^T + lambda^2 I) y = e, then dq = J^T y
-            a = [[sum(c[r] * c[k] for c in cols) + (self.damping ** 2 if r == k else 0.0) for k in range(3)]
-                 for r in range(3)]
-            y = _solve3(a, e)
-            dq = jnp.stack([sum(c[r] * y[r] for r in range(3)) for c in cols])
-            dq = dq * jnp.minimum(1.0, self.max_step / jnp.maximum(jnp.max(jnp.abs(dq), axis=0), 1e-12))
+            # one forward-mode JVP per free joint: the columns dp/dq_j (3, ...) of J; then damped least squares
+            dq = dls_from_columns(jacobian_columns(tool, x, free), e, self.damping)
+            dq = scaled_to_limit(dq, self.max_step)  # the trust region
             return jnp.clip(x + jnp.zeros_like(x).at[jnp.asarray(free)].set(dq), lower, upper)
 
         return jax.lax.fori_loop(0, self.iters, iterate, q) if free else q

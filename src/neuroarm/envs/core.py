@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from neuroarm.experiments.protocols import get_protocol
 from neuroarm.tasks import ReachState, ReachTask, distance
-from neuroarm.tasks.bounds import observation_bounds
+from neuroarm.tasks.inputs import observation_bounds
 
 # The task's own step limit is set out of reach: episodes end by the reach tolerance
 # (terminated) or by gymnasium's TimeLimit / the vector env's step counter (truncated).
@@ -60,7 +60,7 @@ def position_box(task: ReachTask) -> spaces.Box:
 
 
 def observation_box(task: ReachTask) -> spaces.Box:
-    """Bounds of ``task.observe`` block by block (:func:`neuroarm.tasks.bounds.observation_bounds`):
+    """Bounds of ``task.observe`` block by block (:func:`neuroarm.tasks.inputs.observation_bounds`):
     joints (rad, within the limits), target (m, within reach), relative (m, within 2 x reach)."""
     return spaces.Box(*observation_bounds(task), dtype=np.float32)
 

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from neuroarm.controllers.mlp import MLP
+from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.reach import ReachState, ReachTask, distance
 
 
@@ -59,13 +60,14 @@ class World:
         return out
 
 
-def outputs_to_action(task: ReachTask, y: jax.Array) -> jax.Array:
+def outputs_to_action(task: ReachTask, y: jax.Array, params: TaskParams | None = None) -> jax.Array:
     """Map sigmoid outputs (action_size, ...) to the task's action (:meth:`ReachTask.action_from_unit`)."""
-    return task.action_from_unit(y)
+    return task.action_from_unit(y, params)
 
 
 def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax.Array | None = None,
-                   starts: jax.Array | None = None, world: World | None = None) -> ReachState:
+                   starts: jax.Array | None = None, world: World | None = None,
+                   params: TaskParams | None = None) -> ReachState:
     """Reset every (population, target) pair: state leaves (F, P, E) or (P, E); ``targets`` (E, 3),
     ``obstacles`` (E, K, 4) spheres x, y, z, radius per episode (m) or ``None``, ``starts`` (E, J)
     start pose of each episode (rad) or ``None`` (the task's start pose), ``world`` the moving
@@ -77,7 +79,7 @@ def initial_states(task: ReachTask, targets: jax.Array, pop: int, obstacles: jax
         obs = jnp.broadcast_to(jnp.transpose(obstacles.astype(jnp.float32), (1, 2, 0))[:, :, None, :],
                                (obstacles.shape[1], 4, pop, e))
     q0 = None if starts is None else jnp.asarray(starts, jnp.float32).T[:, None, :]
-    return task.reset(None, tgt, obs, q0, **(world.reset_args(pop) if world is not None else {}))
+    return task.reset(None, tgt, obs, q0, **(world.reset_args(pop) if world is not None else {}), params=params)
 
 
 def step_keys(task: ReachTask, key: jax.Array | None) -> jax.Array | None:
@@ -89,19 +91,21 @@ def step_keys(task: ReachTask, key: jax.Array | None) -> jax.Array | None:
     return jax.random.split(key, task.n_steps)
 
 
-def act_and_step(task: ReachTask, act, state: ReachState, key: jax.Array | None) -> ReachState:
+def act_and_step(task: ReachTask, act, state: ReachState, key: jax.Array | None,
+                 params: TaskParams | None = None) -> ReachState:
     """One step of a controller ``act(reading) -> action``: the sensors read the state
     (:meth:`ReachTask.sense`, noise drawn per episode and shared along the population axis), the
     controller acts on the reading, the task executes the action on the true state."""
     if key is None:
-        return task.step(state, act(state))
+        return task.step(state, act(state), params=params)
     k_sense, k_act = jax.random.split(key)
-    seen = task.sense(state, k_sense)
-    return task.step(state, act(seen), seen=seen, key=k_act)
+    seen = task.sense(state, k_sense, params)
+    return task.step(state, act(seen), seen=seen, key=k_act, params=params)
 
 
-def _policy_step(task: ReachTask, mlp: MLP, theta: jax.Array, state: ReachState, key=None) -> ReachState:
-    return act_and_step(task, lambda s: outputs_to_action(task, mlp.apply(theta, task.observe(s))), state, key)
+def network_policy(task: ReachTask, mlp: MLP, theta: jax.Array, params: TaskParams | None = None):
+    """``reading -> action`` of the networks ``theta``: observe, apply, map the outputs."""
+    return lambda s: outputs_to_action(task, mlp.apply(theta, task.observe(s, params)), params)
 
 
 def episodes_from_state(state: ReachState) -> Episodes:
@@ -118,19 +122,22 @@ def _pop_size(theta) -> int:
 
 
 def final_states(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
-                 starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None) -> ReachState:
+                 starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None,
+                 task_params: TaskParams | None = None) -> ReachState:
     """The state after ``task.n_steps`` of every network in ``theta`` on every target (leaves (F, P, E)).
 
     Arguments as :func:`rollout`; traceable (call it inside ``jit``)."""
-    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts, world)
-    state, _ = jax.lax.scan(lambda s, k: (_policy_step(task, mlp, theta, s, k), None), state, step_keys(task, key),
-                            length=task.n_steps)
+    state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts, world, task_params)
+    act = network_policy(task, mlp, theta, task_params)
+    state, _ = jax.lax.scan(lambda s, k: (act_and_step(task, act, s, k, task_params), None), state,
+                            step_keys(task, key), length=task.n_steps)
     return state
 
 
 @partial(jax.jit, static_argnums=(0, 1))
 def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obstacles: jax.Array | None = None,
-            starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None) -> Episodes:
+            starts: jax.Array | None = None, world: World | None = None, key: jax.Array | None = None,
+            task_params: TaskParams | None = None) -> Episodes:
     """Run every network in ``theta`` on every target (E, 3) for ``task.n_steps``.
 
     ``mlp`` is any controller with ``apply(theta, x (n_in, P, E)) -> (n_out, P, E)``: an
@@ -138,12 +145,14 @@ def rollout(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array, obs
     padded arrays with leading axis P). ``obstacles`` (E, K, 4): the spheres of each episode;
     ``starts`` (E, J): each episode's start pose, rad (``None``: the task's start pose);
     ``world``: moving targets and obstacles, locked joints (:class:`World`); ``key``: the noise of
-    a noisy task (required there, unused otherwise).
+    a noisy task (required there, unused otherwise); ``task_params``: the task's numbers as a traced
+    argument (:meth:`ReachTask.split`: pass the structure as ``task`` and the numbers here, and
+    tasks that differ only in their numbers share one compilation; default: ``task.params``).
 
     Returns:
         :class:`Episodes` with arrays of shape (P, E).
     """
-    return episodes_from_state(final_states(task, mlp, theta, targets, obstacles, starts, world, key))
+    return episodes_from_state(final_states(task, mlp, theta, targets, obstacles, starts, world, key, task_params))
 
 
 @jax.tree_util.register_dataclass
@@ -179,7 +188,7 @@ def rollout_trace(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Arra
                   key: jax.Array | None = None) -> tuple[Episodes, Trace]:
     """Like :func:`rollout`, also returning what happened at every step (:class:`Trace`)."""
     state = initial_states(task, targets.astype(jnp.float32), _pop_size(theta), obstacles, starts, world)
-    return _traced(task, lambda s: outputs_to_action(task, mlp.apply(theta, task.observe(s))), state, key)
+    return _traced(task, network_policy(task, mlp, theta), state, key)
 
 
 def rollout_paths(task: ReachTask, mlp: MLP, theta: jax.Array, targets: jax.Array,

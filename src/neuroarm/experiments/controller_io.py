@@ -15,17 +15,35 @@ from neuroarm.arms import Arm
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.tasks.inputs import BLOCKS
+from neuroarm.tasks.serialize import task_from_dict, task_to_dict
 
 FORMAT_VERSION = 1
-INPUT_UNITS = {"joints": "rad", "tool_xyz": "m", "target_xy": "m", "target_xyz": "m", "target_polar": "m, rad", "relative": "m",
-               "relative_scaled": "0.1 m", "relative_cm": "0.01 m", "obstacle_relative": "0.1 m (centre - tool, radius per obstacle)",
-               "obstacle_sensors": "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)",
-               "obstacle_velocity": "0.01 m per step (each sphere's displacement)",
-               "target_velocity": "0.01 m per step (the target's displacement over the last step)",
-               "joint_health": "1 working, 0 locked (per active joint)"}
 # ReachTask settings saved in controller.json when they differ from the default, with their types
 WORLD_FIELDS = {"residual_fade": bool, "run_full": bool, "moving_obstacles": bool, "sensor_noise": float,
                 "actuation_noise": float}
+
+
+def arm_from_meta(a: dict) -> Arm:
+    """The arm of ``controller.json`` (:func:`arm_dict`)."""
+    return Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
+
+
+def task_from_meta(meta: dict, arm: Arm):
+    """The task a run trained, from its ``controller.json``: every field (``task``), or for files
+    written before that key existed, the fields they carry (the rest at their defaults)."""
+    if "task" in meta:
+        try:
+            return task_from_dict(arm, meta["task"])
+        except (TypeError, ValueError) as exc:
+            raise UserError(f"controller.json: task: {exc}") from None
+    fields = dict(n_steps=int(meta["n_steps"]), max_delta=float(meta["max_delta_rad"]),
+                  inputs=[b["block"] for b in meta["inputs"]], start=meta["start_pose_rad"],
+                  mode=meta.get("mode", "delta"), n_obstacles=int(meta.get("n_obstacles", 0)),
+                  residual=bool(meta.get("residual", False)), max_cartesian=float(meta.get("max_cartesian", 0.05)),
+                  residual_base=meta.get("residual_base", "straight"),
+                  safety_margin=float(meta.get("safety_margin", 0.0)))
+    return task_from_dict(arm, {**fields, **{k: cast(meta[k]) for k, cast in WORLD_FIELDS.items() if k in meta}})
 
 
 def arm_dict(arm: Arm) -> dict:
@@ -56,7 +74,7 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
         "arm": arm_dict(setup.arm),
         "network": {"sizes": list(mlp.sizes), "hidden_activation": "relu", "output_activation": "sigmoid",
                     "n_params": mlp.n_params, "layout": "per layer: W (n_in x n_out, row-major) then b"},
-        "inputs": [{"block": k, "units": INPUT_UNITS[k]} for k in task.inputs],
+        "inputs": [{"block": k, "units": BLOCKS[k].units} for k in task.inputs],
         "mode": task.mode,
         **task_meta(task),
         "n_obstacles": task.n_obstacles,
@@ -70,9 +88,10 @@ def save_controller(out: Path, setup, theta: np.ndarray) -> None:
 
 
 def task_meta(task) -> dict:
-    """The optional task settings a run's metadata needs to rebuild its task: the cartesian mode's
-    and the safety filter's ({} when neither is used)."""
-    meta = {}
+    """The task settings of a run's metadata: ``task``, every field (:func:`task_to_dict`, what
+    :func:`task_from_meta` rebuilds), and for readers the cartesian mode's and the safety filter's
+    settings and the changing world's switches that differ from the default."""
+    meta = {"task": task_to_dict(task)}
     if task.mode == "cartesian":
         meta.update(residual=task.residual, max_cartesian=task.max_cartesian, residual_base=task.residual_base)
     if task.safety_margin:

@@ -8,11 +8,11 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from neuroarm.arms import Arm
 from neuroarm.controllers import MLP
+from neuroarm.controllers.neat_net import NeatNet
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout, rollout_paths
-from neuroarm.experiments.controller_io import WORLD_FIELDS, load_controller
+from neuroarm.experiments.controller_io import arm_from_meta, load_controller, task_from_meta
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
@@ -23,22 +23,12 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
     params) with ``params`` batched over a population axis of 1 (MLP weights or a compiled NEAT net).
     ``locked``: 1-based joints disabled at test time (they keep the start pose; thesis §5.4)."""
     meta, theta = load_controller(run_dir)
-    a = meta["arm"]
-    arm = Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
+    arm = arm_from_meta(meta["arm"])
     bad = [j for j in locked if not 1 <= j <= arm.n_joints]
     if bad:
         raise UserError(f"--disable-joint {bad[0]}: arm {arm.name!r} has joints 1..{arm.n_joints}")
-    inputs = tuple(b["block"] for b in meta["inputs"])
-    task = ReachTask(arm, int(meta["n_steps"]), float(meta["max_delta_rad"]), inputs, tuple(meta["start_pose_rad"]),
-                     mode=meta.get("mode", "delta"), locked=tuple(j - 1 for j in locked),
-                     n_obstacles=int(meta.get("n_obstacles", 0)), residual=bool(meta.get("residual", False)),
-                     max_cartesian=float(meta.get("max_cartesian", 0.05)),
-                     residual_base=meta.get("residual_base", "straight"),
-                     safety_margin=float(meta.get("safety_margin", 0.0)),
-                     **{k: cast(meta[k]) for k, cast in WORLD_FIELDS.items() if k in meta})
+    task = dataclasses.replace(task_from_meta(meta, arm), locked=tuple(j - 1 for j in locked))
     if meta.get("kind") == "neat":
-        from neuroarm.controllers.neat_net import NeatNet
-
         n = meta["network"]
         return meta, task, NeatNet(n["n_in"], n["n_out"], n["max_nodes"], tuple(n["activations"])), \
             {k: jnp.asarray(v) for k, v in theta.items()}

@@ -13,10 +13,10 @@ from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import outputs_to_action
 from neuroarm.experiments.checkpoint import atomic_write_bytes
-from neuroarm.experiments.controller_io import INPUT_UNITS, load_controller
+from neuroarm.experiments.controller_io import load_controller
 from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.tasks import ReachTask
-from neuroarm.tasks.reach import INPUT_SIZES
+from neuroarm.tasks.inputs import export_layout, random_observations, unexportable
 
 N_CHECK = 1000  # random observations each export is checked on
 TOLERANCE = 1e-5  # largest allowed |exported action - neuroarm action|, in the action's units
@@ -50,10 +50,11 @@ def load_run(run_dir: str | Path) -> RunController:
     if task.mode == "cartesian":  # the action is a tool displacement; the joint step needs the arm's Jacobian
         raise UserError(f"{run_dir}: a cartesian-action controller (protocol {meta.get('protocol')!r}) cannot be "
                         "exported yet: its joint step (damped least squares on the tool Jacobian) is not in the export")
-    obstacle_blocks = [k for k in task.inputs if k.startswith("obstacle_")]
-    if obstacle_blocks:  # the standalone observe() has no sensors or spheres to read
-        raise UserError(f"{run_dir}: a controller reading {', '.join(obstacle_blocks)} (protocol {meta.get('protocol')!r}) "
-                        "cannot be exported yet: the export assembles joints, target and tool inputs only")
+    blocks = unexportable(task.inputs)
+    if blocks:  # the standalone observe() has no sensors or spheres to read (tasks.inputs: export = None)
+        raise UserError(f"{run_dir}: a controller reading {', '.join(blocks)} (protocol {meta.get('protocol')!r}) "
+                        "cannot be exported yet: the export assembles joints, target, tool, target motion and "
+                        "joint health inputs only")
     return RunController(meta, task, controller, theta)
 
 
@@ -94,8 +95,7 @@ def io_layout(rc: RunController) -> dict:
         "protocol": meta.get("protocol"), "arm": task.arm.name, "mode": mode,
         "network": {"sizes": list(rc.mlp.sizes), "hidden_activation": "relu", "output_activation": "sigmoid"},
         "observation_size": task.obs_size, "action_size": task.action_size,
-        "observation": [{"block": k, "size": task.arm.n_active if k == "joints" else INPUT_SIZES[k],
-                         "units": INPUT_UNITS[k]} for k in task.inputs],
+        "observation": export_layout(task),
         "action": _action_blocks(task, mode),
         "action_scale": scale.tolist(), "action_offset": offset.tolist(),
         "stop_threshold": task.stop_threshold if mode == "delta" else None,
@@ -134,8 +134,6 @@ class ExportResult:
 
 def check_and_time(fmt: str, path: Path, files: list[Path], rc: RunController, act) -> ExportResult:
     """Compare ``act`` with our actions on ``N_CHECK`` random observations, then time it on one."""
-    from neuroarm.tasks.bounds import random_observations
-
     obs = random_observations(rc.task, np.random.default_rng(0), N_CHECK)
     err = float(np.abs(np.asarray(act(obs)) - rc.reference_actions(obs)).max())
     if not err <= TOLERANCE:

@@ -50,23 +50,25 @@ class Controller:
         return self._offset + self._scale * h
 
     def observe(self, joints=None, target=None, tool=None, target_motion=None, health=None) -> np.ndarray:
-        """Assemble the observation from its blocks (``io.json`` "observation"): ``joints`` =
-        active joint angles (rad), ``target`` = (x, y, z) m, ``tool`` = tool point (x, y, z) m,
-        ``target_motion`` = the target's displacement over the last step (m, default none),
-        ``health`` = 1 per working active joint, 0 per locked one (default all working)."""
-        parts = {
+        """Assemble the observation from its blocks (``io.json`` "observation": each block is its
+        ``source`` divided by ``divide_by``): ``joints`` = active joint angles (rad), ``target`` =
+        (x, y, z) m, ``tool`` = tool point (x, y, z) m, ``target_motion`` = the target's displacement
+        over the last step (m, default none), ``health`` = 1 per working active joint, 0 per locked
+        one (default all working)."""
+        sources = {
             "joints": lambda: joints,
+            "target": lambda: target,
             "target_xy": lambda: np.asarray(target, np.float32)[:2],
-            "target_xyz": lambda: target,
             "target_polar": lambda: np.array([np.hypot(target[0], target[1]), np.arctan2(target[1], target[0])]),
+            "tool": lambda: tool,
             "relative": lambda: np.asarray(target, np.float32) - np.asarray(tool, np.float32),
-            "relative_scaled": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.1,
-            "relative_cm": lambda: (np.asarray(target, np.float32) - np.asarray(tool, np.float32)) / 0.01,
-            "tool_xyz": lambda: tool,
-            "target_velocity": lambda: np.zeros(3) if target_motion is None else np.asarray(target_motion) / 0.01,
-            "joint_health": lambda: np.ones(len(joints)) if health is None else health,
+            "target_motion": lambda: np.zeros(3) if target_motion is None else np.asarray(target_motion),
+            "health": lambda: np.ones(len(joints)) if health is None else health,
         }
-        blocks = [np.asarray(parts[b["block"]](), np.float32).reshape(-1) for b in self.layout["observation"]]
+        blocks = []
+        for b in self.layout["observation"]:
+            value = np.asarray(sources[b["source"]](), np.float32).reshape(-1)
+            blocks.append(value if b["divide_by"] == 1.0 else value / np.float32(b["divide_by"]))
         return np.concatenate(blocks)
 
 

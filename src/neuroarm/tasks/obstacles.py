@@ -55,12 +55,12 @@ def sensor_readings(sensors: jax.Array, obstacles: jax.Array, sensor_range: floa
 def _point_coordinates(arm, q: jax.Array) -> list[tuple[jax.Array, jax.Array, jax.Array]]:
     """The chain points (frame origins to the tool frame, then the tool) of joint-first ``q``
     (J, ...) as (x, y, z) arrays of the batch shape: the unrolled layout of the forward kinematics."""
-    from neuroarm.arms.kinematics import _chain, _tool_point
+    from neuroarm.arms.kinematics import chain_frames, tool_point
 
-    origins, r = _chain(arm, q, arm.tool_frame)
+    origins, r = chain_frames(arm, q, arm.tool_frame)
     batch = q.shape[1:]
     return [tuple(jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in p)
-            for p in origins + [_tool_point(arm, origins, r)]]
+            for p in origins + [tool_point(arm, origins, r)]]
 
 
 def _link_sphere_sq(arm, q: jax.Array, obstacles: jax.Array, link_radius: float):

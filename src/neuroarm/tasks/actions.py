@@ -1,0 +1,172 @@
+"""Action adapters: what a controller's output means, and the joint step it asks for.
+
+Each adapter is one mode of :class:`~neuroarm.tasks.reach.ReachTask` (``ACTIONS[task.mode]``):
+
+- ``delta`` (multi-step, thesis §3.2.3): one change per active joint, rad, within +-``max_delta``,
+  then a stop value; the episode ends when stop > ``stop_threshold`` (that step is not applied).
+- ``absolute`` (single-step, thesis §3.2.2): the active joint angles themselves, within the joint
+  limits ("scaled to [minimum, maximum] joint angle", thesis §4); no stop value.
+- ``cartesian`` (beyond both studies): a tool displacement (x, y, z, m, each within
+  +-``max_cartesian``) and the stop value, turned into joint changes by damped least squares on
+  the tool Jacobian (:func:`neuroarm.arms.jacobian.dls_step`), scaled down as a whole so no joint
+  moves more than ``max_delta``. With ``residual`` the displacement corrects a base step
+  (``RESIDUAL_BASES``): a network outputting zero (all outputs 0.5) already reaches every free target.
+
+Network outputs are sigmoids in (0, 1); :meth:`ActionAdapter.from_unit` maps them to the action.
+Adding a mode: one class here with ``name``, ``kind``, ``size``, ``from_unit`` and (for
+``kind = "delta"``) ``deltas``, and an entry in ``ACTIONS``.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.arms.jacobian import column, dls_step, norm, scaled_to_limit
+from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
+from neuroarm.tasks.params import TaskParams
+
+
+class ActionAdapter:
+    """One action mode. ``kind``: ``"delta"`` (the action asks for joint changes, which the safety
+    filter and the actuation noise then act on) or ``"pose"`` (the action is the new pose)."""
+
+    name: str
+    kind: str = "delta"
+    has_stop: bool = True
+
+    def size(self, task) -> int:
+        raise NotImplementedError
+
+    def from_unit(self, task, params: TaskParams, y: jax.Array) -> jax.Array:
+        """The action (size, ...) for network outputs ``y`` (size, ...) in (0, 1)."""
+        raise NotImplementedError
+
+    def deltas(self, task, params: TaskParams, seen, action: jax.Array) -> jax.Array:
+        """The active-joint changes (n_active, ...) rad the action asks for, from the reading ``seen``."""
+        raise NotImplementedError
+
+
+class JointDeltas(ActionAdapter):
+    name = "delta"
+
+    def size(self, task) -> int:
+        return task.arm.n_active + 1
+
+    def from_unit(self, task, params, y):
+        return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_delta, y[-1:]])
+
+    def deltas(self, task, params, seen, action):
+        return action[:-1]
+
+
+class JointAngles(ActionAdapter):
+    name, kind, has_stop = "absolute", "pose", False
+
+    def size(self, task) -> int:
+        return task.arm.n_active
+
+    def from_unit(self, task, params, y):
+        idx = list(task.arm.active_indices)
+        lo, hi = column([task.arm.lower[i] for i in idx], y), column([task.arm.upper[i] for i in idx], y)
+        return lo + y * (hi - lo)
+
+    def pose(self, task, state, action: jax.Array) -> jax.Array:
+        """The new pose (J, ...): the action's angles on the active joints, the rest as they are."""
+        full = task.expand(action)
+        return jnp.where(column(task.arm.active, state.q.astype(jnp.int32)) > 0, full, state.q)
+
+
+class Cartesian(ActionAdapter):
+    name = "cartesian"
+
+    def size(self, task) -> int:
+        return 4
+
+    def from_unit(self, task, params, y):
+        return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_cartesian, y[-1:]])
+
+    def deltas(self, task, params, seen, action):
+        dx, dq_base = action[:-1], None
+        if task.residual:
+            e = seen.target - seen.tool
+            # the residual fades within max_cartesian of the target, where the base step finishes exactly
+            fade = jnp.minimum(1.0, norm(e) / params.max_cartesian) if task.residual_fade else 1.0
+            base = RESIDUAL_BASES[task.residual_base]
+            dx = dx * fade
+            dx_base, dq_base = base.displacement(task, params, seen), base.joint_step(task, params, seen)
+            if dx_base is not None:
+                dx = dx + dx_base
+        dq = dls_step(task.arm, seen.q, dx, seen.free)
+        if dq_base is not None:
+            dq = dq + dq_base
+        return scaled_to_limit(dq, params.max_delta)
+
+
+class ResidualBase:
+    """The step a ``cartesian`` residual corrects: a tool displacement (3, ...) m or active-joint
+    changes (n_active, ...) rad; the other is ``None``."""
+
+    name: str
+
+    def check(self, arm) -> None:
+        """ValueError if the base cannot be used with ``arm``."""
+
+    def displacement(self, task, params: TaskParams, state) -> jax.Array | None:
+        return None
+
+    def joint_step(self, task, params: TaskParams, state) -> jax.Array | None:
+        return None
+
+
+class Straight(ResidualBase):
+    """Along the line to the target, at most ``max_cartesian`` long."""
+
+    name = "straight"
+
+    def displacement(self, task, params, state):
+        e = state.target - state.tool
+        return e * jnp.minimum(1.0, params.max_cartesian / jnp.maximum(norm(e), 1e-12))
+
+
+class Cylindrical(ResidualBase):
+    """Along the line in cylindrical coordinates about the z axis: azimuth, horizontal distance and
+    height change in proportion, so the tool swings around the base instead of cutting the chord
+    (and the elbow folds only once)."""
+
+    name = "cylindrical"
+
+    def displacement(self, task, params, state):
+        return cylindrical_step(state.tool, state.target, params.max_cartesian)
+
+
+class AnalyticalIK(ResidualBase):
+    """The joint step toward the analytical IK solution nearest to the current pose, at most
+    ``max_delta`` per joint (OSCAR-6 joints 1-3, tool at the wrist centre)."""
+
+    name = "ik"
+
+    def check(self, arm) -> None:
+        check_oscar_wrist(arm)
+
+    def joint_step(self, task, params, state):
+        return jnp.clip(delta_to_nearest(task.arm, state.target, state.q[:3]), -params.max_delta, params.max_delta)
+
+
+def cylindrical_step(tool: jax.Array, target: jax.Array, max_cartesian) -> jax.Array:
+    """The displacement (3, ...) to the point ``max_cartesian`` along the path from ``tool`` to
+    ``target`` that is straight in (azimuth, horizontal distance, height), its length measured
+    with the mean horizontal distance; the whole way (= target - tool) when the target is closer."""
+    rho, rho_t = norm(tool[:2]), norm(target[:2])
+    phi = jnp.arctan2(tool[1], tool[0])
+    dphi = jnp.mod(jnp.arctan2(target[1], target[0]) - phi + jnp.pi, 2 * jnp.pi) - jnp.pi
+    drho, dz = rho_t - rho, target[2] - tool[2]
+    length = jnp.sqrt((0.5 * (rho + rho_t) * dphi) ** 2 + drho ** 2 + dz ** 2)
+    s = jnp.minimum(1.0, max_cartesian / jnp.maximum(length, 1e-12))
+    r, a = rho + s * drho, phi + s * dphi
+    way = jnp.stack([r * jnp.cos(a), r * jnp.sin(a), tool[2] + s * dz])
+    return jnp.where(s >= 1.0, target - tool, way - tool)
+
+
+ACTIONS: dict[str, ActionAdapter] = {a.name: a for a in (JointDeltas(), JointAngles(), Cartesian())}
+RESIDUAL_BASES: dict[str, ResidualBase] = {b.name: b for b in (Straight(), Cylindrical(), AnalyticalIK())}

@@ -1,0 +1,165 @@
+"""The observation's input blocks, one table: size, bounds, units, how each is read, how an export reads it.
+
+A task's observation is the concatenation of its ``inputs`` blocks, in order
+(:meth:`~neuroarm.tasks.reach.ReachTask.observe`). Every consumer reads this table: the task
+(``read``), the Gymnasium spaces and random probes (``bounds``), ``controller.json`` and the
+exports (``units``, ``export``). Bounds: joint angles within the joint limits (rad); positions
+within the arm's reach r of the base on each axis (m), differences of positions within 2 r.
+
+``export`` says how the standalone NumPy controller (``neuroarm export``) assembles the block
+from what a robot knows: ``(source, divide_by)`` where ``source`` is one of
+:data:`EXPORT_SOURCES` (``observe(joints=, target=, tool=, target_motion=, health=)`` of the
+exported module) and the block is ``source / divide_by``. A block with ``export = None`` needs
+what the export does not carry (obstacles), and :func:`check_exportable` refuses it.
+
+Adding a block: one :class:`InputBlock` in ``BLOCKS``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm.arms.jacobian import norm
+from neuroarm.tasks.changing import path_at
+from neuroarm.tasks.obstacles import sensor_readings_chain
+
+RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
+RELATIVE_CM = 0.01  # m: ``relative_cm`` reads target - tool in centimetres
+EXPORT_SOURCES = ("joints", "target", "target_xy", "target_polar", "tool", "relative", "target_motion", "health")
+
+
+@dataclasses.dataclass(frozen=True)
+class InputBlock:
+    """One observation block.
+
+    Attributes:
+        name: the block's name in ``inputs``.
+        units: what one unit of the block is (human-readable; written to controller.json / io.json).
+        size: ``task -> int``.
+        bounds: ``task -> (low, high)`` NumPy arrays (size,).
+        read: ``(task, params, state) -> (size, ...)`` from a (batched, feature-first) task state.
+        export: ``(source, divide_by)`` for the standalone export, or ``None`` (not exportable).
+        needs_obstacles: the block reads spheres (the task needs ``n_obstacles`` > 0).
+    """
+
+    name: str
+    units: str
+    size: Callable
+    bounds: Callable
+    read: Callable
+    export: tuple[str, float] | None
+    needs_obstacles: bool = False
+
+
+def _fixed(n: int) -> Callable:
+    return lambda task: n
+
+
+def _box(n: int, half: float) -> Callable:
+    """Bounds +-``half`` times the arm's reach on ``n`` components."""
+    return lambda task: (np.full(n, -half * task.arm.reach()), np.full(n, half * task.arm.reach()))
+
+
+def _joints(task, params, state) -> jax.Array:
+    return state.q[jnp.asarray(task.arm.active_indices)] if task.arm.n_active < task.arm.n_joints else state.q
+
+
+def _joint_bounds(task):
+    idx = list(task.arm.active_indices)
+    return np.asarray(task.arm.lower)[idx], np.asarray(task.arm.upper)[idx]
+
+
+def _obstacle_relative(task, params, state) -> jax.Array:
+    blocks = jnp.concatenate([state.obstacles[:, :3] - state.tool[None], state.obstacles[:, 3:]], axis=1)
+    return blocks.reshape((-1,) + state.tool.shape[1:]) / RELATIVE_SCALE
+
+
+def _sensors(task, params, state) -> jax.Array:
+    return sensor_readings_chain(task.arm, state.q, state.obstacles, params.sensor_range, task.sensor_points)
+
+
+def _target_velocity(task, params, state) -> jax.Array:
+    # the target's displacement over the last step (what two camera frames give); 0 for a fixed target
+    return (state.target - path_at(state.target_path, state.t - 1, state.target)) / RELATIVE_CM
+
+
+BLOCKS: dict[str, InputBlock] = {b.name: b for b in (
+    InputBlock("joints", "rad", lambda task: task.arm.n_active, _joint_bounds, _joints, ("joints", 1.0)),
+    InputBlock("tool_xyz", "m", _fixed(3), _box(3, 1), lambda task, p, s: s.tool, ("tool", 1.0)),
+    InputBlock("target_xy", "m", _fixed(2), _box(2, 1), lambda task, p, s: s.target[:2], ("target_xy", 1.0)),
+    InputBlock("target_xyz", "m", _fixed(3), _box(3, 1), lambda task, p, s: s.target, ("target", 1.0)),
+    InputBlock("target_polar", "m, rad", _fixed(2),
+               lambda task: (np.array([0.0, -np.pi]), np.array([task.arm.reach(), np.pi])),
+               lambda task, p, s: jnp.stack([norm(s.target[:2]), jnp.arctan2(s.target[1], s.target[0])]),
+               ("target_polar", 1.0)),
+    InputBlock("relative", "m", _fixed(3), _box(3, 2), lambda task, p, s: s.target - s.tool, ("relative", 1.0)),
+    InputBlock("relative_scaled", "0.1 m", _fixed(3), _box(3, 20),
+               lambda task, p, s: (s.target - s.tool) / RELATIVE_SCALE, ("relative", RELATIVE_SCALE)),
+    InputBlock("relative_cm", "0.01 m", _fixed(3), _box(3, 200),
+               lambda task, p, s: (s.target - s.tool) / RELATIVE_CM, ("relative", RELATIVE_CM)),
+    InputBlock("obstacle_relative", "0.1 m (centre - tool, radius per obstacle)", lambda task: 4 * task.n_obstacles,
+               lambda task: _box(4 * task.n_obstacles, 20)(task), _obstacle_relative, None, needs_obstacles=True),
+    InputBlock("obstacle_sensors", "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)",
+               lambda task: 3 * len(task.sensor_points),
+               lambda task: (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
+               _sensors, None, needs_obstacles=True),
+    InputBlock("obstacle_velocity", "0.01 m per step (each sphere's displacement)", lambda task: 3 * task.n_obstacles,
+               lambda task: _box(3 * task.n_obstacles, 200)(task),
+               lambda task, p, s: s.obstacle_vel.reshape((-1,) + s.tool.shape[1:]) / RELATIVE_CM, None,
+               needs_obstacles=True),
+    InputBlock("target_velocity", "0.01 m per step (the target's displacement over the last step)", _fixed(3),
+               _box(3, 200), _target_velocity, ("target_motion", RELATIVE_CM)),
+    InputBlock("joint_health", "1 working, 0 locked (per active joint)", lambda task: task.arm.n_active,
+               lambda task: (np.zeros(task.arm.n_active), np.ones(task.arm.n_active)),
+               lambda task, p, s: s.free[jnp.asarray(task.arm.active_indices)].astype(s.q.dtype), ("health", 1.0)),
+)}
+
+
+def check_inputs(inputs: tuple[str, ...], n_obstacles: int) -> None:
+    """ValueError for an unknown block, or an obstacle block in a task without obstacles."""
+    unknown = [k for k in inputs if k not in BLOCKS]
+    if unknown:
+        raise ValueError(f"unknown input block(s) {unknown}; choose from {sorted(BLOCKS)}")
+    if not n_obstacles and any(BLOCKS[k].needs_obstacles for k in inputs):
+        raise ValueError("obstacle inputs need n_obstacles > 0")
+
+
+def observation_size(task) -> int:
+    return sum(BLOCKS[k].size(task) for k in task.inputs)
+
+
+def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high), each (obs_size,) float32, in the order of ``task.inputs``.
+
+    >>> from neuroarm.arms import get_arm
+    >>> from neuroarm.tasks import ReachTask
+    >>> low, high = observation_bounds(ReachTask(get_arm("planar2"), inputs=("joints", "relative")))
+    >>> low.shape, round(float(high[-1]), 6)
+    ((5,), 1.8)
+    """
+    pairs = [BLOCKS[k].bounds(task) for k in task.inputs]
+    low = np.concatenate([lo for lo, _ in pairs]).astype(np.float32)
+    high = np.concatenate([hi for _, hi in pairs]).astype(np.float32)
+    return low, high
+
+
+def random_observations(task, rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` observations (n, obs_size) float32, uniform within :func:`observation_bounds`."""
+    low, high = observation_bounds(task)
+    return rng.uniform(low, high, (n, low.size)).astype(np.float32)
+
+
+def unexportable(inputs: tuple[str, ...]) -> list[str]:
+    """The blocks of ``inputs`` the standalone export cannot assemble (``export`` is None)."""
+    return [k for k in inputs if BLOCKS[k].export is None]
+
+
+def export_layout(task) -> list[dict]:
+    """The ``observation`` entries of an export's io.json: block, size, units, source, divide_by."""
+    return [{"block": k, "size": BLOCKS[k].size(task), "units": BLOCKS[k].units, "source": BLOCKS[k].export[0],
+             "divide_by": BLOCKS[k].export[1]} for k in task.inputs]

@@ -1,0 +1,102 @@
+"""The safety filter between controller and arm, and the collision check along each move.
+
+Collisions (report §3.2): every link is a capsule of radius ``link_radius`` around the segment
+between consecutive chain points; a move is checked at ``collision_substeps`` poses evenly along
+it in joint space (2: halfway and at the end; a 5-degree step moves the tool up to ~9 cm, so an
+end-only check could let a link pass through the edge of a sphere), the spheres moving with it.
+
+The filter (``safety_margin`` > 0, beyond the report): a discrete control barrier function (Ames
+et al. 2019). With c the smallest link-sphere clearance now, c' the clearance with the spheres
+where they will be after the step, and g = dc'/dq, the step changes as little as possible (least
+squares) so that to first order
+
+    c' + g . delta >= c - SAFETY_RATE (c - safety_margin)
+
+(far from a sphere nothing changes; near it the step slides along the surface). A step the
+collision check still flags is not taken: the arm holds its pose (as the path planner's look-ahead
+does), or among moving spheres, where holding still can be hit, steps straight up the gradient.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.arms.jacobian import jacobian_columns, scaled_to_limit
+from neuroarm.tasks.changing import spheres_after
+from neuroarm.tasks.obstacles import clearance_chain, collides_chain
+from neuroarm.tasks.params import TaskParams
+
+SAFETY_RATE = 0.5  # one step may close at most this share of the gap above the margin
+
+
+def barrier(task, params: TaskParams, seen) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """``(c, c', g)`` of the reading ``seen``: the clearance now (:func:`clearance_chain`), the
+    clearance with the spheres where they will be after the step (c' = c for fixed ones), each
+    (...), and g = dc'/dq (n_active, ...) by one JVP per active joint, zero for locked joints."""
+    c = clearance_chain(task.arm, seen.q, seen.obstacles, params.link_radius)
+    after = spheres_after(task, seen.obstacles, seen.obstacle_vel)
+    clear = lambda x: clearance_chain(task.arm, x, after, params.link_radius)  # noqa: E731
+    c_after = clear(seen.q) if task.moving_obstacles else c
+    # a locked joint's share of the step is dropped later: the projection may not use it
+    g = jnp.stack(jacobian_columns(clear, seen.q, task.arm.active_indices)) * seen.free[jnp.asarray(task.arm.active_indices)]
+    return c, c_after, g
+
+
+def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> jax.Array:
+    """Active-joint deltas (n_active, ...) changed as little as possible so that the linearised
+    clearance keeps the barrier condition (module docstring), then scaled to at most ``max_delta``.
+    ``bar``: :func:`barrier` of ``seen`` if already computed. Locked joints take no part."""
+    c, c_after, g = barrier(task, params, seen) if bar is None else bar
+    short = c - SAFETY_RATE * (c - params.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
+    return scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)),
+                           params.max_delta)
+
+
+def escape(task, params: TaskParams, q: jax.Array, g: jax.Array, free: jax.Array, lower: jax.Array,
+           upper: jax.Array) -> jax.Array:
+    """The pose (J, ...) one step from ``q`` straight up the clearance gradient ``g``
+    (:func:`barrier`), each joint within ``max_delta``: where the filter goes when the collision
+    check flags a step among moving spheres (holding still may be hit)."""
+    step = g * (params.max_delta / jnp.maximum(jnp.max(jnp.abs(g), axis=0), 1e-12))
+    return jnp.where(free, jnp.clip(q + task.expand(step), lower, upper), q)
+
+
+def collides_move(task, params: TaskParams, q_from: jax.Array, q_to: jax.Array, obs_from: jax.Array,
+                  obs_to: jax.Array) -> jax.Array:
+    """Whether the move from ``q_from`` to ``q_to`` (J, ...) touches a sphere, checked at
+    ``collision_substeps`` poses along it, the spheres moving from ``obs_from`` to ``obs_to``."""
+    if not task.n_obstacles:
+        return jnp.zeros(q_to.shape[1:], bool)
+    hit = jnp.zeros(q_to.shape[1:], bool)
+    for k in range(1, task.collision_substeps + 1):
+        s = k / task.collision_substeps
+        obstacles = obs_to if obs_to is obs_from or s == 1 else obs_from + (obs_to - obs_from) * s
+        hit = hit | collides_chain(task.arm, q_from + (q_to - q_from) * s, obstacles, params.link_radius)
+    return hit
+
+
+def filtered(task, params: TaskParams, state, q_new: jax.Array, move: jax.Array, bar, lower: jax.Array,
+             upper: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """The collision outcome of stepping from ``state`` to ``q_new`` where ``move`` (...): returns
+    ``(q_new, move, hit, held)``. Without the filter a flagged step is a hit (the trial stops where
+    the arm hit); with it the step is held (or, among moving spheres, replaced by the escape step)
+    and counted in ``held``. Among moving spheres a sphere may also run into an arm that holds still."""
+    after = spheres_after(task, state.obstacles, state.obstacle_vel)
+    flagged = move & collides_move(task, params, state.q, q_new, state.obstacles, after)
+    if task.safety_margin:  # the filter holds the pose instead of taking a step the check flags
+        held = state.held + flagged
+        if task.moving_obstacles:  # ... or, as a sphere may run into a still arm, steps straight away from it
+            # the escape is checked on its own, not after the select: XLA on CPU ran the check of
+            # where(flagged, q_esc, q_new) 12x slower (measured: 32 ms against 2.7 ms a step)
+            q_esc = escape(task, params, state.q, bar[2], state.free, lower, upper)
+            esc_hit = collides_move(task, params, state.q, q_esc, state.obstacles, after)
+            q_new = jnp.where(flagged, q_esc, q_new)
+            flagged = flagged & esc_hit
+        move, hit = move & ~flagged, jnp.zeros_like(flagged)
+    else:
+        held = state.held
+        hit = flagged
+    if task.moving_obstacles:  # a moving sphere can run into an arm that holds still
+        hit = hit | (~state.done & ~move & collides_move(task, params, state.q, state.q, state.obstacles, after))
+    return q_new, move, hit, held
