@@ -25,11 +25,22 @@ NO_STEP_LIMIT = 2**31 - 1
 DEFAULT_TOLERANCE = 0.01  # metres: an episode terminates when the tool is within 1 cm of the target
 
 
-def env_task(protocol: str, inputs: tuple[str, ...] | None = None) -> ReachTask:
-    """The protocol's task (arm, start pose, 5 deg per step) without its step limit; ``inputs`` replaces the observation blocks."""
+def env_task(protocol: str, inputs: tuple[str, ...] | None = None, obstacles: bool = False) -> ReachTask:
+    """The protocol's task (arm, start pose, 5 deg per step) without its step limit; ``inputs`` replaces
+    the observation blocks. One rule decides which protocols an environment takes (ValueError, one
+    line, otherwise): the environments step joint deltas (``delta`` mode) without noise, and a
+    protocol places a sphere per episode exactly when the environment is the obstacle one (``obstacles``)."""
     task = get_protocol(protocol).make_task()
-    if getattr(task, "mode", "delta") != "delta":
-        raise ValueError(f"protocol {protocol!r}: the environments step joint deltas; choose a multi-step protocol")
+    if task.mode != "delta":
+        raise ValueError(f"protocol {protocol!r} has {task.mode!r} actions; the environments step joint deltas: "
+                         "choose a multi-step protocol (neuroarm protocols)")
+    if task.sensor_noise or task.actuation_noise:
+        raise ValueError(f"protocol {protocol!r} trains with sensor or actuation noise; the environments are "
+                         "noise-free: choose its noise-free twin (beyond-noise-free)")
+    if bool(task.n_obstacles) != obstacles or task.n_obstacles > 1:
+        raise ValueError(f"protocol {protocol!r} has {task.n_obstacles} obstacle(s) per episode; "
+                         + ("neuroarm/ReachObstacles-v0 takes a protocol with one sphere (report-obstacles)" if obstacles
+                            else "use neuroarm/ReachObstacles-v0 for a protocol with one sphere"))
     return dataclasses.replace(task, n_steps=NO_STEP_LIMIT, inputs=task.inputs if inputs is None else inputs)
 
 

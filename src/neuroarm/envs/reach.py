@@ -36,13 +36,14 @@ class ReachEnv(gym.Env):
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
+    with_obstacles = False  # the protocols this env takes (envs.core.env_task)
 
     def __init__(self, protocol: str = "thesis-multistep", tolerance: float = core.DEFAULT_TOLERANCE,
                  terminate_on_success: bool = True, inputs: tuple[str, ...] | None = None) -> None:
         self.protocol = protocol
         self.tolerance = core.check_tolerance(tolerance)
         self.terminate_on_success = bool(terminate_on_success)
-        self.task = core.env_task(protocol, inputs)
+        self.task = core.env_task(protocol, inputs, obstacles=self.with_obstacles)
         self.observation_space = core.observation_box(self.task)
         self.action_space = core.action_box(self.task)
         self._state = None
@@ -92,12 +93,12 @@ class ReachObstaclesEnv(ReachEnv):
     ((15,), (3,), (4,))
     """
 
+    with_obstacles = True
+
     def __init__(self, protocol: str = "report-obstacles", tolerance: float = core.DEFAULT_TOLERANCE,
                  terminate_on_success: bool = True, inputs: tuple[str, ...] | None = None,
                  collision_penalty: float = 1.0) -> None:
         super().__init__(protocol, tolerance, terminate_on_success, inputs)
-        if self.task.n_obstacles != 1:
-            raise ValueError(f"protocol {protocol!r} has no obstacle; choose an obstacle protocol (report-obstacles)")
         self.collision_penalty = float(collision_penalty)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from neuroarm.arms import Arm
+from neuroarm.arms import Arm, Gripper
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
@@ -26,7 +26,10 @@ WORLD_FIELDS = {"residual_fade": bool, "run_full": bool, "moving_obstacles": boo
 
 def arm_from_meta(a: dict) -> Arm:
     """The arm of ``controller.json`` (:func:`arm_dict`)."""
-    return Arm(**{k: tuple(v) if isinstance(v, list) else v for k, v in a.items()})
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in a.items()}
+    if fields.get("gripper") is not None:
+        fields["gripper"] = Gripper(**fields["gripper"])
+    return Arm(**fields)
 
 
 def task_from_meta(meta: dict, arm: Arm):
@@ -48,8 +51,9 @@ def task_from_meta(meta: dict, arm: Arm):
 
 def arm_dict(arm: Arm) -> dict:
     keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset",
-            "base_xyz", "base_rpy")
-    return {k: getattr(arm, k) for k in keys}
+            "base_xyz", "base_rpy", "source")
+    gripper = None if arm.gripper is None else dataclasses.asdict(arm.gripper)
+    return {**{k: getattr(arm, k) for k in keys}, "gripper": gripper}
 
 
 def write_controller_files(out: Path, arrays: dict[str, np.ndarray], meta: dict) -> None:

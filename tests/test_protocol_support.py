@@ -1,0 +1,62 @@
+"""Every protocol either exports and runs in the Gymnasium envs, or is refused in one line (issue 16).
+
+The rules live in one place each: :func:`neuroarm.tasks.inputs.unexportable` and the export's
+action check (:func:`neuroarm.export.layout.load_run`), and :func:`neuroarm.envs.core.env_task`.
+"""
+
+from types import SimpleNamespace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import neuroarm.envs  # noqa: F401  (registers the environments)
+from neuroarm.errors import UserError
+from neuroarm.experiments.controller_io import save_controller
+from neuroarm.experiments.protocols import PROTOCOLS
+from neuroarm.export import export_run
+from neuroarm.tasks.inputs import unexportable
+
+# what the rules give today; a change to them must change this table on purpose
+NOT_EXPORTABLE = {"report-obstacles", "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles"}
+NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-improved", "report-obstacles",
+                    "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise"}
+
+
+def _run_dir(path, name):
+    protocol = PROTOCOLS[name]
+    task = protocol.make_task()
+    mlp = protocol.make_mlp(task)
+    theta = np.random.default_rng(0).normal(0.0, 0.5, mlp.n_params).astype(np.float32)
+    save_controller(path, SimpleNamespace(mlp=mlp, task=task, protocol=protocol, arm=task.arm), theta)
+    return task
+
+
+@pytest.mark.parametrize("name", sorted(PROTOCOLS))
+def test_export_works_or_refuses_in_one_line(tmp_path, name):
+    task = _run_dir(tmp_path / "run", name)
+    if name in NOT_EXPORTABLE:
+        with pytest.raises(UserError) as err:
+            export_run(tmp_path / "run", "numpy", tmp_path / "out")
+        assert "\n" not in str(err.value) and "cannot be exported" in str(err.value)
+        assert unexportable(task.inputs) or task.mode == "cartesian"
+        return
+    result = export_run(tmp_path / "run", "numpy", tmp_path / "out")
+    assert result.max_abs_error <= 1e-5 and (tmp_path / "out" / "io.json").is_file()
+
+
+@pytest.mark.parametrize("name", sorted(PROTOCOLS))
+def test_reach_envs_work_or_refuse_in_one_line(name):
+    obstacle_env = PROTOCOLS[name].n_obstacles == 1 and PROTOCOLS[name].mode == "delta"
+    for env_id, takes in (("neuroarm/Reach-v0", name not in NOT_IN_REACH_ENV), ("neuroarm/ReachObstacles-v0", obstacle_env)):
+        if not takes:
+            with pytest.raises(ValueError) as err:
+                gym.make(env_id, protocol=name)
+            assert "\n" not in str(err.value) and name in str(err.value)
+            continue
+        env = gym.make(env_id, protocol=name)
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space.contains(obs)
+        obs, reward, *_ = env.step(env.action_space.sample())
+        assert obs.shape == env.observation_space.shape and np.isfinite(reward)
+        env.close()
