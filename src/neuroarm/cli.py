@@ -270,14 +270,11 @@ def algos(n_params: int = typer.Option(387, min=1, help="problem size used to sh
     """List the optimizers with their default population size and parameters."""
     import dataclasses as dc
 
-    from neuroarm.experiments.neat_runner import DEFAULT_POPSIZE
     from neuroarm.optimizers import all_optimizers
 
-    typer.echo(f"{'neat':22s} popsize={DEFAULT_POPSIZE:<4d} topology and weights (neat-python operators, docs/protocols.md)")
     for name, cls in sorted(all_optimizers().items()):
         try:
-            opt = cls(n_params)
-            params = opt.default_params()
+            popsize, params = cls.defaults(n_params)
         except Exception as exc:  # noqa: BLE001 - a strategy that cannot be built at this size
             typer.echo(f"{name:22s} (unavailable at n={n_params}: {exc})")
             continue
@@ -286,7 +283,7 @@ def algos(n_params: int = typer.Option(387, min=1, help="problem size used to sh
             flat.update({f.name: getattr(params.es, f.name) for f in dc.fields(params.es) if f.name != "std_init"})
         shown = {k: v for k, v in flat.items() if isinstance(v, (bool, int, float))}
         text = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in shown.items())
-        typer.echo(f"{name:22s} popsize={opt.popsize:<4d} {text}")
+        typer.echo(f"{name:22s} popsize={popsize:<4d} {text}")
 
 
 @app.command()

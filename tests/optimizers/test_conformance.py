@@ -89,8 +89,19 @@ def test_thesis_defaults_for_de_and_pso():
     assert apply_overrides(de, de.default_params(), {"crossover_rate": 0.5}).es.crossover_rate == 0.5
 
 
-@pytest.mark.parametrize("name", sorted(all_optimizers()))
+VECTOR = sorted(name for name, cls in all_optimizers().items() if cls.family == "vector")
+
+
+@pytest.mark.parametrize("name", VECTOR)
 def test_every_registered_optimizer_runs_by_name(name):
     opt, params = make(name, 6, None)
     _, best = scan_runner(opt, params, sphere, 3)((jax.random.PRNGKey(0), opt.init(jax.random.PRNGKey(1), params)))
     assert np.asarray(best).shape == (3,)
+
+
+@pytest.mark.parametrize("name", sorted(all_optimizers()))
+def test_every_registered_algorithm_states_its_family_and_defaults(name):
+    cls = get_optimizer(name)
+    assert cls.name == name and cls.family in ("vector", "genome")
+    popsize, params = cls.defaults(6)
+    assert popsize >= 2 and dataclasses.is_dataclass(params)

@@ -4,10 +4,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-
-
-from neuroarm.controllers.neat_net import compile_genomes  # noqa: E402
-from neuroarm.optimizers.neat import NeatSearch, genome_to_dict  # noqa: E402
+from neuroarm.controllers.neat_net import compile_genomes
+from neuroarm.errors import UserError
+from neuroarm.experiments.config import make_config
+from neuroarm.experiments.setup import build
+from neuroarm.optimizers import get_optimizer
+from neuroarm.optimizers.neat import NEAT, NeatParams, NeatPopulation, genome_to_dict
 
 XOR_IN = np.array([[0, 0], [0, 1], [1, 0], [1, 1]], np.float32).T  # (2, 4)
 XOR_OUT = np.array([0, 1, 1, 0], np.float32)
@@ -23,7 +25,7 @@ def xor_costs(search):
 
 
 def solve_xor(seed, generations=100):
-    search = NeatSearch(2, 1, pop_size=150, seed=seed, weight_init_stdev=1.0)
+    search = NeatPopulation(2, 1, pop_size=150, seed=seed, weight_init_stdev=1.0)
     costs = xor_costs(search)
     for g in range(generations):
         stats = search.generation(costs)
@@ -38,15 +40,34 @@ def test_neat_solves_xor_for_most_seeds():
 
 
 def test_dump_and_load_resume_exactly():
-    a = NeatSearch(2, 1, pop_size=50, seed=3, weight_init_stdev=1.0)
+    a = NeatPopulation(2, 1, pop_size=50, seed=3, weight_init_stdev=1.0)
     costs = xor_costs(a)
     for _ in range(5):
         a.generation(costs)
     blob = a.dumps()
     straight = [a.generation(costs)["best"] for _ in range(5)]
-    b = NeatSearch(2, 1, pop_size=50, seed=99)
+    b = NeatPopulation(2, 1, pop_size=50, seed=99)
     b.loads(blob)
     resumed = [b.generation(xor_costs(b))["best"] for _ in range(5)]
     assert straight == resumed
     d = genome_to_dict(b.best_genome, b.config)
     assert d["input_keys"] == [-1, -2] and d["connections"]
+
+
+def test_neat_is_in_the_registry_with_the_reports_defaults():
+    assert get_optimizer("neat") is NEAT and NEAT.family == "genome"
+    assert NEAT.defaults(387) == (150, NeatParams(weight_init_stdev=0.0, conn_add_prob=0.5, node_add_prob=0.2))
+    with pytest.raises(ValueError, match="popsize"):
+        NEAT(3, 2, 1)
+
+
+def test_a_neat_setup_builds_its_optimizer_and_checks_its_parameters():
+    setup = build(make_config({"protocol": "toy-reach", "algo": "neat", "popsize": 30,
+                               "algo_params": {"conn_add_prob": 0.3}}))
+    assert isinstance(setup.optimizer, NEAT) and setup.optimizer.popsize == 30
+    assert (setup.optimizer.n_in, setup.optimizer.n_out) == (setup.task.obs_size, setup.task.action_size)
+    assert setup.opt_params == NeatParams(conn_add_prob=0.3)
+    with pytest.raises(UserError, match=r"outside the allowed range \[0.0, 1.0\]"):
+        build(make_config({"protocol": "toy-reach", "algo": "neat", "algo_params": {"node_add_prob": 1.5}}))
+    with pytest.raises(UserError, match="unknown parameter"):
+        build(make_config({"protocol": "toy-reach", "algo": "neat", "algo_params": {"sigma0": 0.1}}))

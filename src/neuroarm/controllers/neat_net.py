@@ -17,12 +17,15 @@ in place 0.13 s (the buffer is copied per node), the unrolled form below ~0.03 s
 from __future__ import annotations
 
 import dataclasses
+import random
 import tempfile
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
+import neat
 import numpy as np
+from neat.innovation import InnovationTracker
 
 # neat-python's activations (neat/activations.py), with its clamping and gains
 ACTIVATIONS = ("identity", "sigmoid", "tanh", "relu")
@@ -106,8 +109,6 @@ def neat_config(n_in: int, n_out: int, pop_size: int = 150, weight_init_stdev: f
 
     neat-python reads its settings from an INI file only; this writes one from typed arguments.
     """
-    import neat
-
     text = _CONFIG_TEMPLATE.format(n_in=n_in, n_out=n_out, pop_size=pop_size, weight_init_stdev=weight_init_stdev,
                                    conn_add_prob=conn_add_prob, node_add_prob=node_add_prob)
     with tempfile.TemporaryDirectory() as tmp:
@@ -117,8 +118,6 @@ def neat_config(n_in: int, n_out: int, pop_size: int = 150, weight_init_stdev: f
                              neat.DefaultStagnation, str(path))
     # innovation numbers: neat-python's reproduction installs its tracker; genomes made outside
     # a Population (tests, benchmarks) need one too
-    from neat.innovation import InnovationTracker
-
     config.genome_config.innovation_tracker = InnovationTracker()
     return config
 
@@ -126,8 +125,6 @@ def neat_config(n_in: int, n_out: int, pop_size: int = 150, weight_init_stdev: f
 def random_genomes(config, n: int, mutations: int, seed: int) -> list:
     """``n`` genomes from the minimal start, each grown by ``mutations`` random mutations
     (hidden nodes and connections included): test and benchmark populations."""
-    import random
-
     random.seed(seed)  # neat-python draws from the global random module
     genomes = []
     for key in range(n):
@@ -185,8 +182,6 @@ def compile_genomes(genomes: list, config, max_nodes: int | None = None) -> tupl
     ``max_nodes`` defaults to the largest genome's; pass a larger fixed size to keep one
     compiled rollout across generations (rounded up to a multiple of 8).
     """
-    import neat
-
     gc = config.genome_config
     n_in, n_out = len(gc.input_keys), len(gc.output_keys)
     nets = [neat.nn.FeedForwardNetwork.create(g, config) for g in genomes]

@@ -1,4 +1,9 @@
-"""Assemble task + controller + targets + optimizer from a config (the runner's inputs)."""
+"""Assemble task + controller + targets + optimizer from a config (the runner's inputs).
+
+The optimizer comes from the registry whatever its family: a vector optimizer searches the
+protocol's MLP (``n_params`` weights), NEAT grows networks from the task's observation to its
+action (``n_in``, ``n_out``); the MLP is built for both (``--seed-from`` checks against it).
+"""
 
 from __future__ import annotations
 
@@ -13,9 +18,11 @@ from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.config import EvolveConfig
+from neuroarm.experiments.controller_io import load_controller
 from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
-from neuroarm.optimizers import Optimizer, get_optimizer
+from neuroarm.optimizers import RANGES, Algorithm, get_optimizer
 from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
+
 
 @dataclasses.dataclass(frozen=True)
 class Setup:
@@ -25,7 +32,7 @@ class Setup:
     mlp: MLP
     train_targets: np.ndarray
     test_targets: np.ndarray
-    optimizer: Optimizer
+    optimizer: Algorithm  # a vector optimizer (family "vector") or NEAT ("genome")
     opt_params: object
     x0: np.ndarray | None = None  # seed network (--seed-from), or None
     train_obstacles: np.ndarray | None = None  # (E, K, 4) spheres per training episode, or None
@@ -99,19 +106,25 @@ def build(config: EvolveConfig) -> Setup:
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
                   test_starts=protocol.starts_for(test, TEST_SEED + 1, arm), train_world=train_world, test_world=test_world)
-    if config.algo == "neat":  # NEAT breeds genomes in Python (experiments.neat_runner), no ask/tell vector
-        return Setup(protocol, arm, task, mlp, train, test, None, None, None, train_obs, test_obs, **starts)
-    cls = get_optimizer(config.algo)
-    try:
-        optimizer = cls(mlp.n_params, config.popsize)
-    except ValueError as exc:
-        raise UserError(f"field 'popsize': {exc}") from None
-    params = apply_overrides(optimizer, dataclasses.replace(optimizer.default_params(), sigma0=config.sigma0),
-                             config.algo_params)
+    optimizer = make_optimizer(get_optimizer(config.algo), task, mlp, config.popsize)
+    params = optimizer.default_params()
+    if "sigma0" in {f.name for f in dataclasses.fields(params)}:  # the spread of the start, where it has one
+        params = dataclasses.replace(params, sigma0=config.sigma0)
+    params = apply_overrides(optimizer, params, config.algo_params)
     if getattr(params, "restart_sigma", 0.0) >= config.sigma0:
         raise UserError(f"--set {config.algo}.restart_sigma={params.restart_sigma}: must be below sigma0 "
                         f"({config.sigma0}), or every generation would restart")
     return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts)
+
+
+def make_optimizer(cls: type[Algorithm], task: ReachTask, mlp: MLP, popsize: int | None) -> Algorithm:
+    """The registry's class built for this problem: the MLP's weights for a vector optimizer, the
+    task's observation and action sizes for a genome one."""
+    shape = (mlp.n_params,) if cls.family == "vector" else (task.obs_size, task.action_size)
+    try:
+        return cls(*shape, popsize)
+    except ValueError as exc:
+        raise UserError(f"field 'popsize': {exc}") from None
 
 
 def disable_joints(arm: Arm, joints: tuple[int, ...]) -> Arm:
@@ -132,8 +145,6 @@ def seed_parameters(run_dir: str, mlp: MLP, inputs: tuple[str, ...] | None = Non
     that are a prefix of this run's ``inputs`` blocks: then the extra inputs get zero weights, so
     the seed behaves as before until evolution gives them weight (e.g. a reach network seeding an
     obstacle network whose inputs add the sensors)."""
-    from neuroarm.experiments.controller_io import load_controller
-
     meta, theta = load_controller(run_dir)
     sizes = tuple(meta["network"]["sizes"])
     seed_inputs = tuple(b["block"] for b in meta.get("inputs", []))
@@ -154,16 +165,14 @@ def seed_parameters(run_dir: str, mlp: MLP, inputs: tuple[str, ...] | None = Non
     return np.asarray(theta, np.float32)
 
 
-def param_names(optimizer: Optimizer) -> list[str]:
+def param_names(optimizer: Algorithm) -> list[str]:
     if hasattr(optimizer, "param_names"):
         return optimizer.param_names()
     return [f.name for f in dataclasses.fields(optimizer.default_params())]
 
 
-def apply_overrides(optimizer: Optimizer, params, overrides: dict) -> object:
+def apply_overrides(optimizer: Algorithm, params, overrides: dict) -> object:
     """``--set algo.field=value`` overrides: known field, finite number (or bool), documented range."""
-    from neuroarm.optimizers.evosax_adapter import RANGES
-
     allowed = param_names(optimizer)
     top, nested = {}, {}
     for key, value in overrides.items():

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import re
 from typing import Any, ClassVar
 
@@ -39,12 +38,6 @@ THESIS = {
     "pso": {"popsize": 100, "params": {"inertia_coeff": 0.4, "cognitive_coeff": 1.5, "social_coeff": 2.0}},
 }
 
-# (low, high) of parameters with a documented range; others must only be finite
-RANGES = {
-    "crossover_rate": (0.0, 1.0), "differential_weight": (0.0, 2.0), "differential_weight_min": (0.0, 2.0),
-    "differential_weight_max": (0.0, 2.0), "inertia_coeff": (0.0, 2.0), "cognitive_coeff": (0.0, 4.0),
-    "social_coeff": (0.0, 4.0), "std_init": (0.0, math.inf), "restart_sigma": (0.0, math.inf),
-}
 MIN_POPSIZE = {"de": 4}
 
 
@@ -137,6 +130,8 @@ class EvosaxOptimizer(Optimizer):
 @functools.cache
 def evosax_optimizers() -> dict[str, type[EvosaxOptimizer]]:
     """Adapter classes for every usable evosax strategy, keyed by registry name (imports evosax)."""
+    # the one import kept local: evosax.algorithms takes ~1.8 s to import (it builds every
+    # strategy's module), which a CMA-ES run, NEAT or `neuroarm --help` should not pay
     from evosax.algorithms import algorithms
 
     out = {}

@@ -13,25 +13,64 @@ genomes. NEAT maximises fitness; we set ``fitness = -cost`` (a non-finite cost i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import random
 from collections.abc import Callable
+from typing import ClassVar
 
+import neat
 import numpy as np
 
 from neuroarm.controllers.neat_net import neat_config
 
+DEFAULT_POPSIZE = 150  # neat-python's example and the report's
 
-class NeatSearch:
+
+@dataclasses.dataclass(frozen=True)
+class NeatParams:
+    """Tunable numbers (neat-python's names): ``weight_init_stdev`` of the minimal start's weights
+    (the report starts from zero), and the per-child probabilities of adding a connection or a node."""
+
+    weight_init_stdev: float = 0.0
+    conn_add_prob: float = 0.5
+    node_add_prob: float = 0.2
+
+
+class NEAT:
+    """NEAT in the optimizer registry. Shapes go to the constructor as for the vector optimizers,
+    here the network's ``n_in`` inputs and ``n_out`` outputs (its topology evolves, so there is no
+    ``n_params``); :meth:`init` starts a population, which breeds in Python instead of ask/tell."""
+
+    name: ClassVar[str] = "neat"
+    family: ClassVar[str] = "genome"
+
+    def __init__(self, n_in: int, n_out: int, popsize: int | None = None) -> None:
+        self.n_in, self.n_out = n_in, n_out
+        self.popsize = popsize or DEFAULT_POPSIZE
+        if self.popsize < 2:
+            raise ValueError(f"neat: popsize must be >= 2, got {self.popsize}")
+
+    @classmethod
+    def defaults(cls, n_params: int) -> tuple[int, NeatParams]:
+        """Default population size and params (the same for every problem size)."""
+        del n_params
+        return DEFAULT_POPSIZE, NeatParams()
+
+    def default_params(self) -> NeatParams:
+        return NeatParams()
+
+    def init(self, seed: int, params: NeatParams) -> "NeatPopulation":
+        return NeatPopulation(self.n_in, self.n_out, self.popsize, seed, params.weight_init_stdev,
+                              params.conn_add_prob, params.node_add_prob)
+
+
+class NeatPopulation:
     """One NEAT population; ``generation(costs_fn)`` evaluates, breeds and speciates once."""
 
-    name = "neat"
-
-    def __init__(self, n_in: int, n_out: int, pop_size: int = 150, seed: int = 0, weight_init_stdev: float = 0.0,
-                 conn_add_prob: float = 0.5, node_add_prob: float = 0.2) -> None:
-        import neat
-
+    def __init__(self, n_in: int, n_out: int, pop_size: int = DEFAULT_POPSIZE, seed: int = 0,
+                 weight_init_stdev: float = 0.0, conn_add_prob: float = 0.5, node_add_prob: float = 0.2) -> None:
         if pop_size < 2:
             raise ValueError(f"neat: popsize must be >= 2, got {pop_size}")
         self.config = neat_config(n_in, n_out, pop_size, weight_init_stdev, conn_add_prob, node_add_prob)

@@ -1,0 +1,146 @@
+"""The run directory every evolution writes, whatever its algorithm.
+
+``config.yaml`` (the config and what its protocol resolved to), ``metrics.jsonl`` (one line per
+generation), ``checkpoint.pkl`` (generation, wall time, config and the search's carry),
+``controller.npz`` + ``controller.json`` (written by the search), ``evaluation.npz`` (per-target
+test results) and ``summary.json``. A resumed run checks that its config and protocol still
+resolve as they did, and drops the metric lines written after its checkpoint.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import yaml
+
+from neuroarm.errors import UserError
+from neuroarm.evaluate import episode_metrics, rollout
+from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
+from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
+from neuroarm.experiments.setup import Setup
+
+CHECKPOINT = "checkpoint.pkl"
+METRICS = "metrics.jsonl"
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """The run was stopped; its checkpoint holds every finished generation."""
+
+    def __init__(self, out: Path, generation: int) -> None:
+        super().__init__(f"interrupted at generation {generation}; continue with --resume --out {out}")
+
+
+def resolved(setup: Setup, network: dict) -> dict:
+    """What the protocol defaults resolved to (``network``: the search's own description), recorded
+    beside the config for readers and checked on resume."""
+    return {"arm": setup.arm.name, **network, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
+            "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
+
+
+def prepare_dir(out: Path, config: EvolveConfig, now_resolved: dict, resume: bool, overwrite: bool) -> dict | None:
+    """Create/validate the run directory; returns the checkpoint to resume from, if any."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a directory")
+    ckpt_path = out / CHECKPOINT
+    if resume and ckpt_path.exists():
+        ckpt = load_checkpoint(ckpt_path)
+        saved, now = saved_config(ckpt), config.model_dump(mode="json")
+        if saved != now:
+            diff = [k for k in now if saved.get(k) != now[k]]
+            raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
+                            f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
+        check_resolved_unchanged(out, now_resolved)
+        return ckpt
+    if out.exists() and any(out.iterdir()) and not (resume or overwrite):
+        raise UserError(f"{out}: run directory exists; pass --resume to continue it or --overwrite to replace it")
+    if overwrite and out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump({**config.model_dump(mode="json"), "resolved": now_resolved},
+                                                    sort_keys=False))
+    (out / METRICS).write_text("")
+    return None
+
+
+def check_resolved_unchanged(out: Path, now: dict) -> None:
+    """Refuse to resume a run whose protocol now resolves differently (e.g. its inputs changed units
+    in a later version): the checkpointed search would continue on other observations."""
+    path = out / "config.yaml"
+    saved = (yaml.safe_load(path.read_text()) or {}).get("resolved") if path.is_file() else None
+    if not saved:
+        return
+    diff = [k for k in now if k in saved and saved[k] != now[k]]
+    if diff:
+        raise UserError(f"{out}: --resume, but the protocol now resolves differently ({diff[0]!r}: {saved[diff[0]]!r} "
+                        f"in the run, {now[diff[0]]!r} now); start a new run directory")
+
+
+def saved_config(ckpt: dict) -> dict:
+    """A checkpoint's config, with the defaults of fields added since it was written (``minutes``)."""
+    defaults = {k: f.get_default(call_default_factory=True) for k, f in EvolveConfig.model_fields.items()
+                if not f.is_required()}
+    return {**defaults, **ckpt["config"]}
+
+
+def truncate_metrics(path: Path, generations: int) -> None:
+    """Drop metric lines written after the checkpoint we resume from (a killed chunk)."""
+    lines = path.read_text().splitlines()[:generations] if path.exists() else []
+    path.write_text("".join(line + "\n" for line in lines))
+
+
+def write_checkpoint(out: Path, generation: int, carry: Any, wall_s: float, config: EvolveConfig) -> None:
+    """``checkpoint.pkl`` of the state after ``generation`` generations (``carry``: the search's)."""
+    save_checkpoint(out / CHECKPOINT, generation=generation, carry=carry, wall_s=wall_s,
+                    config=config.model_dump(mode="json"))
+
+
+def time_budget_s(config: EvolveConfig) -> float | None:
+    """The run's wall-clock budget in seconds (``--minutes``), or ``None``."""
+    return None if config.minutes is None else 60.0 * config.minutes
+
+
+def progress_total(config: EvolveConfig, total_evals: int) -> int | None:
+    """The progress bar's total: ``None`` (no bar length, no ETA) for a run limited by time alone."""
+    return None if config.evals == UNBOUNDED_EVALS else total_evals
+
+
+def budget_fields(config: EvolveConfig, evals: int) -> dict:
+    """Summary fields of the budget: ``minutes`` (or null) and what ended the run (``evals`` or ``minutes``)."""
+    return {"minutes": config.minutes, "stopped_by": "evals" if evals >= config.evals else "minutes"}
+
+
+def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float,
+                  wall: Callable[[], float], extra: dict) -> dict:
+    """Roll the best controller (``params`` with a population axis of 1) out on the training and
+    test sets; write ``evaluation.npz`` and ``summary.json`` (``extra``: fields after the seed)."""
+    params = jax.tree.map(jnp.asarray, params)
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), **setup.split("test"))
+    test_d = np.asarray(test.final_distance[0])
+    buf = io.BytesIO()
+    np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
+             test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
+             test_collided=np.asarray(test.collided[0]), train_final_distance=np.asarray(train.final_distance[0]),
+             **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}),
+             **({"test_starts": setup.test_starts} if setup.test_starts is not None else {}))
+    atomic_write_bytes(out / "evaluation.npz", buf.getvalue())
+    train_m, test_m = episode_metrics(train), episode_metrics(test)
+    summary = {
+        "protocol": config.protocol, "algo": config.algo, "seed": config.seed, **extra,
+        "best_train_cost": best_cost,
+        "train_mean_distance_m": train_m["mean_distance_m"],
+        "test_mean_distance_m": test_m["mean_distance_m"],
+        "train": train_m, "test": test_m,
+        "device": jax.devices()[0].platform, "n_devices": jax.device_count(),
+    }
+    summary["wall_s"] = round(wall(), 3)
+    atomic_write_bytes(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    return summary
