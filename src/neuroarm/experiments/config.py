@@ -8,6 +8,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from neuroarm.errors import UserError
+from neuroarm.experiments.protocols import PROTOCOLS
 
 # With --minutes and no --evals a run is limited by time alone; the evaluation budget is then this
 # cap (the generation counter is int32 inside the jitted chunks).
@@ -50,8 +51,6 @@ class EvolveConfig(BaseModel):
         if isinstance(data, dict) and data.get("evals") is None and data.get("minutes") is not None:
             return {**data, "evals": UNBOUNDED_EVALS}
         if isinstance(data, dict) and data.get("evals") is None:
-            from neuroarm.experiments.protocols import PROTOCOLS
-
             proto = PROTOCOLS.get(data.get("protocol", "thesis-multistep"))
             data = {**data, "evals": proto.default_evals if proto else 100_000}
         return data

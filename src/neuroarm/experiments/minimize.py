@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from neuroarm.experiments.progress import RunProgress
+from neuroarm.optimizers import get_optimizer
 
 
 def generation_step(opt, params, objective: Callable, extras: Callable = lambda best: {}):
@@ -52,8 +53,6 @@ def minimize(cost: Callable[[jax.Array], jax.Array], n_params: int, evals: int, 
              popsize: int | None = None, sigma0: float = 0.1, chunk_gens: int = 100, progress: bool = True,
              label: str = "minimize", unit: str = "cost") -> Minimum:
     """Run ``ceil(evals / popsize)`` generations from the optimizer's default start (zeros)."""
-    from neuroarm.optimizers import get_optimizer
-
     t0 = time.perf_counter()
     opt = get_optimizer(algo)(n_params, popsize)
     params = dataclasses.replace(opt.default_params(), sigma0=sigma0)

@@ -18,18 +18,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from neuroarm.baselines import expert_demonstrations
 from neuroarm.evaluate.metrics import report_fitness
 from neuroarm.evaluate.rollout import population_evaluator
 from neuroarm.tasks import ReachTask
 
-N_HELD_OUT_DEMOS = 200
-PATH_WEIGHT = 0.3  # report-improved: metres of cost per metre of path beyond the straight line  # test targets whose expert angles measure imitation generalisation
+N_HELD_OUT_DEMOS = 200  # test targets whose expert angles measure imitation generalisation
+PATH_WEIGHT = 0.3  # report-improved: metres of cost per metre of path beyond the straight line
 
 
 def expert_angles(task: ReachTask, targets: np.ndarray) -> np.ndarray:
     """IK expert joint angles (E, n_active) for ``targets`` (E, 3): approach from above (thesis §3.2.4)."""
-    from neuroarm.baselines import expert_demonstrations
-
     demo = expert_demonstrations(task.arm, targets, task.start_pose)
     return demo["q"][:, list(task.arm.active_indices)]
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import shutil
 import time
 from pathlib import Path
 from typing import Literal
@@ -25,8 +26,15 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from neuroarm.arms import PRESETS
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.config import make_config
+from neuroarm.experiments.minimize import minimize
+from neuroarm.experiments.runner import run_evolution
+from neuroarm.experiments.supervisor import (SUPERVISOR, accuracy, evaluate_supervisor, label_cost, mover_from_run,
+                                             sample_episodes, scripted_dataset, success_cost)
+from neuroarm.tasks.pick_place import PickPlace
 
 PIPELINES = {
     "thesis-pickplace": dict(movement_protocol="thesis-multistep", return_to_start=True,
@@ -80,9 +88,6 @@ def _movement(cfg: PickPlaceConfig, out: Path, progress: bool) -> Path:
     run = out / "movement"
     if (run / "summary.json").exists():
         return run
-    from neuroarm.experiments.config import make_config
-    from neuroarm.experiments.runner import run_evolution
-
     fields = {"protocol": cfg.movement_protocol, "seed": cfg.seed}
     if cfg.movement_evals is not None:
         fields["evals"] = cfg.movement_evals
@@ -92,14 +97,9 @@ def _movement(cfg: PickPlaceConfig, out: Path, progress: bool) -> Path:
 
 def world(cfg: PickPlaceConfig, movement_run: Path):
     """The :class:`PickPlace` world with the movement run's network as its move routine."""
-    from neuroarm.experiments.supervisor import mover_from_run
-    from neuroarm.tasks.pick_place import PickPlace
-
     mover = mover_from_run(movement_run)
     arm = mover.task.arm
     if arm.gripper is None:  # controller.json records the chain only: the gripper comes from the preset
-        from neuroarm.arms import PRESETS
-
         arm = dataclasses.replace(arm, gripper=getattr(PRESETS.get(arm.name), "gripper", None))
         if arm.gripper is None:
             raise UserError(f"{movement_run}: arm {arm.name!r} has no gripper (pick-and-place needs thesis6's)")
@@ -108,8 +108,6 @@ def world(cfg: PickPlaceConfig, movement_run: Path):
 
 def _dataset(cfg: PickPlaceConfig, pp, out: Path) -> dict[str, np.ndarray]:
     """Stage 2: scripted training and unseen test pairs (thesis: 20,000 and 4000)."""
-    from neuroarm.experiments.supervisor import scripted_dataset
-
     path = out / "dataset.npz"
     if path.exists():
         with np.load(path) as d:
@@ -126,9 +124,6 @@ def _dataset(cfg: PickPlaceConfig, pp, out: Path) -> dict[str, np.ndarray]:
 
 def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool) -> tuple[np.ndarray, dict]:
     """Stage 3: evolve the supervisor by CMA-ES (on the labelled pairs, or on episode success)."""
-    from neuroarm.experiments.minimize import minimize
-    from neuroarm.experiments.supervisor import SUPERVISOR, accuracy, label_cost, sample_episodes, success_cost
-
     run = out / "supervisor"
     if (run / "summary.json").exists():
         with np.load(run / "supervisor.npz") as d:
@@ -156,8 +151,6 @@ def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool)
 
 def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
     """Run (or resume) the pipeline; returns the summary written to ``summary.json``."""
-    from neuroarm.experiments.supervisor import evaluate_supervisor
-
     t0 = time.perf_counter()
     out = Path(out)
     saved = out / "config.json"
@@ -167,8 +160,6 @@ def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = Fals
     elif out.exists() and any(out.iterdir()) and not overwrite:
         raise UserError(f"{out}: directory exists and is not a pick-and-place run; pass --overwrite to replace it")
     if overwrite and out.exists():
-        import shutil
-
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
     _write_json(saved, cfg.model_dump(mode="json"))

@@ -16,6 +16,7 @@ import numpy as np
 
 from neuroarm.controllers import MLP
 from neuroarm.evaluate.rollout import final_states
+from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.experiments.protocols import THESIS_SECTOR
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.pick_place import N_DECISIONS, N_SUPERVISOR_INPUTS, OUTCOMES, SUBTASKS, PickPlace, outcomes, scripted
@@ -53,8 +54,6 @@ class PolicyMover:
 
 
 def mover_from_run(run_dir) -> NetworkMover:
-    from neuroarm.experiments.evaluation import controller_from_run
-
     _, task, controller, params = controller_from_run(run_dir)
     return NetworkMover(task, controller, params)
 
