@@ -1,0 +1,75 @@
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | view | bench | reproduce | sweep | rl-baseline.
+
+User errors (bad file, option or value) print one line naming the file, row or field and exit
+with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
+
+The commands are plain functions in modules by group (:mod:`~neuroarm.cli.listing`,
+:mod:`~neuroarm.cli.evolution`, :mod:`~neuroarm.cli.outputs`, :mod:`~neuroarm.cli.studies`),
+registered on :data:`app` here. Each command imports what it runs inside its body: start-up time
+matters (``neuroarm --help`` or ``neuroarm arms`` should not load JAX, the simulator or the
+plots), and JAX must not be imported before :func:`main` has set up the host devices.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+
+import typer
+
+from neuroarm._platform import configure_host_devices, enable_compilation_cache
+from neuroarm.cli import evolution, listing, outputs, studies
+from neuroarm.errors import UserError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Evolve neural-network controllers for robot arms on a batched kinematic simulator.")
+
+
+def _fail(msg: str, code: int) -> None:
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def handles_errors(fn):
+    """Map UserError to exit 2 and unexpected exceptions to exit 1, one line each."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (typer.Exit, typer.Abort):
+            raise
+        except KeyboardInterrupt as exc:
+            _fail(str(exc) or "interrupted", 130)
+        except UserError as exc:
+            _fail(str(exc), 2)
+        except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
+            if os.environ.get("NEUROARM_DEBUG"):
+                raise
+            _fail(f"internal error: {type(exc).__name__}: {exc} (NEUROARM_DEBUG=1 shows the traceback)", 1)
+
+    return wrapper
+
+
+COMMANDS = {  # in the order of `neuroarm --help`
+    "arms": listing.arms, "protocols": listing.protocols, "targets": listing.targets, "evolve": evolution.evolve,
+    "algos": listing.algos, "evaluate": outputs.evaluate, "report": outputs.report, "view": outputs.view,
+    "bench": studies.bench, "reproduce": studies.reproduce, "sweep": studies.sweep, "export": outputs.export,
+    "rl-baseline": studies.rl_baseline,
+}
+for _name, _command in COMMANDS.items():
+    app.command(_name)(handles_errors(_command))
+
+
+def _sigterm_to_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main() -> None:
+    configure_host_devices()
+    enable_compilation_cache()
+    signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `neuroarm algos | head` ends quietly
+    app()

@@ -1,0 +1,135 @@
+"""``neuroarm arms | protocols | targets | algos``: what there is to run."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from neuroarm.errors import UserError
+
+
+def arms(
+    import_: Optional[Path] = typer.Option(None, "--import", help="URDF file: import its serial chain of revolute joints"),
+    tip: Optional[str] = typer.Option(None, help="with --import: the chain's last link (default: the end of an unbranched tree)"),
+    out: Optional[Path] = typer.Option(None, help="with --import: write the DH arm file (.yaml) for `evolve --arm`"),
+) -> None:
+    """List arm presets with joints, limits and reach, or import a URDF chain as a DH arm (--import)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=200)
+    if import_ is not None:  # print the DH table fitted to the URDF chain and write it to --out
+        from neuroarm.arms.spec import write_arm_file
+        from neuroarm.arms.urdf import import_urdf
+
+        imp = import_urdf(import_, tip)
+        _print_import(console, Table(title=f"{imp.arm.name}: DH table from {import_} ({imp.chain.root} -> "
+                                           f"{imp.chain.tip}; metres, degrees)"), imp)
+        if out is not None:
+            write_arm_file(imp.arm, out, imp.joint_names, comment=f"DH arm imported by `neuroarm arms --import "
+                           f"{import_}` (chain {imp.chain.root} -> {imp.chain.tip}); radians and metres")
+            console.print(f"wrote {out} (use: neuroarm evolve --arm {out} ...)", highlight=False)
+        return
+    if tip is not None or out is not None:
+        raise UserError("--tip and --out go with --import ROBOT.urdf")
+    from neuroarm.arms import list_arms
+
+    table = Table(title="arm presets (angles in degrees, lengths in metres)")
+    for col in ("name", "joints", "active", "limits (deg)", "reach (m)", "tool", "source"):
+        table.add_column(col)
+    for arm in list_arms():
+        limits = " ".join(f"[{math.degrees(lo):.0f},{math.degrees(hi):.0f}]" for lo, hi in zip(arm.lower, arm.upper))
+        active = "".join("1" if a else "0" for a in arm.active)
+        grip = " + gripper" if arm.gripper else ""
+        table.add_row(arm.name, f"{arm.n_joints}{grip}", active, limits, f"{arm.reach():.2f}",
+                      f"frame {arm.tool_frame}", arm.source)
+    console.print(table)
+
+
+def _print_import(console, table, imp) -> None:
+    """``arms --import``: the DH rows of the imported chain in ``table``, its base and tool point,
+    and how closely the DH arm reproduces the URDF's kinematics."""
+    arm, deg = imp.arm, math.degrees
+    for col in ("joint", "URDF joint", "d", "a", "alpha", "theta offset", "limits"):
+        table.add_column(col, justify="right")
+    for i, name in enumerate(imp.joint_names):
+        table.add_row(str(i + 1), name, f"{arm.d[i]:.4f}", f"{arm.a[i]:.4f}", f"{deg(arm.alpha[i]):.2f}",
+                      f"{deg(arm.theta_offset[i]):.2f}", f"[{deg(arm.lower[i]):.1f}, {deg(arm.upper[i]):.1f}]")
+    console.print(table)
+    fmt = lambda v, f=1.0: "(" + ", ".join(f"{x * f:.4f}" for x in v) + ")"  # noqa: E731
+    console.print(f"base (DH frame 0): xyz {fmt(arm.base_xyz)} m, rpy {fmt(arm.base_rpy, 180 / math.pi)} deg; "
+                  f"tool point {fmt(arm.tool_offset)} m in frame {arm.tool_frame}; reach {arm.reach():.3f} m")
+    console.print(f"tool point vs the URDF's kinematics, 257 poses: max {imp.max_error_m:.1e} m (float64), "
+                  f"{imp.max_error_f32_m:.1e} m (float32 simulator)", highlight=False)
+
+
+def protocols() -> None:
+    """List protocols (arm, task, network, target sets)."""
+    from neuroarm.experiments.protocols import PROTOCOLS
+
+    for p in PROTOCOLS.values():
+        task = p.make_task()
+        mlp = p.make_mlp(task)
+        sizes = "-".join(map(str, mlp.sizes))
+        typer.echo(f"{p.name:24s} arm={p.arm:13s} net={sizes:9s} ({mlp.n_params} params) steps={p.n_steps:2d} "
+                   f"train={p.n_train} test={p.n_test}  {p.description}")
+    from neuroarm.experiments.pickplace import PIPELINES
+
+    for name, p in PIPELINES.items():
+        typer.echo(f"{name:24s} pipeline: movement={p['movement_protocol']} -> supervisor 12-20-4 (softmax)  "
+                   f"{p['description']}")
+
+
+def targets(
+    protocol: str = typer.Option("thesis", help="target family (thesis | report | report-obstacles | toy) or protocol name"),
+    n: int = typer.Option(1000, min=1, help="number of targets"),
+    seed: int = typer.Option(0, min=0, help="seed of the sampler"),
+    stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
+    out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
+) -> None:
+    """Sample a target set and write it as CSV (with one obstacle per target for report-obstacles)."""
+    import numpy as np
+
+    from neuroarm.experiments.protocols import PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
+    from neuroarm.tasks import write_scenarios_csv, write_targets_csv
+
+    proto = PROTOCOLS.get(protocol)
+    family = protocol if protocol in TARGET_FAMILIES else (proto.targets if proto else protocol.split("-")[0])
+    if family not in TARGET_FAMILIES:
+        raise UserError(f"--protocol: unknown target family {protocol!r}; choose from {', '.join(TARGET_FAMILIES)} "
+                        f"or a protocol name")
+    rng = np.random.default_rng(seed)
+    if stratified:
+        if family != "thesis" or n != 50:
+            raise UserError("--stratified: only for --protocol thesis with --n 50 (5 rings x 10 sectors)")
+        points = THESIS_SECTOR.stratified(rng)
+    else:
+        points = TARGET_FAMILIES[family](rng, n)
+    obstacle_proto = proto if proto is not None else PROTOCOLS.get(family)
+    if obstacle_proto is not None and obstacle_proto.n_obstacles:
+        write_scenarios_csv(out, points, obstacle_proto.obstacles_for(points))
+    else:
+        write_targets_csv(out, points)
+    typer.echo(f"wrote {len(points)} targets to {out}")
+
+
+def algos(n_params: int = typer.Option(387, min=1, help="problem size used to show default population sizes")) -> None:
+    """List the optimizers with their default population size and parameters."""
+    from neuroarm.optimizers import all_optimizers
+
+    for name, cls in sorted(all_optimizers().items()):
+        try:
+            popsize, params = cls.defaults(n_params)
+        except Exception as exc:  # noqa: BLE001 - a strategy that cannot be built at this size
+            typer.echo(f"{name:22s} (unavailable at n={n_params}: {exc})")
+            continue
+        flat = {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.name != "es"}
+        if hasattr(params, "es"):
+            flat.update({f.name: getattr(params.es, f.name) for f in dataclasses.fields(params.es) if f.name != "std_init"})
+        shown = {k: v for k, v in flat.items() if isinstance(v, (bool, int, float))}
+        text = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in shown.items())
+        typer.echo(f"{name:22s} popsize={popsize:<4d} {text}")

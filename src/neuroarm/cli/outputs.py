@@ -1,0 +1,65 @@
+"""``neuroarm evaluate | report | view | export``: what a finished run's controller does."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+
+def evaluate(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    targets: Optional[Path] = typer.Option(None, help="targets CSV (x,y,z); default: the protocol's test set"),
+    as_json: bool = typer.Option(False, "--json", help="print metrics as JSON"),
+    disable_joint: list[int] = typer.Option([], "--disable-joint", help="1-based joint that cannot move (repeatable)"),
+) -> None:
+    """Evaluate a run's controller: final distance (mean, median, p95), success at 1/2/5 cm, path length."""
+    from neuroarm.experiments.evaluation import evaluate_run
+
+    metrics = evaluate_run(run_dir, targets, tuple(disable_joint))
+    if as_json:
+        typer.echo(json.dumps(metrics, indent=2))
+        return
+    for k, v in metrics.items():
+        typer.echo(f"{k:22s} {v:.6g}" if isinstance(v, float) else f"{k:22s} {v}")
+
+
+def report(run_dir: Path = typer.Argument(..., help="run directory")) -> None:
+    """Write report.md and a self-contained report.html: convergence, final-distance histogram,
+    3D tool paths (interactive in the HTML) and an animation of a few test episodes."""
+    from neuroarm.viz.report import write_report
+
+    md = write_report(run_dir)
+    typer.echo(f"wrote {md} and {md.with_suffix('.html')}")
+
+
+def view(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    target: str = typer.Option(..., help="target x,y,z in metres, e.g. 0.5,0.2,0"),
+    obstacle: Optional[str] = typer.Option(None, help="sphere x,y,z,r in metres (default: the protocol's own, if any)"),
+    out: Optional[Path] = typer.Option(None, help="animation file, .gif or .mp4 (needs ffmpeg); default RUN/view.gif"),
+    fps: int = typer.Option(8, min=1, max=60, help="frames per second"),
+) -> None:
+    """Animate one episode of the run's best controller: arm links, tool path, target, obstacle."""
+    from neuroarm.viz.animate import view_episode
+
+    path, frames, outcome = view_episode(run_dir, target, obstacle, out, fps)
+    hit = ", collided" if outcome["collided"] else ""
+    typer.echo(f"wrote {path} ({frames} frames): final distance {outcome['final_distance_m'] * 100:.2f} cm "
+               f"after {outcome['steps']} steps{hit}")
+
+
+def export(
+    run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
+    format_: str = typer.Option(..., "--format", help="numpy (directory: controller.py + weights) | onnx (.onnx file)"),
+    out: Path = typer.Option(..., help="directory (numpy) or .onnx file (onnx; a directory gets controller.onnx)"),
+) -> None:
+    """Export a run's MLP controller for use without neuroarm; prints bytes and microseconds per control step."""
+    from neuroarm.export import export_run
+
+    r = export_run(run_dir, format_, out)
+    typer.echo(f"wrote {r.format} export to {r.path}: {len(r.files)} file(s), {r.n_bytes} bytes")
+    typer.echo(f"matches neuroarm's actions on {r.n_checked} random observations: max difference {r.max_abs_error:.2g}")
+    typer.echo(f"{r.us_per_step:.2f} microseconds per control step (one observation, CPU)")
