@@ -48,3 +48,24 @@ def test_potential_field_descends_to_the_targets(report_task):
     d = np.asarray(ep.final_distance[0])
     assert np.median(d) < 0.02 and d.mean() < 0.05
     assert np.all(d < np.asarray(ep.d_start[0]))
+
+
+def test_the_oscar_ik_reads_its_lengths_from_the_arm_and_refuses_other_dh_rows():
+    import dataclasses
+
+    from neuroarm.arms.oscar_ik import nearest_solution
+
+    arm = get_arm("oscar6-wrist")
+    longer = dataclasses.replace(arm, name="oscar-long", d=(0.50,) + arm.d[1:3] + (0.62,) + arm.d[4:],
+                                 a=(0.0, 0.58) + arm.a[2:])
+    assert oscar_lengths(longer) == (0.50, 0.58, 0.62)
+    q = np.zeros((1, 6))
+    q[0, :3] = (0.4, -0.3, -1.2)
+    p = np.asarray(frame_positions(longer, q))[:, 4]
+    sol = np.asarray(nearest_solution(longer, jnp.asarray(p.T), jnp.asarray(q[:, :3].T)))
+    np.testing.assert_allclose(sol[:, 0], q[0, :3], atol=1e-4)  # the arm's own lengths, not OSCAR-6's
+    for bad, field in ((dataclasses.replace(arm, alpha=(0.0,) + arm.alpha[1:]), "row 1"),
+                       (dataclasses.replace(arm, a=(0.1,) + arm.a[1:]), "a1"),
+                       (get_arm("thesis6"), "joints 1-3")):
+        with pytest.raises(ValueError, match=field):
+            oscar_lengths(bad)

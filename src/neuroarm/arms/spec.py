@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -223,8 +224,6 @@ def load_arm_file(path: str | Path) -> Arm:
     text = path.read_text()
     try:
         if path.suffix.lower() == ".toml":
-            import tomllib
-
             data = tomllib.loads(text)
         else:
             data = yaml.safe_load(text)

@@ -27,8 +27,10 @@ import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import jax
 import numpy as np
 
+from neuroarm.arms.kinematics import tool_position
 from neuroarm.arms.spec import Arm, rpy_matrix
 from neuroarm.errors import UserError
 
@@ -329,10 +331,6 @@ def rpy_from_matrix(rot: np.ndarray) -> tuple[float, float, float]:
 def tool_errors(imported: Arm, chain: UrdfChain, rng: np.random.Generator, n: int = 256) -> tuple[float, float]:
     """Largest tool-point distance (m) between ``imported`` and the URDF's kinematics over ``n``
     uniform poses within the limits (and q = 0): our FK in float64, then in float32."""
-    import jax
-
-    from neuroarm.arms.kinematics import tool_position
-
     q = np.vstack([np.zeros(imported.n_joints), rng.uniform(imported.lower, imported.upper, (n, imported.n_joints))])
     ref = chain.tip_poses(q)[:, :3, 3]
     with jax.enable_x64(True):

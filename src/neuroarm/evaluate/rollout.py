@@ -13,6 +13,7 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+from jax.sharding import Mesh, PartitionSpec
 
 from neuroarm.controllers.mlp import MLP
 from neuroarm.tasks.params import TaskParams
@@ -222,8 +223,6 @@ def population_evaluator(task: ReachTask, mlp: MLP, targets: jax.Array, popsize:
 
     if len(devices) == 1 or popsize * targets.shape[0] < min_episodes_per_device * len(devices):
         return local
-    from jax.sharding import Mesh, PartitionSpec
-
     mesh = Mesh(devices, ("pop",))
     sharded = jax.shard_map(local, mesh=mesh, in_specs=PartitionSpec("pop"), out_specs=PartitionSpec("pop"),
                             check_vma=False)

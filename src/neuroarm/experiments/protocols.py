@@ -30,12 +30,18 @@ import dataclasses
 import math
 from collections.abc import Callable
 
+import jax
 import numpy as np
 
 from neuroarm.arms import Arm, frames, get_arm, tool_position
+from neuroarm.arms.kinematics import chain_points_jf
+from neuroarm.baselines import expert_demonstrations
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
+from neuroarm.evaluate.rollout import World
 from neuroarm.tasks import FloorSector, ReachTask
+from neuroarm.tasks.obstacles import collides
+from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
 
 DEG = math.pi / 180.0
 THESIS_START = tuple(v * DEG for v in (0, 20, 70, 0, 60, 0))
@@ -77,9 +83,6 @@ def midpoint_obstacles(arm: Arm, start, targets: np.ndarray, radius: float = OBS
 def report_obstacle_targets(rng: np.random.Generator, n: int) -> np.ndarray:
     """Report targets (n, 3) that leave room for the midpoint obstacle: at least 0.30 m from the
     start tool position, and the sphere clear of the arm in its start pose (rejection sampling)."""
-    from neuroarm.arms.kinematics import chain_points_jf
-    from neuroarm.tasks.obstacles import collides
-
     arm = get_arm("oscar6-wrist")
     points = chain_points_jf(arm, np.asarray(REPORT_START, np.float32)[:, None])
     keep: list[np.ndarray] = []
@@ -106,8 +109,6 @@ def floor_pose_starts(rng: np.random.Generator, n: int, arm: Arm, start) -> np.n
     """Start poses (n, J) rad where a pick-and-place move begins: the arm over an object on the floor
     (IK approach from above to a uniform floor-sector point, each joint jittered by up to
     ``START_JITTER``, clipped to the limits) or, for a ``START_POSE_SHARE`` of episodes, ``start``."""
-    from neuroarm.baselines import expert_demonstrations
-
     points = thesis_targets(rng, n)
     q = expert_demonstrations(arm, points, start)["q"] + rng.uniform(-START_JITTER, START_JITTER, (n, arm.n_joints))
     q = np.clip(q, arm.lower, arm.upper)
@@ -201,8 +202,6 @@ class Protocol:
         """The fixed noise key of the ``train`` or ``test`` set of a noisy protocol, else ``None``."""
         if not (self.sensor_noise or self.actuation_noise):
             return None
-        import jax
-
         return jax.random.PRNGKey({"train": TRAIN_SEED, "test": TEST_SEED}[split] + 3)
 
     def starts_for(self, targets: np.ndarray, seed: int, arm: Arm | None = None) -> np.ndarray | None:
@@ -232,17 +231,10 @@ class Protocol:
 
 
 def _tracking_world(protocol: Protocol, rng, targets, arm, start):
-    from neuroarm.evaluate.rollout import World
-    from neuroarm.tasks.worlds import tracking_paths
-
     return None, World(target_path=tracking_paths(rng, targets, protocol.n_steps, TRACKING_SPEED).astype(np.float32))
 
 
 def _sphere_world(protocol: Protocol, rng, targets, arm, start, n_spheres=None, n_moving=None):
-    from neuroarm.arms.kinematics import chain_points_jf
-    from neuroarm.evaluate.rollout import World
-    from neuroarm.tasks.worlds import moving_spheres
-
     q0 = np.asarray(start, np.float32)
     chain0 = np.asarray(chain_points_jf(arm, q0[:, None]))[:, :, 0]
     tool0 = np.asarray(tool_position(arm, q0[None]), np.float64)[0]
@@ -252,9 +244,6 @@ def _sphere_world(protocol: Protocol, rng, targets, arm, start, n_spheres=None, 
 
 
 def _failure_world(protocol: Protocol, rng, targets, arm, start):
-    from neuroarm.evaluate.rollout import World
-    from neuroarm.tasks.worlds import failed_joints
-
     return None, World(free=failed_joints(rng, len(targets), arm.active, FAILURE_INTACT_SHARE))
 
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 from neuroarm.errors import UserError
 from neuroarm.export.layout import ExportResult, load_run
+from neuroarm.export.numpy_export import export_numpy
+from neuroarm.export.onnx_export import export_onnx
 
 __all__ = ["FORMATS", "ExportResult", "export_run"]
 
@@ -29,9 +31,5 @@ def export_run(run_dir: str | Path, fmt: str, out: str | Path) -> ExportResult:
         raise UserError(f"--format: unknown format {fmt!r}; choose from {', '.join(FORMATS)}")
     rc = load_run(run_dir)
     if fmt == "numpy":
-        from neuroarm.export.numpy_export import export_numpy
-
         return export_numpy(rc, Path(out))
-    from neuroarm.export.onnx_export import export_onnx
-
     return export_onnx(rc, Path(out))

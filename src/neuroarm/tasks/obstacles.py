@@ -17,6 +17,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from neuroarm.arms.kinematics import chain_frames, tool_point
+
 
 def _expand(x: jax.Array, axis: int) -> jax.Array:
     return jnp.expand_dims(x, axis)
@@ -55,8 +57,6 @@ def sensor_readings(sensors: jax.Array, obstacles: jax.Array, sensor_range: floa
 def _point_coordinates(arm, q: jax.Array) -> list[tuple[jax.Array, jax.Array, jax.Array]]:
     """The chain points (frame origins to the tool frame, then the tool) of joint-first ``q``
     (J, ...) as (x, y, z) arrays of the batch shape: the unrolled layout of the forward kinematics."""
-    from neuroarm.arms.kinematics import chain_frames, tool_point
-
     origins, r = chain_frames(arm, q, arm.tool_frame)
     batch = q.shape[1:]
     return [tuple(jnp.broadcast_to(jnp.asarray(c, q.dtype), batch) for c in p)

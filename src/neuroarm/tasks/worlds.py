@@ -22,6 +22,8 @@ import dataclasses
 
 import numpy as np
 
+from neuroarm.tasks.obstacles import link_distances
+
 STEP_S = 0.1  # s per step: a 5-degree joint step in 0.1 s is 50 deg/s, within industrial arms' joint speeds
 
 
@@ -130,8 +132,6 @@ def moving_spheres(rng: np.random.Generator, chain0: np.ndarray, tool0: np.ndarr
     the start pose's arm (within ``start_clearance``), none comes within ``target_clearance``
     of a link's reach of the target during the episode, and none ever runs into the links that no
     joint moves (the first ``n_fixed`` chain points: the base column of OSCAR-6), which nothing can dodge."""
-    from neuroarm.tasks.obstacles import link_distances
-
     e = len(targets)
     counts = np.full(e, n_spheres) if n_spheres else rng.integers(1, k + 1, e)
     if n_moving is None:
@@ -161,8 +161,6 @@ def moving_spheres(rng: np.random.Generator, chain0: np.ndarray, tool0: np.ndarr
 def _clear_of_fixed_links(points: np.ndarray, centres: np.ndarray, radius: np.ndarray, margin: float) -> np.ndarray:
     """Whether spheres moving through ``centres`` (E, k, T, 3) with ``radius`` (E, k) stay more than
     ``margin`` clear of the segments between ``points`` (M, 3) at every step; (E,) bool."""
-    from neuroarm.tasks.obstacles import link_distances
-
     if len(points) < 2:
         return np.ones(len(centres), bool)
     e, k, t, _ = centres.shape
