@@ -13,7 +13,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src"
 MAX_LINES = 400
 # optional extras and heavy viewers a command may import on use (README "Extras")
-OPTIONAL = ("stable_baselines3", "torch", "ray", "mujoco", "onnx", "onnxruntime", "gymnasium")
+OPTIONAL = ("stable_baselines3", "torch", "ray", "mujoco", "onnx", "onnxruntime", "gymnasium", "cma")
 
 
 def modules() -> dict[str, Path]:
@@ -92,3 +92,32 @@ def test_the_package_import_graph_is_acyclic():
 def test_no_module_above_400_lines():
     long = {name: n for name, path in modules().items() if (n := len(path.read_text().splitlines())) > MAX_LINES}
     assert not long, f"modules above {MAX_LINES} lines: {long}"
+
+
+# function-local imports that stay, each for a reason: optional extras (OPTIONAL), the CLI's
+# command bodies (start-up time), the JAX cache set up before jax loads, and evosax (~1.8 s to
+# import; a CMA-ES or NEAT run does not pay it)
+LOCAL_OK = {"neuroarm._platform": {"jax"}, "neuroarm.optimizers.evosax_adapter": {"evosax"}}
+
+
+def local_imports() -> list[str]:
+    """'module:line imported' for every function-local import not allowed above."""
+    out = []
+    for name, path in modules().items():
+        tree = ast.parse(path.read_text())
+        top = {id(n) for n in tree.body}
+        for node in ast.walk(tree):
+            if not isinstance(node, (ast.Import, ast.ImportFrom)) or id(node) in top:
+                continue
+            mod = node.module or "" if isinstance(node, ast.ImportFrom) else node.names[0].name
+            root = mod.split(".")[0]
+            # modules that import an optional extra at their top (SB3 and torch; gymnasium)
+            extra = (name, mod) in {("neuroarm.rl", "neuroarm.rl.sb3"), ("neuroarm.bench", "neuroarm.envs")}
+            if root in OPTIONAL or name.startswith("neuroarm.cli") or extra or root in LOCAL_OK.get(name, ()):
+                continue
+            out.append(f"{name}:{node.lineno} {mod}")
+    return out
+
+
+def test_imports_are_at_module_level():
+    assert not local_imports()
