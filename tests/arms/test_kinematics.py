@@ -3,7 +3,10 @@ import math
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+import dataclasses
+
 import pytest
+from dh_reference import dh_frame_origins, dh_tool_point
 
 from neuroarm.arms import frame_positions, get_arm, tool_position
 from neuroarm.arms.mjcf import arm_to_mjcf
@@ -31,6 +34,17 @@ def test_frame_positions_match_mujoco(name):
     ours = np.asarray(frame_positions(arm, q))
     assert ours.shape == (64, arm.n_joints + 1, 3)
     np.testing.assert_allclose(ours, mujoco_frames(arm, q), atol=2e-6)
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_frames_and_tool_match_a_numpy_dh_matrix_product_with_base_pose_and_tool_offset(name):
+    # the presets have an identity base and no tool offset: move both so those terms are tested too
+    arm = dataclasses.replace(get_arm(name), base_xyz=(0.1, -0.2, 0.3), base_rpy=(0.2, -0.4, 0.7),
+                              tool_offset=(0.02, -0.03, 0.05))
+    q = np.random.default_rng(1).uniform(arm.lower, arm.upper, size=(32, arm.n_joints))
+    np.testing.assert_allclose(np.asarray(frame_positions(arm, q)), [dh_frame_origins(arm, qn) for qn in q], atol=3e-6)
+    np.testing.assert_allclose(np.asarray(tool_position(arm, jnp.asarray(q, jnp.float32))),
+                               [dh_tool_point(arm, qn) for qn in q], atol=3e-6)
 
 
 def test_frame_positions_accepts_numpy_and_jax_and_checks_shape():

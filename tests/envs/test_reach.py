@@ -6,10 +6,11 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from dh_reference import dh_tool_point
 from gymnasium.utils.env_checker import check_env
 
 import neuroarm.envs
-from neuroarm.arms import frame_positions, get_arm
+from neuroarm.arms import get_arm
 from neuroarm.envs import ReachEnv, ReachGoalEnv
 from neuroarm.experiments.protocols import THESIS_SECTOR, THESIS_START
 
@@ -18,9 +19,8 @@ DEG = math.pi / 180
 
 
 def tool_of(q) -> np.ndarray:
-    """Tool point from frame origins (thesis6: the tool is frame 6's origin), metres."""
-    assert ARM.tool_offset == (0.0, 0.0, 0.0)
-    return np.asarray(frame_positions(ARM, np.asarray(q, np.float64)[None]))[0, ARM.tool_frame]
+    """Tool point from a plain NumPy 4x4 DH matrix product (tests/dh_reference.py), metres."""
+    return dh_tool_point(ARM, q)
 
 
 @pytest.mark.parametrize("env_id", neuroarm.envs.ENV_IDS)
@@ -32,7 +32,7 @@ def test_check_env_passes_without_warnings(env_id):
     assert not [w for w in caught if "gymnasium" in w.filename], [str(w.message) for w in caught]
 
 
-def test_reward_is_minus_distance_from_frame_positions():
+def test_reward_is_minus_distance_from_an_independent_dh_product():
     env = gym.make("neuroarm/Reach-v0")
     target = np.array([0.35, -0.12, 0.0])
     obs, _ = env.reset(seed=1, options={"target": target})

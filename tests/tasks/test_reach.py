@@ -3,8 +3,9 @@ import math
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from dh_reference import dh_tool_point
 
-from neuroarm.arms import get_arm, tool_position
+from neuroarm.arms import get_arm
 from neuroarm.tasks import FloorSector, ReachTask, distance, read_targets_csv, write_targets_csv
 from neuroarm.errors import UserError
 
@@ -20,7 +21,7 @@ def test_step_clips_deltas_to_5_degrees_and_to_joint_limits():
     s = task.reset(None, jnp.array([0.3, 0.0, 0.0]))
     s2 = task.step(s, jnp.array([1.0, -1.0, 0.01, 0.0, 0.0, 0.0, 0.0]))
     np.testing.assert_allclose(np.asarray(s2.q - s.q), [5 * DEG, -5 * DEG, 0.01, 0, 0, 0], atol=1e-6)
-    np.testing.assert_allclose(np.asarray(s2.tool), np.asarray(tool_position(task.arm, s2.q)), atol=1e-6)
+    np.testing.assert_allclose(np.asarray(s2.tool), dh_tool_point(task.arm, np.asarray(s2.q, np.float64)), atol=1e-6)
     assert math.isclose(float(s2.path_length), float(jnp.linalg.norm(s2.tool - s.tool)), rel_tol=1e-5)
     for _ in range(30):  # joint 2 lower limit is 0 deg
         s2 = task.step(s2, jnp.array([0.0, -1.0, 0, 0, 0, 0, 0.0]))
@@ -122,7 +123,7 @@ def test_relative_inputs_in_metres_10cm_and_cm_from_an_independent_fk():
     task = make_task(inputs=("relative", "relative_scaled", "relative_cm", "tool_xyz"))
     target = np.array([0.3, -0.1, 0.0])
     obs = np.asarray(task.observe(task.reset(None, jnp.asarray(target))), np.float64)
-    tool = np.asarray(tool_position(get_arm("thesis6"), np.array([0, 20, 70, 0, 60, 0]) * DEG))
+    tool = dh_tool_point(get_arm("thesis6"), np.array([0, 20, 70, 0, 60, 0]) * DEG)  # NumPy 4x4 DH product
     np.testing.assert_allclose(obs[9:], tool, atol=1e-6)
     np.testing.assert_allclose(obs[:3], target - tool, atol=1e-6)
     np.testing.assert_allclose(obs[3:6], (target - tool) * 10, atol=1e-5)
