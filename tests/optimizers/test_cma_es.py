@@ -5,6 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy.special import gammaln
 from opt_functions import rosenbrock, scan_runner, sphere
 
 from neuroarm.optimizers import CMAES, CMAParams
@@ -51,30 +52,69 @@ def test_same_convergence_as_pycma(f, target, x0, step_size):
     assert 0.7 < ours / ref < 1.4, (ours, ref)
 
 
-def test_deferred_covariance_update_equals_explicit_update():
-    """The buffered update reproduces C <- decay C + c1 pc pc^T + cmu sum w_i° y_i y_i^T step by step."""
+def tutorial_constants(n, lam):
+    """Strategy constants written out from Hansen's tutorial (2016, Table 1 and eqs. 49-58)."""
+    w = np.log((lam + 1) / 2) - np.log(np.arange(1, lam + 1))  # w'_i, eq. 49
+    mu = lam // 2
+    mueff = w[:mu].sum() ** 2 / (w[:mu] ** 2).sum()
+    mueff_neg = w[mu:].sum() ** 2 / (w[mu:] ** 2).sum()
+    c1 = 2 / ((n + 1.3) ** 2 + mueff)  # eq. 57, alpha_cov = 2
+    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((n + 2) ** 2 + 2 * mueff / 2))  # eq. 58
+    alpha_neg = min(1 + c1 / cmu, 1 + 2 * mueff_neg / (mueff + 2), (1 - c1 - cmu) / (n * cmu))  # eqs. 50-52
+    weights = np.where(w >= 0, w / w[w >= 0].sum(), alpha_neg * w / -w[w < 0].sum())  # eq. 53
+    cs = (mueff + 2) / (n + mueff + 5)  # eq. 55
+    damps = 1 + 2 * max(0.0, np.sqrt((mueff - 1) / (n + 1)) - 1) + cs
+    cc = (4 + mueff / n) / (n + 4 + 2 * mueff / n)  # eq. 56
+    chi_n = np.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n**2))  # the tutorial's approximation of E|N(0, I)|
+    return dict(mu=mu, weights=weights, mueff=mueff, c1=c1, cmu=cmu, cs=cs, damps=damps, cc=cc, chi_n=chi_n)
+
+
+def test_constants_are_the_tutorials():
+    for n, lam in ((8, 12), (30, 14), (387, 19)):
+        opt, ref = CMAES(n, lam), tutorial_constants(n, lam)
+        np.testing.assert_allclose(np.asarray(opt.weights), ref["weights"], rtol=1e-6)
+        for name in ("mu", "mueff", "c1", "cmu", "cs", "damps", "cc"):
+            assert getattr(opt, name) == pytest.approx(ref[name], rel=1e-12), name
+        assert opt.chi_n == pytest.approx(ref["chi_n"], rel=1e-12)
+        exact = np.sqrt(2) * np.exp(gammaln((n + 1) / 2) - gammaln(n / 2))  # E|N(0, I)|
+        assert opt.chi_n == pytest.approx(exact, rel=3e-4)
+
+
+def test_one_generation_is_the_tutorials_update_recomputed_from_the_candidates():
+    """Mean, sigma (CSA), p_sigma, p_c and C recomputed in float64 from the sampled candidates and
+    their costs with the tutorial's equations (Hansen 2016, eqs. 39-47), never read from the state
+    under test. With no factorisation (lazy gap huge), the factor used for C^{-1/2} stays that of
+    C_0 = I, which is what the lazy update does between factorisations: C^{-1/2} y -> y there."""
     n, lam = 8, 12
     opt = CMAES(n, lam, step_size="csa")
-    opt.lazy_gap_evals = 1e9  # no factorisation: A = I, so |C^{-1/2} y|^2 = |y|^2 in the active weights
+    opt.lazy_gap_evals = 1e9
     opt.buffer_gens = 50
+    k = tutorial_constants(n, lam)
+    w, mu = k["weights"], k["mu"]
     params = CMAParams(sigma0=0.3)
     state = opt.init(None, params, jnp.zeros(n))
-    tell = jax.jit(opt.tell)
+    ask, tell = jax.jit(opt.ask), jax.jit(opt.tell)
     rng = np.random.default_rng(0)
-    C = np.eye(n)
+    mean, sigma, ps, pc, C = np.zeros(n), 0.3, np.zeros(n), np.zeros(n), np.eye(n)
     for g in range(1, 8):
-        x = jnp.asarray(rng.normal(size=(lam, n)), jnp.float32)
-        cost = jnp.asarray(rng.normal(size=lam), jnp.float32)
-        mean, sigma = np.asarray(state.mean), float(state.sigma)
-        state, _ = tell(state, x, cost, params)
-        y = (np.asarray(x)[np.argsort(np.asarray(cost))] - mean) / sigma
-        ps_norm = np.linalg.norm(np.asarray(state.ps))
-        hsig = ps_norm / np.sqrt(1 - (1 - opt.cs) ** (2 * g)) / opt.chi_n < 1.4 + 2 / (n + 1)
-        w = np.asarray(opt.weights, np.float64)
-        w = np.where(w < 0, w * n / (y**2).sum(1), w)
-        decay = 1 + opt.c1 * (1 - hsig) * opt.cc * (2 - opt.cc) - opt.c1 - opt.cmu * np.asarray(opt.weights).sum()
-        pc = np.asarray(state.pc, np.float64)
-        C = decay * C + opt.c1 * np.outer(pc, pc) + opt.cmu * (y.T * w) @ y
+        x, state = ask(jax.random.PRNGKey(g), state, params)
+        cost = rng.normal(size=lam)  # random selection: the update must still follow the equations
+        state, _ = tell(state, x, jnp.asarray(cost, jnp.float32), params)
+        y = (np.asarray(x, np.float64)[np.argsort(cost)] - mean) / sigma  # y_i:lambda, eq. 38
+        yw = w[:mu] @ y[:mu]  # eq. 41
+        mean = mean + sigma * yw  # eq. 42, c_m = 1
+        ps = (1 - k["cs"]) * ps + np.sqrt(k["cs"] * (2 - k["cs"]) * k["mueff"]) * yw  # eq. 43, C^{-1/2} = I
+        hsig = np.linalg.norm(ps) / np.sqrt(1 - (1 - k["cs"]) ** (2 * g)) < (1.4 + 2 / (n + 1)) * k["chi_n"]
+        pc = (1 - k["cc"]) * pc + hsig * np.sqrt(k["cc"] * (2 - k["cc"]) * k["mueff"]) * yw  # eq. 45
+        w_circ = np.where(w < 0, w * n / (y**2).sum(1), w)  # eq. 46
+        delta = (1 - hsig) * k["cc"] * (2 - k["cc"])
+        C = ((1 + k["c1"] * delta - k["c1"] - k["cmu"] * w.sum()) * C + k["c1"] * np.outer(pc, pc)
+             + k["cmu"] * (y.T * w_circ) @ y)  # eq. 47
+        sigma = sigma * np.exp(k["cs"] / k["damps"] * (np.linalg.norm(ps) / k["chi_n"] - 1))  # eq. 44
+        np.testing.assert_allclose(np.asarray(state.mean), mean, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(np.asarray(state.ps), ps, rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(np.asarray(state.pc), pc, rtol=1e-4, atol=1e-5)
+        assert float(state.sigma) == pytest.approx(sigma, rel=1e-4)
         np.testing.assert_allclose(np.asarray(opt.covariance(state)), C, rtol=2e-4, atol=2e-5)
 
 
