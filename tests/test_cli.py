@@ -4,9 +4,8 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
-
-from neuroarm.experiments.protocols import TARGET_FAMILIES
 
 
 def cli(*args, check_code=0):
@@ -35,7 +34,39 @@ def test_targets_writes_csv(tmp_path):
     cli("targets", "--protocol", "thesis", "--n", "1000", "--seed", "7", "--out", f)
     lines = f.read_text().splitlines()
     assert lines[0] == "x,y,z" and len(lines) == 1001
-    assert set(TARGET_FAMILIES) >= {"thesis", "report"}
+    p = np.loadtxt(f, delimiter=",", skiprows=1)
+    r, phi = np.hypot(p[:, 0], p[:, 1]), np.degrees(np.arctan2(p[:, 1], p[:, 0]))
+    # the thesis floor sector: 25-45 cm, +-60 deg, z = 0 (CSV rounding 1e-6 m)
+    assert (r > 0.25 - 2e-6).all() and (r < 0.45 + 2e-6).all() and (np.abs(phi) < 60 + 1e-3).all() and (p[:, 2] == 0).all()
+    assert r.min() < 0.26 and r.max() > 0.44 and phi.min() < -55 and phi.max() > 55  # the whole sector, not a corner
+    g = tmp_path / "report.csv"
+    assert cli("targets", "--protocol", "report", "--n", "5", "--out", g).stdout.startswith("wrote 5 targets")
+    assert g.read_text().splitlines()[0] == "x,y,z" and len(g.read_text().splitlines()) == 6
+
+
+def test_targets_of_arm_reach_are_in_the_reach_of_the_chosen_arm(tmp_path):
+    f = tmp_path / "ur5.csv"
+    cli("targets", "--protocol", "arm-reach", "--n", "50", "--out", f)
+    p = np.loadtxt(f, delimiter=",", skiprows=1)
+    # no farther from the base than the sum of the UR5's DH link lengths (0.089 + 0.425 + 0.392 + 0.109 + 0.095 + 0.082 m)
+    assert p.shape == (50, 3) and np.linalg.norm(p, axis=1).max() <= 1.1925
+    cli("targets", "--protocol", "arm-reach", "--arm", "planar2", "--n", "50", "--out", f)
+    p = np.loadtxt(f, delimiter=",", skiprows=1)
+    assert (p[:, 2] == 0).all() and np.linalg.norm(p, axis=1).max() <= 0.9 + 1e-6  # links of 0.5 + 0.4 m
+    proc = cli("targets", "--protocol", "thesis", "--arm", "ur5", "--out", f, check_code=2)
+    assert "--arm: only for" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_targets_of_a_moving_sphere_protocol_are_evaluated_with_its_three_spheres(tmp_path):
+    f = tmp_path / "moving.csv"
+    out = cli("targets", "--protocol", "beyond-moving-obstacles", "--n", "6", "--out", f).stdout
+    assert "evaluate` draws its moving-spheres world" in out
+    assert f.read_text().splitlines()[0] == "x,y,z"  # no static sphere: evaluate draws the world's three
+    run = tmp_path / "moving-run"
+    cli("evolve", "--protocol", "beyond-moving-obstacles", "--evals", "12", "--popsize", "6", "--out", run,
+        "--no-progress", "--no-report")
+    m = json.loads(cli("evaluate", run, "--targets", f, "--json").stdout)
+    assert m["n_targets"] == 6 and m["collisions"] + m["avoided"] == 6
 
 
 def test_evolve_report_and_evaluate_json(toy_run, tmp_path):
@@ -130,8 +161,17 @@ def test_report_obstacle_scenarios_file_and_evaluate_counts_collisions(tmp_path,
     cli("evolve", "--protocol", "report-obstacles", "--evals", "60", "--popsize", "6", "--out", run, "--no-progress",
         "--no-report")
     m = json.loads(cli("evaluate", run, "--targets", f, "--json").stdout)
-    assert m["n_targets"] == 12 and 0 <= m["collisions"] <= 12
-    assert 0 <= m["reached_without_collision"] <= 12 - m["collisions"] == m["avoided"]
+    assert m["n_targets"] == 12 and m["collisions"] + m["avoided"] == 12
+    rows = [line.split(",") for line in lines[1:]]
+    # the same targets with known outcomes: a sphere around the base (the first link starts inside it at
+    # step 0) is hit in every episode; a sphere 3 m away in none, and reaching is then within 5 cm
+    for where, collisions in (("0,0,0,0.05", 12), ("3,3,3,0.01", 0)):
+        g = tmp_path / f"known{collisions}.csv"
+        g.write_text(lines[0] + "\n" + "".join(",".join(r[:3]) + "," + where + "\n" for r in rows))
+        k = json.loads(cli("evaluate", run, "--targets", g, "--json").stdout)
+        assert (k["collisions"], k["avoided"]) == (collisions, 12 - collisions), k
+        reached = 0 if collisions else round(k["success_5cm"] * 12)
+        assert k["reached_without_collision"] == reached, k
     bad = tmp_path / "bad.csv"
     bad.write_text("x,y,z,ox,oy,oz,radius\n0.5,0.1,0.5,0.3,0.0,0.5,0\n")
     assert "radius must be > 0" in cli("evaluate", run, "--targets", bad, check_code=2).stderr

@@ -89,27 +89,42 @@ def targets(
     n: int = typer.Option(1000, min=1, help="number of targets"),
     seed: int = typer.Option(0, min=0, help="seed of the sampler"),
     stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
+    arm: Optional[str] = typer.Option(None, help="arm-reach only: arm preset or DH file whose reach to sample "
+                                      "(default: the protocol's arm)"),
     out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
 ) -> None:
-    """Sample a target set and write it as CSV (with one obstacle per target for report-obstacles)."""
+    """Sample a target set as the protocol draws it and write it as CSV: with the protocol's one sphere
+    per target for report-obstacles; targets only for a changing world (evaluate draws its world)."""
     import numpy as np
 
-    from neuroarm.experiments.protocols import PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
+    from neuroarm.arms import get_arm
+    from neuroarm.experiments.protocols import ARM_TARGET_FAMILIES, PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
     from neuroarm.tasks import write_scenarios_csv, write_targets_csv
 
     proto = PROTOCOLS.get(protocol)
     family = protocol if protocol in TARGET_FAMILIES else (proto.targets if proto else protocol.split("-")[0])
-    if family not in TARGET_FAMILIES:
+    if family not in TARGET_FAMILIES and family not in ARM_TARGET_FAMILIES:
         raise UserError(f"--protocol: unknown target family {protocol!r}; choose from {', '.join(TARGET_FAMILIES)} "
                         f"or a protocol name")
+    if arm is not None and family not in ARM_TARGET_FAMILIES:
+        raise UserError(f"--arm: only for a protocol that samples the arm's own reach (arm-reach), not {protocol!r}")
     rng = np.random.default_rng(seed)
     if stratified:
         if family != "thesis" or n != 50:
             raise UserError("--stratified: only for --protocol thesis with --n 50 (5 rings x 10 sectors)")
         points = THESIS_SECTOR.stratified(rng)
+    elif family in ARM_TARGET_FAMILIES:  # the reach space around the start pose of the protocol's (or --arm's) arm
+        points = proto.draw_targets(rng, n, get_arm(arm) if arm else None)
     else:
         points = TARGET_FAMILIES[family](rng, n)
     obstacle_proto = proto if proto is not None else PROTOCOLS.get(family)
+    if obstacle_proto is not None and obstacle_proto.world is not None:
+        # a changing world's spheres (moving, several per target) do not fit the one-static-sphere CSV:
+        # evaluate draws them for these targets as for the protocol's test set
+        write_targets_csv(out, points)
+        typer.echo(f"wrote {len(points)} targets to {out} (protocol {obstacle_proto.name!r}: `neuroarm evaluate` draws "
+                   f"its {obstacle_proto.world} world for them)")
+        return
     if obstacle_proto is not None and obstacle_proto.n_obstacles:
         write_scenarios_csv(out, points, obstacle_proto.obstacles_for(points))
     else:
