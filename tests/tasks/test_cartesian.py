@@ -9,7 +9,7 @@ import pytest
 from neuroarm.arms import get_arm
 from neuroarm.tasks import ReachTask
 from neuroarm.arms.jacobian import dls_step, scaled_to_limit
-from neuroarm.arms.jacobian import solve3 as _solve3
+from neuroarm.arms.jacobian import solve3
 from neuroarm.tasks.actions import cylindrical_step
 
 ARM = get_arm("oscar6-wrist")
@@ -25,7 +25,7 @@ def test_solve3_matches_numpy():
     m = rng.normal(size=(3, 3))
     a = m @ m.T + 0.1 * np.eye(3)
     b = rng.normal(size=3)
-    y = _solve3([[jnp.asarray(a[r, c]) for c in range(3)] for r in range(3)], jnp.asarray(b))
+    y = solve3([[jnp.asarray(a[r, c]) for c in range(3)] for r in range(3)], jnp.asarray(b))
     np.testing.assert_allclose(np.array([float(v) for v in y]), np.linalg.solve(a, b), rtol=1e-4)
 
 
