@@ -91,6 +91,9 @@ def test_evolve_report_and_evaluate_json(toy_run, tmp_path):
     (["evaluate", "{run}", "--targets", "{tmp}/far.csv"], "row 2: target .* outside the reach"),
     (["evaluate", "{tmp}"], "no controller.json"),
     (["bench", "--workload", "nope"], "unknown 'nope'"),
+    (["evolve", "--protocol", "thesis-pickplace", "--minutes", "1", "--out", "{tmp}/r"], "--minutes: not an option of the pick"),
+    (["evolve", "--protocol", "thesis-pickplace", "--checkpoint-every", "9", "--out", "{tmp}/r"], "--checkpoint-every: not an"),
+    (["evolve", "--protocol", "thesis-pickplace-anystart", "--no-report", "--out", "{tmp}/r"], "--no-report: not an option"),
 ])
 def test_user_errors_exit_2_with_one_line(toy_run, tmp_path, args, match):
     (tmp_path / "bad.yaml").write_text("protocol: toy-reach\nevals: -5\n")

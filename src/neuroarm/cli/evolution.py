@@ -14,12 +14,15 @@ from neuroarm.errors import UserError
 def evolve(
     protocol: Optional[str] = typer.Option(None, help="protocol (neuroarm protocols); default thesis-multistep"),
     algo: Optional[str] = typer.Option(None, help="optimizer: cmaes, de, pso or any name from `neuroarm algos`"),
-    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default 100000; with --minutes: none)"),
+    evals: Optional[int] = typer.Option(None, min=1, help="evaluation budget (default: the protocol's, 25000 to 300000; "
+                                                          "pick-and-place: its movement network's; with --minutes: none)"),
     minutes: Optional[float] = typer.Option(None, help="wall-clock budget: stop after this many minutes (setup and "
                                                        "compilation included), checkpoint and summary as usual"),
     seed: Optional[int] = typer.Option(None, min=0, help="PRNG seed"),
     popsize: Optional[int] = typer.Option(None, min=2, help="population size (default: thesis value)"),
-    sigma0: Optional[float] = typer.Option(None, help="CMA-ES initial step size (default 0.1)"),
+    sigma0: Optional[float] = typer.Option(None, help="initial spread around the start mean (default 0.1): "
+                                                "CMA-ES's step size, the evosax strategies' std_init or initial population "
+                                                "scale (de, pso, ...); NEAT has none and ignores it"),
     hidden: Optional[str] = typer.Option(None, help="hidden layer sizes, comma separated, e.g. 20 or 32,32"),
     arm: Optional[str] = typer.Option(None, help="arm preset or DH file (.yaml/.toml) replacing the protocol's"),
     train_targets: Optional[Path] = typer.Option(None, help="training targets CSV (x,y,z)"),
@@ -44,12 +47,13 @@ def evolve(
 
     if protocol in PIPELINES:
         others = dict(algo=algo, popsize=popsize, sigma0=sigma0, hidden=hidden, arm=arm, train_targets=train_targets,
-                      test_targets=test_targets, config=config, seed_from=seed_from)
+                      test_targets=test_targets, config=config, seed_from=seed_from, minutes=minutes,
+                      checkpoint_every=checkpoint_every)
         given = [k for k, v in others.items() if v is not None] + (["set"] if set_ else []) + \
-            (["disable-joint"] if disable_joint else [])
+            (["disable-joint"] if disable_joint else []) + ([] if report else ["no-report"])
         if given:
             raise UserError(f"--{given[0].replace('_', '-')}: not an option of the pick-and-place protocol {protocol!r} "
-                            f"(it takes --evals for the movement network, --seed, --out, --overwrite)")
+                            f"(it takes --evals for the movement network, --seed, --out, --overwrite, --no-progress)")
         pp = PickPlaceConfig.for_pipeline(protocol, movement_evals=evals, seed=seed)
         return _echo_pick_place(run_pick_place(pp, out, overwrite=overwrite, progress=progress), out)
 

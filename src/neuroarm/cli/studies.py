@@ -14,7 +14,8 @@ from neuroarm.errors import UserError
 def bench(
     workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k | neat-report | vector-env (repeatable)"),
     as_json: bool = typer.Option(False, "--json", help="print {'results': [...]} as JSON"),
-    repeats: int = typer.Option(5, min=1, help="timed repetitions (the best is reported)"),
+    repeats: int = typer.Option(5, min=1, help="timed repetitions (the best is reported); "
+                                  "thesis-multistep-100k ignores it: one whole run each"),
 ) -> None:
     """Measure speed beside a baseline run in the same process; prints ratios."""
     from neuroarm.bench import run_workloads
@@ -33,7 +34,9 @@ STUDIES = ("thesis", "report", "pick-place", "beyond")
 
 def reproduce(
     study: str = typer.Argument(..., help=f"study to reproduce: {', '.join(STUDIES)}"),
-    budget: str = typer.Option("quick", help="quick (reduced budgets, <= 5 min) or paper (the study's budgets)"),
+    budget: str = typer.Option("quick", help="quick (reduced budgets: 205-294 s measured for "
+                                   "thesis, report and pick-place on 2 cores, docs/results.md; beyond not timed) or "
+                                   "paper (the study's budgets)"),
     out: Path = typer.Option(..., help="directory for runs, results.md, results.json and figures/"),
     runs: int = typer.Option(5, min=2, help="runs per setting (pick-place: one system per setting, as the thesis)"),
     scale: float = typer.Option(1.0, min=1e-4, max=100.0, help="extra factor on every evaluation budget (smoke tests)"),
