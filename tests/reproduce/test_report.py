@@ -46,7 +46,11 @@ def test_reproduce_report_end_to_end(tmp_path):
         assert heading in md, heading
     res = json.loads((out / "results.json").read_text())
     r = res["results"]
-    assert r["baselines"]["ik"]["mean_distance_m"] < 1e-3 and r["baselines"]["planner"]["collisions"] >= 0
+    assert r["baselines"]["ik"]["mean_distance_m"] < 1e-3
+    # the path planner on the report's 96 scenarios, budget-independent (docs/results.md: 3.30 cm, 0 collisions, 76/96)
+    planner = r["baselines"]["planner"]
+    assert (planner["collisions"], planner["reached_without_collision"]) == (0, 76), planner
+    assert planner["mean_distance_m"] == pytest.approx(0.0330, abs=5e-4)
     s = json.loads((out / "runs" / "neat-obst-0" / "summary.json").read_text())
     assert r["neat-obst"]["train"]["collisions"]["values"][0] == s["train"]["collisions"]
     assert r["imp-obst"]["report"]["n"] == r["fresh"]["imp-obst"]["n"] == 96  # the report's 96 and 96 fresh
