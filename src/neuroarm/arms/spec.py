@@ -120,7 +120,10 @@ def _deg_or_rad(row: dict, key: str, default: float, degrees: bool) -> float:
 
 
 def arm_from_dict(data: dict, source: str = "") -> Arm:
-    """Build an arm from a mapping (the YAML/TOML layout documented in docs/arms.md).
+    """Build an arm from a mapping: the YAML/TOML layout of ``src/neuroarm/arms/data/ur5.yaml``
+    (``name``, ``angles``, ``source``; ``joints``: a list of rows with ``d``, ``a``, ``alpha``,
+    ``theta_offset``, ``lower``, ``upper``, ``fixed``, ``active``; ``tool: {frame, offset}``;
+    optional ``base: {xyz, rpy}``, docs/protocols.md), as :func:`write_arm_file` writes it.
 
     Angles are radians unless ``angles: degrees`` is given; lengths are metres.
     """

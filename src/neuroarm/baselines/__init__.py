@@ -1,5 +1,7 @@
-"""Controllers and solvers that are not evolved: inverse kinematics (numerical; analytical for
-the report arm comes with the report reproduction) used as experts and references."""
+"""Controllers and solvers that are not evolved: numerical inverse kinematics used as experts and
+references, and the report's controllers (IK, potential field, path planner:
+:mod:`neuroarm.baselines.controllers`). The analytical IK of the report arm, OSCAR-6, is
+:mod:`neuroarm.arms.oscar_ik`."""
 
 from neuroarm.baselines.ik import approach_from_above, expert_demonstrations, solve_ik
 from neuroarm.baselines.resolving_ik import ResolvingIK
