@@ -1,6 +1,7 @@
 """CLI smoke tests on tiny budgets: outputs, files, exit codes and one-line errors."""
 
 import json
+import stat
 import subprocess
 import sys
 
@@ -80,6 +81,14 @@ def test_evolve_report_and_evaluate_json(toy_run, tmp_path):
                 "success_5cm", "mean_path_length_m"):
         assert key in m
     assert m["n_targets"] == 2
+
+
+def test_run_files_share_one_mode(toy_run):
+    """controller.json, summary.json and the .npz files (temp file + rename) are as readable as
+    config.yaml (written directly): mkstemp's 0600 is not left on them."""
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in toy_run.iterdir() if p.is_file()}
+    assert {"controller.json", "summary.json", "controller.npz", "config.yaml"} <= set(modes)
+    assert modes["config.yaml"] & 0o044 and set(modes.values()) == {modes["config.yaml"]}, modes
 
 
 @pytest.mark.parametrize("args, match", [

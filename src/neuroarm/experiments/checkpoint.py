@@ -23,6 +23,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; run files are readable like those written with write_text
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
