@@ -23,7 +23,7 @@ TOY = dict(protocol="toy-reach", evals=3000, seed=0, popsize=15, sigma0=0.3, chu
 def test_toy_run_learns_and_writes_run_directory(tmp_path):
     summary = run_evolution(EvolveConfig(**TOY), tmp_path / "run", progress=False)
     run = tmp_path / "run"
-    for name in ("config.yaml", "metrics.jsonl", "checkpoint.pkl", "controller.npz", "controller.json",
+    for name in ("config.yaml", "metrics.jsonl", "checkpoint.npz", "controller.npz", "controller.json",
                  "summary.json", "evaluation.npz"):
         assert (run / name).is_file(), name
     assert summary["evals"] == 3000 and summary["generations"] == 200
@@ -38,7 +38,7 @@ def test_toy_run_learns_and_writes_run_directory(tmp_path):
     assert yaml.safe_load((run / "config.yaml").read_text())["protocol"] == "toy-reach"
     meta = json.loads((run / "controller.json").read_text())
     assert meta["network"]["sizes"] == [5, 8, 3] and meta["arm"]["name"] == "planar2"
-    assert load_checkpoint(run / "checkpoint.pkl")["generation"] == 200
+    assert load_checkpoint(run / "checkpoint.npz")["generation"] == 200
 
 
 def test_existing_directory_needs_resume_or_overwrite(tmp_path):
@@ -61,7 +61,7 @@ def test_resume_after_sigkill_gives_identical_result(tmp_path):
     subprocess.run(_evolve_cmd(tmp_path / "full", evals), check=True, env=env, capture_output=True)
     proc = subprocess.Popen(_evolve_cmd(tmp_path / "killed", evals), env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
-    ckpt = tmp_path / "killed" / "checkpoint.pkl"
+    ckpt = tmp_path / "killed" / "checkpoint.npz"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         if ckpt.exists() and load_checkpoint(ckpt)["generation"] >= 400:
@@ -98,7 +98,7 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "--resume" in err
-    gen = load_checkpoint(tmp_path / "run" / "checkpoint.pkl")["generation"]
+    gen = load_checkpoint(tmp_path / "run" / "checkpoint.npz")["generation"]
     assert 300 <= gen < 10000
     subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 10000
@@ -124,7 +124,7 @@ def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
     assert proc.returncode == 130
     # cut mid-run (500 generations: with 200 a clean-clone CI run finished before the signal came);
     # the checkpoint may trail the metrics by the generation being written when the signal came
-    assert 9 <= load_checkpoint(tmp_path / "cut" / "checkpoint.pkl")["generation"] < 500
+    assert 9 <= load_checkpoint(tmp_path / "cut" / "checkpoint.npz")["generation"] < 500
     subprocess.run(cmd(tmp_path / "cut") + ["--resume"], check=True, env=env, capture_output=True)
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
     cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
@@ -145,7 +145,7 @@ def test_minutes_budget_stops_the_run_by_wall_clock(tmp_path, algo, popsize):
     lines = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert summary["generations"] == len(lines) > 0
     assert summary["wall_s"] >= 3.0 and lines[-1]["wall_s"] < 3.0 + 10.0  # stops at the first boundary past 3 s
-    assert load_checkpoint(tmp_path / "run" / "checkpoint.pkl")["generation"] == summary["generations"]
+    assert load_checkpoint(tmp_path / "run" / "checkpoint.npz")["generation"] == summary["generations"]
     assert np.isfinite(summary["test_mean_distance_m"])
     # resuming a run whose time is spent runs no further generation
     again = run_evolution(cfg, tmp_path / "run", resume=True, progress=False)
@@ -160,9 +160,9 @@ def test_evals_budget_ends_a_run_before_its_minutes(tmp_path):
 def test_checkpoints_from_before_the_minutes_field_resume(tmp_path):
     run = tmp_path / "run"
     run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, progress=False)
-    ckpt = load_checkpoint(run / "checkpoint.pkl")
+    ckpt = load_checkpoint(run / "checkpoint.npz")
     del ckpt["config"]["minutes"]  # as written before --minutes existed
-    save_checkpoint(run / "checkpoint.pkl", **{k: ckpt[k] for k in ("generation", "carry", "wall_s", "config")})
+    save_checkpoint(run / "checkpoint.npz", **{k: ckpt[k] for k in ("generation", "carry", "wall_s", "config")})
     assert run_evolution(EvolveConfig(**{**TOY, "evals": 300}), run, resume=True, progress=False)["evals"] == 300
 
 

@@ -46,7 +46,7 @@ def test_dump_and_load_resume_exactly():
         a.generation(costs)
     blob = a.dumps()
     straight = [a.generation(costs)["best"] for _ in range(5)]
-    b = NeatPopulation(2, 1, pop_size=50, seed=99)
+    b = NeatPopulation(2, 1, pop_size=50, seed=99, weight_init_stdev=1.0)  # same config, other seed
     b.loads(blob)
     resumed = [b.generation(xor_costs(b))["best"] for _ in range(5)]
     assert straight == resumed

@@ -2,8 +2,8 @@
 
 Each generation's genomes are compiled to padded arrays and evaluated in the batched rollout.
 ``max_nodes`` grows in steps of 8 so the rollout recompiles only when the largest genome
-outgrows it. The checkpoint carry is the pickled population with the global RNG state
-(:meth:`NeatPopulation.dumps`), so a resumed run breeds exactly the same genomes; the controller
+outgrows it. The checkpoint carry is the population with the global RNG state as JSON
+(:meth:`NeatPopulation.dumps`, plain data), so a resumed run breeds exactly the same genomes; the controller
 is the best genome (JSON) and its compiled network.
 """
 
@@ -55,7 +55,8 @@ class GenomeSearch(Search):
         return {"network": "neat", "n_inputs": self.setup.task.obs_size, "n_outputs": self.setup.task.action_size}
 
     def restore(self, carry) -> None:
-        self.population.loads(bytes(carry["neat"]))
+        (blob,) = jax.tree.leaves(carry)  # the one leaf snapshot() returned: the population's JSON bytes
+        self.population.loads(np.asarray(blob, np.uint8).tobytes())
         self.evaluate = GenomeEvaluator(self.setup, self.population.config)
 
     def advance(self, generation: int) -> list[dict[str, float]]:

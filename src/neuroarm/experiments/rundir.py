@@ -1,17 +1,19 @@
 """The run directory every evolution writes, whatever its algorithm.
 
-``config.yaml`` (the config and what its protocol resolved to), ``metrics.jsonl`` (one line per
-generation), ``checkpoint.pkl`` (generation, wall time, config and the search's carry),
+``neuroarm-run.json`` (the marker, :mod:`neuroarm.experiments.claim`), ``config.yaml`` (the config
+and what its protocol resolved to), ``metrics.jsonl`` (one line per generation), ``checkpoint.npz``
+(generation, wall time, config and the search's carry; :mod:`neuroarm.experiments.checkpoint`),
 ``controller.npz`` + ``controller.json`` (written by the search), ``evaluation.npz`` (per-target
 test results) and ``summary.json``. A resumed run checks that its config and protocol still
-resolve as they did, and drops the metric lines written after its checkpoint.
+resolve as they did, and drops the metric lines written after its checkpoint. A directory of an
+older neuroarm (``checkpoint.pkl``, a pickle) is recognised as a run but its checkpoint is never
+loaded.
 """
 
 from __future__ import annotations
 
 import io
 import json
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -23,12 +25,15 @@ import yaml
 
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout
+from neuroarm.experiments.claim import RunDir
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
 from neuroarm.experiments.setup import Setup
 
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.npz"
+LEGACY_CHECKPOINT = "checkpoint.pkl"  # format 1, a pickle: recognised, never loaded
 METRICS = "metrics.jsonl"
+LEGACY_FILES = (LEGACY_CHECKPOINT,)  # what marks a run of an older neuroarm (config.yaml alone is too common)
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -45,29 +50,34 @@ def resolved(setup: Setup, network: dict) -> dict:
             "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
 
 
-def prepare_dir(out: Path, config: EvolveConfig, now_resolved: dict, resume: bool, overwrite: bool) -> dict | None:
-    """Create/validate the run directory; returns the checkpoint to resume from, if any."""
-    if out.exists() and not out.is_dir():
-        raise UserError(f"{out}: exists and is not a directory")
-    ckpt_path = out / CHECKPOINT
-    if resume and ckpt_path.exists():
-        ckpt = load_checkpoint(ckpt_path)
-        saved, now = saved_config(ckpt), config.model_dump(mode="json")
-        if saved != now:
-            diff = [k for k in now if saved.get(k) != now[k]]
-            raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
-                            f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
-        check_resolved_unchanged(out, now_resolved)
-        return ckpt
-    if out.exists() and any(out.iterdir()) and not (resume or overwrite):
-        raise UserError(f"{out}: run directory exists; pass --resume to continue it or --overwrite to replace it")
-    if overwrite and out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump({**config.model_dump(mode="json"), "resolved": now_resolved},
-                                                    sort_keys=False))
-    (out / METRICS).write_text("")
+def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict) -> dict | None:
+    """Validate a continued run, or start the files of a new one; returns the checkpoint to resume from, if any."""
+    out = run.out
+    if run.existing:
+        if (run.path / CHECKPOINT).is_file():
+            ckpt = load_checkpoint(run.path / CHECKPOINT)
+            check_same_config(out, saved_config(ckpt["config"]), config)
+            check_resolved_unchanged(out, now_resolved)
+            return ckpt
+        if (run.path / LEGACY_CHECKPOINT).exists():
+            raise UserError(f"{out}: {LEGACY_CHECKPOINT} is a checkpoint of an older neuroarm (the format changed and "
+                            f"it is not loaded); start again with --overwrite")
+        saved = yaml.safe_load((run.path / "config.yaml").read_text()) if (run.path / "config.yaml").is_file() else None
+        if saved:  # stopped before its first checkpoint: start again, with the same config only
+            saved.pop("resolved", None)
+            check_same_config(out, saved_config(saved), config)
+    (run.path / "config.yaml").write_text(yaml.safe_dump({**config.model_dump(mode="json"), "resolved": now_resolved},
+                                                         sort_keys=False))
+    (run.path / METRICS).write_text("")
     return None
+
+
+def check_same_config(out: Path, saved: dict, config: EvolveConfig) -> None:
+    now = config.model_dump(mode="json")
+    if saved != now:
+        diff = [k for k in now if saved.get(k) != now[k]]
+        raise UserError(f"{out}: --resume with a different config (field {diff[0]!r}: "
+                        f"{saved.get(diff[0])!r} in the run, {getattr(config, diff[0])!r} now)")
 
 
 def check_resolved_unchanged(out: Path, now: dict) -> None:
@@ -83,11 +93,11 @@ def check_resolved_unchanged(out: Path, now: dict) -> None:
                         f"in the run, {now[diff[0]]!r} now); start a new run directory")
 
 
-def saved_config(ckpt: dict) -> dict:
-    """A checkpoint's config, with the defaults of fields added since it was written (``minutes``)."""
+def saved_config(saved: dict) -> dict:
+    """A saved config, with the defaults of fields added since it was written (``minutes``)."""
     defaults = {k: f.get_default(call_default_factory=True) for k, f in EvolveConfig.model_fields.items()
                 if not f.is_required()}
-    return {**defaults, **ckpt["config"]}
+    return {**defaults, **saved}
 
 
 def truncate_metrics(path: Path, generations: int) -> None:
@@ -97,7 +107,7 @@ def truncate_metrics(path: Path, generations: int) -> None:
 
 
 def write_checkpoint(out: Path, generation: int, carry: Any, wall_s: float, config: EvolveConfig) -> None:
-    """``checkpoint.pkl`` of the state after ``generation`` generations (``carry``: the search's)."""
+    """``checkpoint.npz`` of the state after ``generation`` generations (``carry``: the search's)."""
     save_checkpoint(out / CHECKPOINT, generation=generation, carry=carry, wall_s=wall_s,
                     config=config.model_dump(mode="json"))
 

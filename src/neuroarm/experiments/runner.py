@@ -15,10 +15,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from neuroarm.experiments.claim import RunDir, claim
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.neat_search import GenomeSearch
 from neuroarm.experiments.progress import RunProgress, unit_for
-from neuroarm.experiments.rundir import (METRICS, RunInterrupted, budget_fields, prepare_dir, progress_total, resolved,
+from neuroarm.experiments.rundir import (LEGACY_FILES, METRICS, RunInterrupted, budget_fields, prepare_dir, progress_total, resolved,
                                          time_budget_s, truncate_metrics, write_checkpoint, write_summary)
 from neuroarm.experiments.search import Search
 from neuroarm.experiments.setup import build
@@ -34,31 +35,33 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
     out = Path(out)
     setup = build(config)
     search = SEARCHES[setup.optimizer.family](setup, config)
-    ckpt = prepare_dir(out, config, resolved(setup, search.network()), resume, overwrite)
-    generation, wall_before = 0, 0.0
-    if ckpt:
-        search.restore(ckpt["carry"])
-        generation, wall_before = ckpt["generation"], ckpt["wall_s"]
-        truncate_metrics(out / METRICS, generation)
+    with claim(out, "evolve", resume=resume, overwrite=overwrite, legacy=LEGACY_FILES) as run:
+        ckpt = prepare_dir(run, config, resolved(setup, search.network()))
+        generation, wall_before = 0, 0.0
+        if ckpt:
+            search.restore(ckpt["carry"])
+            generation, wall_before = ckpt["generation"], ckpt["wall_s"]
+            truncate_metrics(run.path / METRICS, generation)
 
-    def wall() -> float:
-        return wall_before + time.perf_counter() - t0
+        def wall() -> float:
+            return wall_before + time.perf_counter() - t0
 
-    generation = _loop(search, config, out, generation, progress, wall)
-    return _finish(search, config, out, generation * search.popsize, wall)
+        generation = _loop(search, config, run, generation, progress, wall)
+        return _finish(search, config, run.path, generation * search.popsize, wall)
 
 
-def _loop(search: Search, config: EvolveConfig, out: Path, generation: int, progress: bool,
+def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, progress: bool,
           wall: Callable[[], float]) -> int:
     """Advance ``search`` from ``generation`` to its budget, or until ``wall()`` reaches the time
-    budget (checked after each step, so at least one runs); returns the generations done."""
+    budget (checked after each step, so at least one runs); returns the generations done. Each
+    checkpoint commits ``run`` (an ``--overwrite`` replaces the old run at the first)."""
     lam, total = search.popsize, search.generations
     budget = time_budget_s(config)
     committed = (generation, search.snapshot())  # the state at the last generation boundary
     last_ckpt = time.perf_counter()
     with RunProgress(progress_total(config, total * lam), generation * lam, enabled=progress,
                      label=f"{config.protocol} {config.algo}", unit=unit_for(search.setup.protocol.objective)) as bar, \
-            (out / METRICS).open("a") as metrics_fh:
+            (run.path / METRICS).open("a") as metrics_fh:  # the same file once ``run`` commits
         try:
             # a resumed run whose time was already spent stops at once: its checkpoint is this state
             out_of_time = budget is not None and generation > 0 and wall() >= budget
@@ -76,12 +79,14 @@ def _loop(search: Search, config: EvolveConfig, out: Path, generation: int, prog
                 bar.update(generation * lam, lines[-1]["best_so_far"])
                 out_of_time = budget is not None and wall() >= budget
                 if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or generation == total or out_of_time:
-                    write_checkpoint(out, *committed, wall(), config)
+                    write_checkpoint(run.path, *committed, wall(), config)
+                    run.commit()
                     last_ckpt = time.perf_counter()
         except KeyboardInterrupt:
             metrics_fh.flush()
-            write_checkpoint(out, *committed, wall(), config)
-            raise RunInterrupted(out, committed[0]) from None
+            write_checkpoint(run.path, *committed, wall(), config)
+            run.commit()
+            raise RunInterrupted(run.out, committed[0]) from None
     return generation
 
 

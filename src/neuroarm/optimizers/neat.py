@@ -7,16 +7,15 @@ weight mutations and stagnation. Phenotypes are evaluated by our compiled, batch
 (:mod:`neuroarm.controllers.neat_net`), never by neat-python's per-node loop.
 
 neat-python draws from Python's global ``random`` module: a run seeds it, and its checkpoint
-stores ``random.getstate()`` with the population, so a resumed run breeds exactly the same
-genomes. NEAT maximises fitness; we set ``fitness = -cost`` (a non-finite cost is the worst).
+stores ``random.getstate()`` with the population, as plain data
+(:mod:`neuroarm.optimizers.neat_state`), so a resumed run breeds exactly the same genomes. NEAT maximises fitness; we set ``fitness = -cost`` (a non-finite cost is the worst).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
-import pickle
-import random
 from collections.abc import Callable
 from typing import ClassVar
 
@@ -24,6 +23,7 @@ import neat
 import numpy as np
 
 from neuroarm.controllers.neat_net import neat_config
+from neuroarm.optimizers.neat_state import population_state, restore_population
 
 DEFAULT_POPSIZE = 150  # neat-python's example and the report's
 
@@ -103,13 +103,12 @@ class NeatPopulation:
         return stats
 
     def dumps(self) -> bytes:
-        """Population, species, innovation tracker and the global RNG state."""
-        return pickle.dumps((self.population, random.getstate()), protocol=pickle.HIGHEST_PROTOCOL)
+        """Population, species, counters, innovation tracker and the global RNG state, as JSON."""
+        return json.dumps(population_state(self.population), separators=(",", ":")).encode()
 
     def loads(self, data: bytes) -> None:
-        self.population, rng_state = pickle.loads(data)
-        self.config = self.population.config
-        random.setstate(rng_state)
+        """Continue from :meth:`dumps` of a population with the same config (JSON; no code runs)."""
+        restore_population(self.population, json.loads(data))
 
 
 def genome_to_dict(genome, config) -> dict:

@@ -2,7 +2,7 @@
 an ETA for the whole list (:mod:`neuroarm.reproduce.progress`); then the helpers every study's
 results share: the plan check, train/test statistics and results.json / results.md.
 
-A run with a ``summary.json`` is finished and never redone; one with a ``checkpoint.pkl`` is
+A run with a ``summary.json`` is finished and never redone; one with a ``checkpoint.npz`` is
 resumed (:func:`neuroarm.reproduce.spec.execute`).
 """
 

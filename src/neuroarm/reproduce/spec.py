@@ -1,9 +1,9 @@
 """One evolution run of a reproduction or a sweep: its spec, its directory ``DIR/runs/<name>`` and
 its execution (a fresh start, or a resume from the run's checkpoint).
 
-A run with a ``summary.json`` is finished and never redone; one with a ``checkpoint.pkl`` is
-resumed; anything else in its directory is a run killed before its first checkpoint and is
-started again.
+A run with a ``summary.json`` is finished and never redone; one with a ``checkpoint.npz`` is
+resumed (one with an older neuroarm's ``checkpoint.pkl`` is refused, never loaded); anything else
+in its directory is a run killed before its first checkpoint and is started again.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from pathlib import Path
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.config import make_config
+from neuroarm.experiments.rundir import CHECKPOINT, LEGACY_CHECKPOINT
 from neuroarm.experiments.runner import run_evolution
 
 
@@ -50,7 +51,7 @@ def execute(spec: RunSpec, root: Path) -> tuple[dict, float, bool]:
     if cfg.get("seed_from") and not Path(cfg["seed_from"]).is_absolute():
         cfg["seed_from"] = str(run_dir(Path(root).resolve(), cfg["seed_from"]))  # the same however --out is spelled
     out = run_dir(root, spec.name)
-    resume = (out / "checkpoint.pkl").is_file()
+    resume = any((out / name).is_file() for name in (CHECKPOINT, LEGACY_CHECKPOINT))
     t0 = time.perf_counter()
     summary = run_evolution(make_config(cfg), out, resume=resume, overwrite=not resume, progress=False)
     return summary, time.perf_counter() - t0, resume
