@@ -45,13 +45,23 @@ def test_targets_writes_csv(tmp_path):
     assert g.read_text().splitlines()[0] == "x,y,z" and len(g.read_text().splitlines()) == 6
 
 
+def test_targets_refuses_to_replace_a_file_without_overwrite(tmp_path):
+    f = tmp_path / "mine.csv"
+    f.write_text("keep me\n")
+    proc = cli("targets", "--protocol", "toy", "--n", "5", "--out", f, check_code=2)
+    assert f"{f}: exists; pass --overwrite" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert f.read_text() == "keep me\n"
+    cli("targets", "--protocol", "toy", "--n", "5", "--out", f, "--overwrite")
+    assert f.read_text().startswith("x,y,z")
+
+
 def test_targets_of_arm_reach_are_in_the_reach_of_the_chosen_arm(tmp_path):
     f = tmp_path / "ur5.csv"
     cli("targets", "--protocol", "arm-reach", "--n", "50", "--out", f)
     p = np.loadtxt(f, delimiter=",", skiprows=1)
     # no farther from the base than the sum of the UR5's DH link lengths (0.089 + 0.425 + 0.392 + 0.109 + 0.095 + 0.082 m)
     assert p.shape == (50, 3) and np.linalg.norm(p, axis=1).max() <= 1.1925
-    cli("targets", "--protocol", "arm-reach", "--arm", "planar2", "--n", "50", "--out", f)
+    cli("targets", "--protocol", "arm-reach", "--arm", "planar2", "--n", "50", "--out", f, "--overwrite")
     p = np.loadtxt(f, delimiter=",", skiprows=1)
     assert (p[:, 2] == 0).all() and np.linalg.norm(p, axis=1).max() <= 0.9 + 1e-6  # links of 0.5 + 0.4 m
     proc = cli("targets", "--protocol", "thesis", "--arm", "ur5", "--out", f, check_code=2)

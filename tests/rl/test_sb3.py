@@ -77,9 +77,9 @@ def test_cli_trains_saves_and_tests_like_evaluate(tmp_path, args):
     assert s["test"]["n_targets"] == 1000 and s["train"]["n_targets"] == 50
     # the saved model and normaliser reproduce the summary's test figures
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import VecNormalize
+    from neuroarm.rl.sb3 import load_normalizer
 
-    norm = VecNormalize.load(str(out / "vecnormalize.pkl"), BatchedReachVecEnv(1, goal=s["her"]))
+    norm = load_normalizer(out / "vecnormalize.npz", BatchedReachVecEnv(1, goal=s["her"]))
     # HER's buffer needs the env; a small one is enough to act
     model = (SAC if s["algo"] == "sac" else PPO).load(out / "model.zip", env=norm, device="cpu",
                                                       custom_objects={"buffer_size": 100})
@@ -92,4 +92,9 @@ def test_cli_refuses_an_existing_directory(tmp_path):
     (tmp_path / "x").write_text("")
     proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", "rl-baseline", "--algo", "td3", "--minutes", "0.01",
                            "--out", str(tmp_path)], capture_output=True, text=True)
-    assert proc.returncode == 2 and "--overwrite" in proc.stderr
+    assert proc.returncode == 2 and "not a neuroarm run directory" in proc.stderr and str(tmp_path) in proc.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["x"]
+    proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", "rl-baseline", "--algo", "td3", "--minutes", "0.01",
+                           "--out", str(tmp_path), "--overwrite"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "not a neuroarm run directory" in proc.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["x"]

@@ -92,6 +92,7 @@ def targets(
     arm: Optional[str] = typer.Option(None, help="arm-reach only: arm preset or DH file whose reach to sample "
                                       "(default: the protocol's arm)"),
     out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
+    overwrite: bool = typer.Option(False, help="replace --out if it exists"),
 ) -> None:
     """Sample a target set as the protocol draws it and write it as CSV: with the protocol's one sphere
     per target for report-obstacles; targets only for a changing world (evaluate draws its world)."""
@@ -117,6 +118,8 @@ def targets(
         points = proto.draw_targets(rng, n, get_arm(arm) if arm else None)
     else:
         points = TARGET_FAMILIES[family](rng, n)
+    if out.is_dir() or (out.exists() and not overwrite):
+        raise UserError(f"{out}: exists; pass --overwrite to replace it" if not out.is_dir() else f"{out}: is a directory")
     obstacle_proto = proto if proto is not None else PROTOCOLS.get(family)
     if obstacle_proto is not None and obstacle_proto.world is not None:
         # a changing world's spheres (moving, several per target) do not fit the one-static-sphere CSV:

@@ -84,8 +84,8 @@ def rl_baseline(
     seed: int = typer.Option(0, min=0, help="seed of the agent and its training targets"),
     n_envs: Optional[int] = typer.Option(None, min=1, help="parallel episodes (default 1 for sac/td3, 64 for ppo)"),
     device: str = typer.Option("cpu", help="torch device: cpu, cuda or auto"),
-    out: Path = typer.Option(..., help="directory for summary.json, model.zip, vecnormalize.pkl, metrics.jsonl"),
-    overwrite: bool = typer.Option(False, help="replace an existing directory"),
+    out: Path = typer.Option(..., help="directory for summary.json, model.zip, vecnormalize.npz, metrics.jsonl"),
+    overwrite: bool = typer.Option(False, help="replace an existing rl-baseline run directory (once the new one is trained)"),
     progress: bool = typer.Option(True, help="show progress"),
 ) -> None:
     """Train a deep-RL baseline for --minutes, then test it (deterministic) like `neuroarm evaluate`."""

@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import shutil
 import time
 from pathlib import Path
 from typing import Literal
@@ -29,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from neuroarm.arms import PRESETS
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.claim import claim
 from neuroarm.experiments.config import make_config
 from neuroarm.experiments.minimize import minimize
 from neuroarm.experiments.runner import run_evolution
@@ -152,20 +152,22 @@ def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool)
 def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
     """Run (or resume) the pipeline; returns the summary written to ``summary.json``."""
     t0 = time.perf_counter()
-    out = Path(out)
-    saved = out / "config.json"
-    if saved.exists() and not overwrite:
-        if json.loads(saved.read_text()) != cfg.model_dump(mode="json"):
+    now = cfg.model_dump(mode="json")
+    with claim(out, "pick-place", resume=not overwrite, overwrite=overwrite) as run:
+        saved = run.path / "config.json"
+        if run.existing and saved.exists() and json.loads(saved.read_text()) != now:
             raise UserError(f"{out}: holds a pick-and-place run with another config; pass --overwrite to replace it")
-    elif out.exists() and any(out.iterdir()) and not overwrite:
-        raise UserError(f"{out}: directory exists and is not a pick-and-place run; pass --overwrite to replace it")
-    if overwrite and out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json(saved, cfg.model_dump(mode="json"))
-    if (out / "summary.json").exists() and (out / "episodes.npz").exists():  # finished: every stage is on disk
-        return json.loads((out / "summary.json").read_text())
-    movement = _movement(cfg, out, progress)
+        _write_json(saved, now)
+        if (run.path / "summary.json").exists() and (run.path / "episodes.npz").exists():  # finished: every stage is on disk
+            return json.loads((run.path / "summary.json").read_text())
+        _movement(cfg, run.path, progress)
+        run.commit()  # the first stage is on disk: only now does it replace an old pipeline (--overwrite)
+        movement = Path(cfg.movement_run) if cfg.movement_run else run.path / "movement"
+        return _stages(cfg, run.path, movement, progress, t0)
+
+
+def _stages(cfg: PickPlaceConfig, out: Path, movement: Path, progress: bool, t0: float) -> dict:
+    """Stages 2-4 after the movement network: data set, supervisor, the evaluation episodes."""
     pp = world(cfg, movement)
     data = _dataset(cfg, pp, out)
     theta, sup = _supervisor(cfg, pp, data, out, progress)

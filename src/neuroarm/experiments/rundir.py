@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -55,7 +56,10 @@ def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict) -> dict |
     out = run.out
     if run.existing:
         if (run.path / CHECKPOINT).is_file():
-            ckpt = load_checkpoint(run.path / CHECKPOINT)
+            try:
+                ckpt = load_checkpoint(run.path / CHECKPOINT)
+            except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:  # object arrays are refused, not unpickled
+                raise UserError(f"{out}: {CHECKPOINT} is unreadable ({exc}); start again with --overwrite") from None
             check_same_config(out, saved_config(ckpt["config"]), config)
             check_resolved_unchanged(out, now_resolved)
             return ckpt

@@ -8,12 +8,14 @@ resumed (:func:`neuroarm.reproduce.spec.execute`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.claim import claim
 from neuroarm.reproduce.progress import Tracker
 from neuroarm.reproduce.ray_runs import run_on_ray
 from neuroarm.reproduce.spec import RunSpec, execute, load_summary, run_dir
@@ -38,6 +40,15 @@ def run_all(specs: list[RunSpec], root: Path, progress: bool = True, ray: str | 
             summaries[spec.name], seconds, resumed = execute(spec, root)
             tracker.finished(spec, seconds, resumed)
     return summaries
+
+
+@contextlib.contextmanager
+def study_dir(out: Path, plan_info: dict):
+    """Hold ``out`` for one reproduction while the block runs: a new directory or a reproduction
+    (:func:`neuroarm.experiments.claim.claim`, locked), of the same plan (:func:`check_plan`)."""
+    with claim(out, "reproduce", resume=True, overwrite=False, legacy=("plan.json",)):
+        check_plan(out, plan_info)
+        yield
 
 
 def check_plan(out: Path, plan_info: dict) -> None:
@@ -69,10 +80,10 @@ def reproduce_study(study: str, specs: list[RunSpec], out: str | Path, budget: s
                     progress: bool, write_results) -> dict:
     """Check the directory's plan, run (or resume) every spec, then ``write_results(out, specs, runs, wall_s)``."""
     out = Path(out)
-    check_plan(out, {"study": study, "budget": budget, "runs": runs, "scale": scale})
-    t0 = time.perf_counter()
-    run_all(specs, out, progress=progress)
-    return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
+    with study_dir(out, {"study": study, "budget": budget, "runs": runs, "scale": scale}):
+        t0 = time.perf_counter()
+        run_all(specs, out, progress=progress)
+        return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
 
 
 def save_results(out: Path, specs: list[RunSpec], runs: int, wall_s: float, info: dict, res: dict,

@@ -12,7 +12,7 @@ are normalised (``VecNormalize``; the statistics are saved beside the model and 
 from __future__ import annotations
 
 import json
-import shutil
+import io
 import sys
 import time
 from pathlib import Path
@@ -33,10 +33,11 @@ import neuroarm.envs  # noqa: F401 - registers the environment ids
 from neuroarm.envs import core
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.claim import RunDir, claim
 from neuroarm.rl.config import HER_KWARGS, HYPERPARAMETERS, RLConfig
 from neuroarm.rl.episodes import env_task, evaluate_policy, observation, restart_where, rl_protocol
 
-MODEL, NORMALIZER = "model.zip", "vecnormalize.pkl"
+MODEL, NORMALIZER = "model.zip", "vecnormalize.npz"
 LOG_EVERY_S = 5.0  # seconds between lines of metrics.jsonl
 
 
@@ -197,14 +198,31 @@ def _make_model(config: RLConfig, env: VecNormalize):
     return SAC(policy, env, **hp, **common)
 
 
-def _prepare_dir(out: Path, overwrite: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise UserError(f"{out}: exists and is not a directory")
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise UserError(f"{out}: directory exists; pass --overwrite to replace it")
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+def save_normalizer(env, path) -> None:
+    """The observation normaliser's running statistics as arrays (SB3's ``VecNormalize.save``
+    pickles the whole wrapper): ``obs_mean``, ``obs_var``, ``count`` (``_<key>`` for each key of a
+    dict observation), ``clip_obs``, ``epsilon``."""
+    rms = env.obs_rms  # one RunningMeanStd, or one per key of a dict observation (HER)
+    arrays = {"clip_obs": np.float64(env.clip_obs), "epsilon": np.float64(env.epsilon)}
+    for key, r in (rms.items() if isinstance(rms, dict) else [("", rms)]):
+        sfx = f"_{key}" if key else ""
+        arrays.update({f"obs_mean{sfx}": r.mean, f"obs_var{sfx}": r.var, f"count{sfx}": np.float64(r.count)})
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_normalizer(path, venv) -> VecNormalize:
+    """A ``VecNormalize`` over ``venv`` with the statistics :func:`save_normalizer` wrote (no pickle)."""
+    norm = VecNormalize(venv, norm_obs=True, norm_reward=False)
+    with np.load(path, allow_pickle=False) as z:
+        norm.clip_obs, norm.epsilon = float(z["clip_obs"]), float(z["epsilon"])
+        rms = norm.obs_rms
+        for key, r in (rms.items() if isinstance(rms, dict) else [("", rms)]):
+            sfx = f"_{key}" if key else ""
+            r.mean, r.var, r.count = z[f"obs_mean{sfx}"], z[f"obs_var{sfx}"], float(z[f"count{sfx}"])
+    norm.training = False
+    return norm
 
 
 def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
@@ -214,14 +232,21 @@ def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, 
     torch.set_num_threads(config.torch_threads)
     out = Path(out)
     rl_protocol(config.protocol)
-    _prepare_dir(out, overwrite)
+    with claim(out, "rl-baseline", resume=False, overwrite=overwrite) as run:  # --overwrite: swapped in once trained
+        return _train_and_test(config, run, t0, progress)
+
+
+def _train_and_test(config: RLConfig, run: RunDir, t0: float, progress: bool) -> dict:
+    out = run.path
     env = _make_env(config)
     model = _make_model(config, env)
     budget = TimeBudget(t0, 60.0 * config.minutes, out / "metrics.jsonl", f"{config.label} {config.protocol}", progress)
     model.learn(total_timesteps=10**12, callback=budget)  # the callback ends it
     train_wall = time.perf_counter() - t0
     model.save(out / MODEL)
-    env.save(str(out / NORMALIZER))
+    save_normalizer(env, out / NORMALIZER)
+    run.commit()  # the trained model is on disk: only now does it replace an old run
+    out = run.path
     env.training = False
 
     def act(obs):

@@ -10,6 +10,7 @@ import yaml
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.claim import claim
 from neuroarm.experiments.config import make_config
 from neuroarm.reproduce.ray_runs import check_address
 from neuroarm.reproduce.runs import run_all
@@ -45,13 +46,13 @@ def run_sweep(path: str | Path, out: str | Path, ray: str | None = None, progres
     if ray is not None:
         check_address(ray)  # before DIR is made
     check_finished(specs, out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / "sweep.yaml", path.read_bytes())  # what the table was made from
-    before = sum(load_summary(out, s.name) is not None for s in specs)
-    t0 = time.perf_counter()
-    try:
-        run_all(specs, out, progress=progress, ray=ray, label="sweep")
-    except KeyboardInterrupt:
-        raise KeyboardInterrupt("interrupted; finished runs are kept and the same command resumes the sweep") from None
-    info = {"sweep": path.name, "n_runs": len(specs), "ran": len(specs) - before, "wall_s": time.perf_counter() - t0}
-    return write_results(out, cells, sweep.seed_list, pairs, info)
+    with claim(out, "sweep", resume=True, overwrite=False, legacy=("sweep.yaml",)):  # a new dir or a sweep; locked
+        atomic_write_bytes(out / "sweep.yaml", path.read_bytes())  # what the table was made from
+        before = sum(load_summary(out, s.name) is not None for s in specs)
+        t0 = time.perf_counter()
+        try:
+            run_all(specs, out, progress=progress, ray=ray, label="sweep")
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt("interrupted; finished runs are kept and the same command resumes the sweep") from None
+        info = {"sweep": path.name, "n_runs": len(specs), "ran": len(specs) - before, "wall_s": time.perf_counter() - t0}
+        return write_results(out, cells, sweep.seed_list, pairs, info)

@@ -9,7 +9,7 @@ from pathlib import Path
 from neuroarm.experiments.pickplace import PickPlaceConfig, run_pick_place
 from neuroarm.reproduce.pick_place.plan import SETTINGS, plan
 from neuroarm.reproduce.pick_place.results import write_results
-from neuroarm.reproduce.runs import check_plan, run_all
+from neuroarm.reproduce.runs import run_all, study_dir
 from neuroarm.reproduce.spec import run_dir
 
 
@@ -17,14 +17,14 @@ def reproduce_pick_place(out: str | Path, budget: str = "quick", runs: int = 5, 
                          progress: bool = True) -> dict:
     """Run (or resume) every movement run and pipeline into ``out``; writes results.md/json, figures."""
     out = Path(out)
-    check_plan(out, {"study": "pick-place", "budget": budget, "scale": scale})
-    t0 = time.perf_counter()
-    specs, pipelines = plan(budget, scale)
-    run_all(specs, out, progress=progress)
-    summaries = {}
-    for name, fields in pipelines.items():
-        if progress:
-            print(f"pick-and-place setting {name!r}: {SETTINGS[name][0]}", flush=True)
-        cfg = PickPlaceConfig(**fields, movement_run=str(run_dir(out, SETTINGS[name][1])))
-        summaries[name] = run_pick_place(cfg, out / "pipelines" / name, progress=progress)
-    return write_results(out, budget, specs, summaries, t0)
+    with study_dir(out, {"study": "pick-place", "budget": budget, "scale": scale}):
+        t0 = time.perf_counter()
+        specs, pipelines = plan(budget, scale)
+        run_all(specs, out, progress=progress)
+        summaries = {}
+        for name, fields in pipelines.items():
+            if progress:
+                print(f"pick-and-place setting {name!r}: {SETTINGS[name][0]}", flush=True)
+            cfg = PickPlaceConfig(**fields, movement_run=str(run_dir(out, SETTINGS[name][1])))
+            summaries[name] = run_pick_place(cfg, out / "pipelines" / name, progress=progress)
+        return write_results(out, budget, specs, summaries, t0)
