@@ -40,3 +40,37 @@ def test_cli_errors_are_one_line(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr == f"error: {path}: field 'grid.sigma0[1]': Input should be greater than 0\n"
     assert not (tmp_path / "o").exists()
+
+
+def test_sweep_and_reproduce_refuse_a_directory_that_is_not_theirs(tmp_path):
+    from neuroarm.reproduce.runs import reproduce_study
+
+    path, out = tmp_path / "s.yaml", tmp_path / "mine"
+    path.write_text(TINY)
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(UserError, match="not a neuroarm run directory"):
+        run_sweep(path, out, progress=False)
+    with pytest.raises(UserError, match="not a neuroarm run directory"):
+        reproduce_study("thesis", [], out, "quick", 2, 1.0, False, None)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_a_planted_pickle_in_a_sweep_run_is_refused_not_loaded(tmp_path):
+    import pickle
+
+    path, out, marker = tmp_path / "s.yaml", tmp_path / "out", tmp_path / "EXECUTED"
+    path.write_text(TINY)
+    run_sweep(path, out, progress=False)
+    run = out / "runs" / "base" / "1"
+    (run / "summary.json").unlink()
+    (run / "checkpoint.npz").unlink()
+
+    class Payload:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    (run / "checkpoint.pkl").write_bytes(pickle.dumps(Payload()))
+    with pytest.raises(UserError, match="checkpoint.pkl is a checkpoint of an older neuroarm"):
+        run_sweep(path, out, progress=False)
+    assert not marker.exists()
