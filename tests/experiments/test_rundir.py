@@ -132,3 +132,17 @@ def test_pick_place_and_rl_refuse_a_non_run_directory(tmp_path):
     proc = _cli("evolve", "--protocol", "thesis-pickplace", "--out", tmp_path, "--overwrite", "--no-progress")
     assert proc.returncode == 2 and "not a neuroarm run" in proc.stderr, proc.stderr
     assert _files(tmp_path) == ["notes.txt"]
+
+
+def test_out_dot_overwrite_in_a_working_directory(tmp_path):
+    cmd = [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--evals", "300", "--out", ".",
+           "--overwrite", "--no-progress"]
+    (tmp_path / "work.py").write_text("print('mine')\n")
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 2 and "not a neuroarm run" in proc.stderr and _files(tmp_path) == ["work.py"]
+    run = tmp_path / "run"
+    run.mkdir()
+    assert subprocess.run(cmd[:-2] + ["--no-progress"], cwd=run, capture_output=True).returncode == 0
+    proc = subprocess.run(cmd + ["--seed", "4"], cwd=run, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert (run / "report.html").is_file() and '"seed": 4' in (run / "summary.json").read_text()

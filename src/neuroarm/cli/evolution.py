@@ -74,11 +74,12 @@ def evolve(
         cfg = make_config({**cfg.model_dump(), "algo_params": {**cfg.algo_params, **_parse_sets(set_, cfg.algo)}})
     from neuroarm.experiments.runner import run_evolution
 
+    where = out.absolute()  # taken now: an --overwrite of "." replaces the directory "." names
     summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress)
     if report:
         from neuroarm.viz.report import write_report
 
-        write_report(out)
+        write_report(where)
     stop = f" (stopped by the {summary['minutes']:g}-minute budget)" if summary.get("stopped_by") == "minutes" else ""
     typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s{stop}; train mean distance "
                f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
