@@ -146,3 +146,25 @@ def test_out_dot_overwrite_in_a_working_directory(tmp_path):
     proc = subprocess.run(cmd + ["--seed", "4"], cwd=run, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert (run / "report.html").is_file() and '"seed": 4' in (run / "summary.json").read_text()
+
+
+def test_overwrite_killed_before_its_first_checkpoint_keeps_the_old_run(tmp_path):
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    run_evolution(EvolveConfig(**TOY), run, progress=False)
+    before = (run / "summary.json").read_bytes()
+    proc = subprocess.Popen([sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--evals",
+                             "100000", "--popsize", "10", "--checkpoint-every", "1000", "--out", str(run), "--overwrite",
+                             "--no-progress", "--no-report"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not any(len(m.read_text().splitlines()) > 50
+                                             for m in tmp_path.glob(".run.new-*/metrics.jsonl")):
+        time.sleep(0.05)
+    assert proc.poll() is None, "finished before the kill"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert (run / "summary.json").read_bytes() == before and list(tmp_path.glob(".run.new-*"))
+    run_evolution(EvolveConfig(**{**TOY, "seed": 5}), run, overwrite=True, progress=False)  # takes the stale lock over
+    assert '"seed": 5' in (run / "summary.json").read_text() and not list(tmp_path.glob(".run.*"))

@@ -107,6 +107,14 @@ def _mark(path: Path, kind: str) -> None:
     (path / MARKER).write_text(json.dumps({"neuroarm_run": kind, "pid": os.getpid()}) + "\n")
 
 
+def _remove_stale_staging(out: Path) -> None:
+    """Remove the unfinished new runs of earlier ``--overwrite``s of ``out`` whose process was killed
+    before their first checkpoint (marked, and no live lock holder)."""
+    for d in out.parent.glob(f".{out.name}.new-*"):
+        if d.is_dir() and (d / MARKER).is_file() and _holder(d / LOCK) is None:
+            shutil.rmtree(d, ignore_errors=True)
+
+
 def claim(out: str | Path, kind: str, *, resume: bool, overwrite: bool, legacy: Iterable[str] = ()) -> RunDir:
     """Claim ``out`` for a ``kind`` run (``evolve``, ``pick-place``, ``rl-baseline``, ``sweep``,
     ``reproduce``). A new or empty directory is created and marked; an existing run is locked and
@@ -133,6 +141,7 @@ def claim(out: str | Path, kind: str, *, resume: bool, overwrite: bool, legacy: 
     old_lock = _lock(out, shown)
     if resume:
         return RunDir(out, out, [old_lock], existing=True)
+    _remove_stale_staging(out)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     _mark(staging, kind)
     return RunDir(out, staging, [old_lock, _lock(staging, shown)], existing=False)
