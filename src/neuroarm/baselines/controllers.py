@@ -20,6 +20,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
+from neuroarm.arms.jacobian import scaled_to_limit
 from neuroarm.arms.kinematics import chain_points_jf, tool_position
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
 from neuroarm.tasks import ReachTask
@@ -85,11 +86,6 @@ def _repulsive_potential(task: ReachTask, q_full: jax.Array, obstacles: jax.Arra
     return jnp.sum(jnp.where(rho < rho0, 0.5 * eta * (1.0 / rho - 1.0 / rho0) ** 2, 0.0))
 
 
-def _clip_max(v: jax.Array, m: float) -> jax.Array:
-    """Scale ``v`` so its largest component is at most ``m`` (keeps the direction)."""
-    return v * jnp.minimum(1.0, m / jnp.maximum(jnp.max(jnp.abs(v)), 1e-12))
-
-
 @dataclasses.dataclass(frozen=True)
 class PathPlanner:
     """Potential-field path planning (report §2.3).
@@ -132,11 +128,11 @@ class PathPlanner:
             jac = jax.jacfwd(tool)(qa)
             g = jac.T @ e
             jg = jac @ g
-            attract = _clip_max((e @ jg) / jnp.maximum(jg @ jg, 1e-12) * g, self.max_step)
+            attract = scaled_to_limit((e @ jg) / jnp.maximum(jg @ jg, 1e-12) * g, self.max_step)
             push = -jax.grad(lambda x: _repulsive_potential(task, full(x), oi, self.eta, self.rho0))(qa)
-            dq = _clip_max(attract + _clip_max(push, self.max_step), self.max_step)
+            dq = scaled_to_limit(attract + scaled_to_limit(push, self.max_step), self.max_step)
             cand = jax.random.normal(key, (self.n_random, idx.shape[0]))
-            cand = jax.vmap(lambda c: _clip_max(c, self.max_step))(cand)
+            cand = jax.vmap(lambda c: scaled_to_limit(c, self.max_step))(cand)
             dist = jax.vmap(lambda c: jnp.linalg.norm(ti - tool(qa + c)))(cand)
             clearance = jax.vmap(lambda c: clear(qa + c))(cand)
             safe = clearance > self.margin

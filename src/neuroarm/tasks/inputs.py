@@ -41,7 +41,8 @@ class InputBlock:
         name: the block's name in ``inputs``.
         units: what one unit of the block is (human-readable; written to controller.json / io.json).
         size: ``task -> int``.
-        bounds: ``task -> (low, high)`` NumPy arrays (size,).
+        bounds: ``task -> (low, high)`` NumPy arrays (size,), or a number h: every component within
+            +-h times the arm's reach (:meth:`limits`).
         read: ``(task, params, state) -> (size, ...)`` from a (batched, feature-first) task state.
         export: ``(source, divide_by)`` for the standalone export, or ``None`` (not exportable).
         needs_obstacles: the block reads spheres (the task needs ``n_obstacles`` > 0).
@@ -50,19 +51,21 @@ class InputBlock:
     name: str
     units: str
     size: Callable
-    bounds: Callable
+    bounds: Callable | float
     read: Callable
     export: tuple[str, float] | None
     needs_obstacles: bool = False
 
+    def limits(self, task) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high), each (size,), of this block in ``task``."""
+        if callable(self.bounds):
+            return self.bounds(task)
+        n, half = self.size(task), self.bounds * task.arm.reach()
+        return np.full(n, -half), np.full(n, half)
+
 
 def _fixed(n: int) -> Callable:
     return lambda task: n
-
-
-def _box(n: int, half: float) -> Callable:
-    """Bounds +-``half`` times the arm's reach on ``n`` components."""
-    return lambda task: (np.full(n, -half * task.arm.reach()), np.full(n, half * task.arm.reach()))
 
 
 def _joints(task, params, state) -> jax.Array:
@@ -90,30 +93,29 @@ def _target_velocity(task, params, state) -> jax.Array:
 
 BLOCKS: dict[str, InputBlock] = {b.name: b for b in (
     InputBlock("joints", "rad", lambda task: task.arm.n_active, _joint_bounds, _joints, ("joints", 1.0)),
-    InputBlock("tool_xyz", "m", _fixed(3), _box(3, 1), lambda task, p, s: s.tool, ("tool", 1.0)),
-    InputBlock("target_xy", "m", _fixed(2), _box(2, 1), lambda task, p, s: s.target[:2], ("target_xy", 1.0)),
-    InputBlock("target_xyz", "m", _fixed(3), _box(3, 1), lambda task, p, s: s.target, ("target", 1.0)),
+    InputBlock("tool_xyz", "m", _fixed(3), 1, lambda task, p, s: s.tool, ("tool", 1.0)),
+    InputBlock("target_xy", "m", _fixed(2), 1, lambda task, p, s: s.target[:2], ("target_xy", 1.0)),
+    InputBlock("target_xyz", "m", _fixed(3), 1, lambda task, p, s: s.target, ("target", 1.0)),
     InputBlock("target_polar", "m, rad", _fixed(2),
                lambda task: (np.array([0.0, -np.pi]), np.array([task.arm.reach(), np.pi])),
                lambda task, p, s: jnp.stack([norm(s.target[:2]), jnp.arctan2(s.target[1], s.target[0])]),
                ("target_polar", 1.0)),
-    InputBlock("relative", "m", _fixed(3), _box(3, 2), lambda task, p, s: s.target - s.tool, ("relative", 1.0)),
-    InputBlock("relative_scaled", "0.1 m", _fixed(3), _box(3, 20),
+    InputBlock("relative", "m", _fixed(3), 2, lambda task, p, s: s.target - s.tool, ("relative", 1.0)),
+    InputBlock("relative_scaled", "0.1 m", _fixed(3), 20,
                lambda task, p, s: (s.target - s.tool) / RELATIVE_SCALE, ("relative", RELATIVE_SCALE)),
-    InputBlock("relative_cm", "0.01 m", _fixed(3), _box(3, 200),
+    InputBlock("relative_cm", "0.01 m", _fixed(3), 200,
                lambda task, p, s: (s.target - s.tool) / RELATIVE_CM, ("relative", RELATIVE_CM)),
     InputBlock("obstacle_relative", "0.1 m (centre - tool, radius per obstacle)", lambda task: 4 * task.n_obstacles,
-               lambda task: _box(4 * task.n_obstacles, 20)(task), _obstacle_relative, None, needs_obstacles=True),
+               20, _obstacle_relative, None, needs_obstacles=True),
     InputBlock("obstacle_sensors", "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)",
                lambda task: 3 * len(task.sensor_points),
                lambda task: (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
                _sensors, None, needs_obstacles=True),
-    InputBlock("obstacle_velocity", "0.01 m per step (each sphere's displacement)", lambda task: 3 * task.n_obstacles,
-               lambda task: _box(3 * task.n_obstacles, 200)(task),
+    InputBlock("obstacle_velocity", "0.01 m per step (each sphere's displacement)", lambda task: 3 * task.n_obstacles, 200,
                lambda task, p, s: s.obstacle_vel.reshape((-1,) + s.tool.shape[1:]) / RELATIVE_CM, None,
                needs_obstacles=True),
-    InputBlock("target_velocity", "0.01 m per step (the target's displacement over the last step)", _fixed(3),
-               _box(3, 200), _target_velocity, ("target_motion", RELATIVE_CM)),
+    InputBlock("target_velocity", "0.01 m per step (the target's displacement over the last step)", _fixed(3), 200,
+               _target_velocity, ("target_motion", RELATIVE_CM)),
     InputBlock("joint_health", "1 working, 0 locked (per active joint)", lambda task: task.arm.n_active,
                lambda task: (np.zeros(task.arm.n_active), np.ones(task.arm.n_active)),
                lambda task, p, s: s.free[jnp.asarray(task.arm.active_indices)].astype(s.q.dtype), ("health", 1.0)),
@@ -142,7 +144,7 @@ def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
     >>> low.shape, round(float(high[-1]), 6)
     ((5,), 1.8)
     """
-    pairs = [BLOCKS[k].bounds(task) for k in task.inputs]
+    pairs = [BLOCKS[k].limits(task) for k in task.inputs]
     low = np.concatenate([lo for lo, _ in pairs]).astype(np.float32)
     high = np.concatenate([hi for _, hi in pairs]).astype(np.float32)
     return low, high
