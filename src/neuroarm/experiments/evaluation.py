@@ -16,6 +16,7 @@ from neuroarm.experiments.controller_io import arm_from_meta, load_controller, t
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
+from neuroarm.tasks.inputs import BLOCKS
 
 
 def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
@@ -61,7 +62,7 @@ def with_obstacles(task: ReachTask, obstacles: np.ndarray | None, source: str) -
     inputs can be tested among any number of them; one that senses them needs its own K."""
     if obstacles is None or task.n_obstacles == obstacles.shape[1]:
         return task
-    if {"obstacle_sensors", "obstacle_relative"} & set(task.inputs):
+    if any(BLOCKS[k].needs_obstacles for k in task.inputs):
         raise UserError(f"{source}: {obstacles.shape[1]} obstacles per target; the controller senses {task.n_obstacles}")
     return dataclasses.replace(task, n_obstacles=obstacles.shape[1])
 
