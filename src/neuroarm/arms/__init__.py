@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neuroarm.arms.kinematics import chain_points, frame_positions, frames, tool_position
 from neuroarm.arms.presets import PRESETS
 from neuroarm.arms.spec import Arm, Gripper, arm_from_dict, load_arm_file
 from neuroarm.errors import UserError
@@ -17,6 +16,18 @@ __all__ = [
     "Arm", "Gripper", "arm_from_dict", "chain_points", "frame_positions", "frames",
     "get_arm", "list_arms", "load_arm_file", "tool_position",
 ]
+
+
+_KINEMATICS = ("chain_points", "frame_positions", "frames", "tool_position")
+
+
+def __getattr__(name: str):
+    """The kinematics (JAX) load on first use, so ``neuroarm arms`` lists the presets without JAX."""
+    if name in _KINEMATICS:
+        from neuroarm.arms import kinematics
+
+        return getattr(kinematics, name)
+    raise AttributeError(f"module 'neuroarm.arms' has no attribute {name!r}")
 
 
 def get_arm(name: str) -> Arm:

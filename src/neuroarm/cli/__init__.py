@@ -22,7 +22,9 @@ from neuroarm._platform import configure_host_devices, enable_compilation_cache
 from neuroarm.cli import evolution, listing, outputs, studies
 from neuroarm.errors import UserError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+# rich_markup_mode=None: click's plain help; Rich's help formatter alone costs more start-up time
+# than typer and rich together (typer.rich_utils imports markdown-it, pygments, tracebacks)
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, rich_markup_mode=None,
                   help="Evolve neural-network controllers for robot arms on a batched kinematic simulator.")
 
 
@@ -31,12 +33,20 @@ def _fail(msg: str, code: int) -> None:
     raise typer.Exit(code)
 
 
-def handles_errors(fn):
-    """Map UserError to exit 2 and unexpected exceptions to exit 1, one line each."""
+# what a command that computes does first, set up by main(): the compilation cache (imports JAX)
+BEFORE_COMPUTE: list = []
+
+
+def handles_errors(fn, computes: bool = True):
+    """Map UserError to exit 2 and unexpected exceptions to exit 1, one line each. A command that
+    ``computes`` runs :data:`BEFORE_COMPUTE` first; ``--help`` and the listings never reach it and
+    stay free of JAX (start-up time)."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
+            while computes and BEFORE_COMPUTE:
+                BEFORE_COMPUTE.pop(0)()
             return fn(*args, **kwargs)
         except (typer.Exit, typer.Abort):
             raise
@@ -58,8 +68,12 @@ COMMANDS = {  # in the order of `neuroarm --help`
     "bench": studies.bench, "reproduce": studies.reproduce, "sweep": studies.sweep, "export": outputs.export,
     "rl-baseline": studies.rl_baseline,
 }
+# commands that list what there is; they must not import JAX (tests/cli/test_startup.py)
+LISTINGS = ("arms", "protocols", "targets", "algos")
 for _name, _command in COMMANDS.items():
-    app.command(_name)(handles_errors(_command))
+    # the first paragraph whole: click would cut it at 45 characters in the command list
+    _summary = " ".join((_command.__doc__ or "").split("\n\n")[0].split())
+    app.command(_name, short_help=_summary)(handles_errors(_command, computes=_name not in LISTINGS))
 
 
 def _sigterm_to_interrupt(signum, frame):
@@ -67,8 +81,8 @@ def _sigterm_to_interrupt(signum, frame):
 
 
 def main() -> None:
-    configure_host_devices()
-    enable_compilation_cache()
+    configure_host_devices()  # before JAX is imported; the command that needs JAX imports it
+    BEFORE_COMPUTE.append(enable_compilation_cache)
     signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
     if hasattr(signal, "SIGPIPE"):
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `neuroarm algos | head` ends quietly

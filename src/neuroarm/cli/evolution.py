@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-import yaml
 
 from neuroarm.errors import UserError
 
@@ -96,6 +95,8 @@ def _echo_pick_place(s: dict, out: Path) -> None:
 
 def _parse_sets(items: list[str], algo: str) -> dict:
     """``algo.name=value`` items -> {name: value}; the prefix must name the run's algorithm."""
+    import yaml
+
     out = {}
     for item in items:
         key, sep, raw = item.partition("=")

@@ -1,0 +1,50 @@
+"""Commands that compute nothing start without JAX (issue 21 part 2); the others import it once.
+
+Each command runs through ``neuroarm.cli.main`` in a fresh interpreter, which then reports the
+modules loaded; an in-process check would see JAX imported by other tests.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+PROBE = """
+import json, sys
+sys.argv = ["neuroarm", *json.loads(sys.argv[1])]
+from neuroarm.cli import main
+try:
+    main()
+except SystemExit as exc:
+    code = exc.code
+else:
+    code = 0
+print("\\nPROBE " + json.dumps({"code": code, "jax": "jax" in sys.modules}))
+"""
+
+
+def probe(*args: str, cwd=None) -> dict:
+    proc = subprocess.run([sys.executable, "-c", PROBE, json.dumps(list(args))], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("PROBE ")]
+    assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return {**json.loads(line[-1][6:]), "out": proc.stdout, "err": proc.stderr}
+
+
+@pytest.mark.parametrize("args", [("--help",), ("arms",), ("evolve", "--help"), ("report", "--help"),
+                                  ("bench", "--help"), ("targets", "--help")])
+def test_listing_and_help_do_not_import_jax(args):
+    r = probe(*args)
+    assert r["code"] in (0, None), r["err"]
+    assert "Usage" in r["out"] or "oscar6" in r["out"]  # the command did its work
+    assert r["jax"] is False
+
+
+def test_a_command_that_computes_imports_jax(tmp_path):
+    # evaluate of a missing run fails as a user error after the command started: JAX was loaded for it
+    r = probe("evaluate", str(tmp_path / "missing"))
+    assert r["code"] == 2, r["err"]
+    assert r["jax"] is True
