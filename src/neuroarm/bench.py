@@ -2,9 +2,12 @@
 
 Workloads:
 - ``report-reach``: oscar6 joints 1-3, tool at the wrist centre, 30 steps, 168 targets,
-  population 200, MLP 9-20-4, float32. Metric ``episode_steps_per_s`` = P x E x T / rollout
-  time (best of ``repeats``). Baseline: a straightforward NumPy float32 loop over time,
-  vectorised over population x targets, with 4x4 DH matrices (and checked to agree).
+  population 200, MLP 9-20-4, float32. Metric ``episode_steps_per_s`` = the steps the P x E
+  episodes ran before each stopped / rollout time (best of ``repeats``); ``step_slots_per_s`` =
+  P x E x T / the same time, stopped episodes included (the fixed-length scan computes them all).
+  Baseline: a straightforward NumPy float32 loop over time, vectorised over population x targets,
+  with 4x4 DH matrices; every episode must stop after the same step in both and the final
+  distances agree within ``REPORT_REACH_TOL_M``, or the workload raises.
 - ``thesis-multistep-100k``: the whole 100k-evaluation CMA-ES run of ``thesis-multistep``
   (seed 0), metric ``wall_s`` (compile included). Baseline: pycma driving the same jitted
   rollout, same popsize, sigma0 and start.
@@ -35,6 +38,7 @@ import jax.numpy as jnp
 import neat
 import numpy as np
 
+from neuroarm.bench_generation import generation_breakdown
 from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import population_evaluator, rollout
@@ -56,42 +60,50 @@ def machine() -> str:
 
 
 def _numpy_dh_tool(arm, q: np.ndarray) -> np.ndarray:
-    """Tool point by chaining 4x4 DH matrices, q (B, J) -> (B, 3); the baseline's FK."""
-    batch = q.shape[0]
-    T = np.broadcast_to(np.eye(4, dtype=np.float32), (batch, 4, 4)).copy()
+    """Tool point by chaining 4x4 DH matrices, q (B, J) -> (B, 3) in q's float dtype; the baseline's FK."""
+    batch, f = q.shape[0], q.dtype.type
+    T = np.broadcast_to(np.eye(4, dtype=f), (batch, 4, 4)).copy()
     for i in range(arm.tool_frame):
-        th = q[:, i] + np.float32(arm.theta_offset[i])
+        th = q[:, i] + f(arm.theta_offset[i])
         c, s = np.cos(th), np.sin(th)
-        ca, sa = np.float32(math.cos(arm.alpha[i])), np.float32(math.sin(arm.alpha[i]))
-        A = np.zeros((batch, 4, 4), np.float32)
+        ca, sa = f(math.cos(arm.alpha[i])), f(math.sin(arm.alpha[i]))
+        A = np.zeros((batch, 4, 4), f)
         A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = c, -s * ca, s * sa, arm.a[i] * c
         A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = s, c * ca, -c * sa, arm.a[i] * s
         A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa, ca, arm.d[i]
         A[:, 3, 3] = 1
         T = T @ A
-    return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(arm.tool_offset, np.float32)
+    return T[:, :3, 3] + T[:, :3, :3] @ np.asarray(arm.tool_offset, f)
 
 
 def _numpy_observation(task, q: np.ndarray, targets: np.ndarray, tool: np.ndarray) -> np.ndarray:
     """The baselines' observation (B, F) in the order of ``task.inputs`` (the non-obstacle blocks)."""
-    rel = targets - tool
+    rel, f = targets - tool, q.dtype.type
     blocks = {"joints": lambda: q[:, np.asarray(task.arm.active_indices)], "target_xy": lambda: targets[:, :2],
               "target_xyz": lambda: targets, "relative": lambda: rel,
-              "relative_scaled": lambda: rel / np.float32(RELATIVE_SCALE), "relative_cm": lambda: rel / np.float32(RELATIVE_CM)}
+              "relative_scaled": lambda: rel / f(RELATIVE_SCALE), "relative_cm": lambda: rel / f(RELATIVE_CM)}
     return np.concatenate([blocks[k]() for k in task.inputs], axis=1)
 
 
 def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Baseline rollout in NumPy float32; returns final distances (P, E)."""
+    return numpy_episodes(task, mlp, theta, targets)[0]
+
+
+def numpy_episodes(task, mlp, theta: np.ndarray, targets: np.ndarray, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
+    """Baseline rollout in NumPy ``dtype``; returns final distances (P, E), m, and the steps each
+    episode ran before it stopped (P, E), counted as the task counts them (the step that sets the
+    stop value included)."""
     P, E = theta.shape[0], targets.shape[0]
-    arm, idx = task.arm, np.asarray(task.arm.active_indices)
-    layers = [(np.asarray(w), np.asarray(b)) for w, b in mlp.unflatten(theta.astype(np.float32))]
-    q = np.broadcast_to(np.asarray(task.start_pose, np.float32), (P * E, arm.n_joints)).copy()
-    tgt = np.broadcast_to(targets.astype(np.float32), (P, E, 3)).reshape(P * E, 3)
+    arm, idx, f = task.arm, np.asarray(task.arm.active_indices), np.dtype(dtype).type
+    layers = [(np.asarray(w, f), np.asarray(b, f)) for w, b in mlp.unflatten(theta.astype(f))]
+    q = np.broadcast_to(np.asarray(task.start_pose, f), (P * E, arm.n_joints)).copy()
+    tgt = np.broadcast_to(targets.astype(f), (P, E, 3)).reshape(P * E, 3)
     tool = _numpy_dh_tool(arm, q)
-    done = np.zeros(P * E, bool)
-    lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
+    done, steps = np.zeros(P * E, bool), np.zeros(P * E, np.int64)
+    lo, hi = np.asarray(arm.lower, f), np.asarray(arm.upper, f)
     for _ in range(task.n_steps):
+        steps += ~done
         h = _numpy_observation(task, q, tgt, tool).reshape(P, E, -1)
         for k, (w, b) in enumerate(layers):
             h = np.matmul(h, w) + b[:, None, :]
@@ -100,11 +112,11 @@ def numpy_rollout(task, mlp, theta: np.ndarray, targets: np.ndarray) -> np.ndarr
         stop = y[:, -1] > task.stop_threshold
         move = ~done & ~stop
         q_new = q.copy()
-        q_new[:, idx] += (2 * y[:, :-1] - 1) * np.float32(task.max_delta)
+        q_new[:, idx] += (2 * y[:, :-1] - 1) * f(task.max_delta)
         q = np.where(move[:, None], np.clip(q_new, lo, hi), q)
         tool = _numpy_dh_tool(arm, q)
         done |= stop
-    return np.linalg.norm(tool - tgt, axis=1).reshape(P, E)
+    return np.linalg.norm(tool - tgt, axis=1).reshape(P, E), steps.reshape(P, E)
 
 
 def _best_time(fn, repeats: int) -> float:
@@ -117,6 +129,34 @@ def _best_time(fn, repeats: int) -> float:
     return best
 
 
+# Largest final-distance difference the bench accepts between our float32 rollout and its float32
+# baseline. Measured on report-reach (x86_64 CPU): 3.9e-6 m, both within 2.9e-6 / 1.9e-6 m of a
+# float64 NumPy run; the margin covers rounding that differs between CPUs (FMA, vector width).
+REPORT_REACH_TOL_M = 1e-5
+NEAT_REPORT_TOL_M = 5e-5  # measured 1.8e-5 m: neat-python activates in float64, our compiled genomes in float32
+
+
+def check_agreement(workload: str, d_ours, steps_ours, d_base, steps_base, tol_m: float) -> float:
+    """Max |d_ours - d_base| (m) of two rollouts' final distances (P, E); RuntimeError when an
+    episode ran a different number of steps or the distances differ by more than ``tol_m``."""
+    differ = int((np.asarray(steps_ours) != np.asarray(steps_base)).sum())
+    if differ:
+        raise RuntimeError(f"{workload}: {differ} episodes stopped after a different number of steps than in the baseline")
+    err = float(np.abs(np.asarray(d_ours) - np.asarray(d_base)).max())
+    if not err <= tol_m:
+        raise RuntimeError(f"{workload}: final distances differ from the baseline's by {err:.2e} m (tolerance {tol_m:.0e} m)")
+    return err
+
+
+def _step_rates(episode_steps: int, step_slots: int, t_ours: float, t_base: float) -> dict:
+    """Rates of a rollout workload. ``episode_steps``: steps the episodes ran before they stopped
+    (the metric); ``step_slots``: P x E x T, what the fixed-length scan computes, stopped episodes
+    included (what commits before the fix reported as ``episode_steps_per_s``)."""
+    return {"value": episode_steps / t_ours, "baseline_value": episode_steps / t_base, "ratio": t_base / t_ours,
+            "episode_steps": episode_steps, "step_slots": step_slots, "step_slots_per_s": step_slots / t_ours,
+            "baseline_step_slots_per_s": step_slots / t_base}
+
+
 def bench_report_reach(repeats: int = 5) -> dict:
     proto = get_protocol("report-reach")
     # The workload is fixed (oscar6 joints 1-3, 30 steps, 168 targets, MLP 9-20-4) so that figures
@@ -127,19 +167,20 @@ def bench_report_reach(repeats: int = 5) -> dict:
     P = 200
     targets = proto.train_targets()
     theta = np.asarray(jax.random.normal(jax.random.PRNGKey(0), (P, mlp.n_params)) * 0.5, np.float32)
-    evaluate = jax.jit(lambda th: population_evaluator(task, mlp, jnp.asarray(targets, jnp.float32), P)(th).final_distance)
+    evaluate = jax.jit(lambda th: population_evaluator(task, mlp, jnp.asarray(targets, jnp.float32), P)(th))
     theta_j = jnp.asarray(theta)
-    ours = np.asarray(evaluate(theta_j))
-    base = numpy_rollout(task, mlp, theta, targets)
-    err = float(np.abs(ours - base).max())
-    if err > 1e-3:
-        raise RuntimeError(f"report-reach: JAX and NumPy rollouts disagree by {err:.2e} m")
-    steps = P * targets.shape[0] * task.n_steps
-    t_ours = _best_time(lambda: evaluate(theta_j).block_until_ready(), repeats)
-    t_base = _best_time(lambda: numpy_rollout(task, mlp, theta, targets), max(1, repeats // 2))
-    return {"workload": "report-reach", "metric": "episode_steps_per_s", "value": steps / t_ours,
-            "baseline": "numpy-float32-loop", "baseline_value": steps / t_base, "ratio": t_base / t_ours,
-            "max_abs_diff_m": err, "machine": machine()}
+    ep = evaluate(theta_j)
+    ours, steps_ours = np.asarray(ep.final_distance), np.asarray(ep.steps)
+    base, steps_base = numpy_episodes(task, mlp, theta, targets)
+    ref = numpy_episodes(task, mlp, theta, targets, np.float64)[0]
+    err = check_agreement("report-reach", ours, steps_ours, base, steps_base, REPORT_REACH_TOL_M)
+    t_ours = _best_time(lambda: evaluate(theta_j).final_distance.block_until_ready(), repeats)
+    t_base = _best_time(lambda: numpy_episodes(task, mlp, theta, targets), max(1, repeats // 2))
+    return {"workload": "report-reach", "metric": "episode_steps_per_s", "baseline": "numpy-float32-loop",
+            **_step_rates(int(steps_ours.sum()), steps_ours.size * task.n_steps, t_ours, t_base),
+            "max_abs_diff_m": err, "tolerance_m": REPORT_REACH_TOL_M,
+            "max_abs_diff_float64_m": float(np.abs(ours - ref).max()),
+            "baseline_max_abs_diff_float64_m": float(np.abs(base - ref).max()), "machine": machine()}
 
 
 def pycma_run(evals: int, seed: int = 0) -> tuple[float, float]:
@@ -181,18 +222,19 @@ def neat_genomes(n: int, n_in: int, n_out: int, mutations: int = 15, seed: int =
     return config, random_genomes(config, n, mutations, seed)
 
 
-def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarray:
+def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Baseline: neat-python's FeedForwardNetwork.activate per genome, target and step, on the
-    NumPy simulator; returns final distances (P, E)."""
+    NumPy simulator; returns final distances (P, E), m, and the steps each episode ran (P, E)."""
     arm, idx = task.arm, np.asarray(task.arm.active_indices)
     lo, hi = np.asarray(arm.lower, np.float32), np.asarray(arm.upper, np.float32)
-    out = np.zeros((len(genomes), len(targets)))
+    out, steps = np.zeros((len(genomes), len(targets))), np.zeros((len(genomes), len(targets)), np.int64)
     for p, g in enumerate(genomes):
         net = neat.nn.FeedForwardNetwork.create(g, config)
         q = np.broadcast_to(np.asarray(task.start_pose, np.float32), (len(targets), arm.n_joints)).copy()
         tool = _numpy_dh_tool(arm, q)
         done = np.zeros(len(targets), bool)
         for _ in range(task.n_steps):
+            steps[p] += ~done
             obs = _numpy_observation(task, q, targets, tool)
             y = np.asarray([net.activate(list(map(float, o))) for o in obs], np.float32)
             stop = y[:, -1] > task.stop_threshold
@@ -203,7 +245,7 @@ def neat_python_rollout(task, genomes, config, targets: np.ndarray) -> np.ndarra
             tool = _numpy_dh_tool(arm, q)
             done |= stop
         out[p] = np.linalg.norm(tool - targets, axis=1)
-    return out
+    return out, steps
 
 
 def bench_neat_report(repeats: int = 3) -> dict:
@@ -223,21 +265,19 @@ def bench_neat_report(repeats: int = 3) -> dict:
         net, params = compile_genomes(genomes, config)
         if net not in evaluators:
             ev = population_evaluator(task, net, jnp.asarray(targets), len(genomes))
-            evaluators[net] = jax.jit(lambda p: ev(p).final_distance)
-        return np.asarray(evaluators[net]({k: jnp.asarray(v) for k, v in params.items()}))
+            evaluators[net] = jax.jit(ev)
+        ep = evaluators[net]({k: jnp.asarray(v) for k, v in params.items()})
+        return np.asarray(ep.final_distance), np.asarray(ep.steps)
 
-    d_ours = ours()
+    d_ours, steps_ours = ours()
     t_ours = _best_time(ours, repeats)
     t0 = time.perf_counter()
-    d_base = neat_python_rollout(task, genomes, config, targets)
+    d_base, steps_base = neat_python_rollout(task, genomes, config, targets)
     t_base = time.perf_counter() - t0
-    err = float(np.abs(d_ours - d_base).max())
-    if err > 1e-3:
-        raise RuntimeError(f"neat-report: batched and neat-python rollouts disagree by {err:.2e} m")
-    steps = len(genomes) * len(targets) * task.n_steps
-    return {"workload": "neat-report", "metric": "episode_steps_per_s", "value": steps / t_ours,
-            "baseline": "neat-python-activate-loop", "baseline_value": steps / t_base, "ratio": t_base / t_ours,
-            "max_abs_diff_m": err, "machine": machine()}
+    err = check_agreement("neat-report", d_ours, steps_ours, d_base, steps_base, NEAT_REPORT_TOL_M)
+    return {"workload": "neat-report", "metric": "episode_steps_per_s", "baseline": "neat-python-activate-loop",
+            **_step_rates(int(steps_ours.sum()), steps_ours.size * task.n_steps, t_ours, t_base),
+            "max_abs_diff_m": err, "tolerance_m": NEAT_REPORT_TOL_M, "machine": machine()}
 
 
 def _env_steps_per_s(envs, steps: int, repeats: int) -> float:
@@ -266,7 +306,8 @@ def bench_vector_env(repeats: int = 3, num_envs: int = 1000, steps: int = 200, b
 
 
 WORKLOADS = {"report-reach": bench_report_reach, "thesis-multistep-100k": bench_thesis_100k,
-             "neat-report": bench_neat_report, "vector-env": bench_vector_env}
+             "neat-report": bench_neat_report, "vector-env": bench_vector_env,
+             "generation-breakdown": lambda repeats=3: {**generation_breakdown(min(repeats, 3)), "machine": machine()}}
 
 
 def run_workloads(names: list[str], repeats: int = 5) -> list[dict]:
