@@ -24,8 +24,8 @@ def test_puma560_qz_and_qn_match_corke():
 def test_puma560_start_pose_is_the_toolbox_qn():
     arm = get_arm("puma560")
     # joint 3 at -180 deg: the toolbox's +180 lies outside the [-225, 45] deg limit, same pose
-    np.testing.assert_allclose(np.degrees(arm.fixed), [0, 45, -180, 0, 45, 0], atol=1e-9)
-    np.testing.assert_allclose(np.asarray(tool_position(arm, jnp.asarray(arm.fixed, jnp.float32))),
+    np.testing.assert_allclose(np.degrees(arm.start_pose), [0, 45, -180, 0, 45, 0], atol=1e-9)
+    np.testing.assert_allclose(np.asarray(tool_position(arm, jnp.asarray(arm.start_pose, jnp.float32))),
                                flange("puma560", [0, 45, 180, 0, 45, 0]), atol=1e-6)
     np.testing.assert_allclose(np.degrees(arm.lower), [-160, -45, -225, -110, -100, -266], atol=1e-9)
     np.testing.assert_allclose(np.degrees(arm.upper), [160, 225, 45, 170, 100, 266], atol=1e-9)
@@ -42,7 +42,7 @@ def test_ur5_start_pose_by_hand():
     # (0.39225), wrist 1 offset d4 along -y, wrist 2 offset d5 along -x, flange d6 straight down
     np.testing.assert_allclose(flange("ur5", [0, -90, 90, -90, -90, 0]),
                                [-(0.39225 + 0.09465), -0.10915, 0.089159 + 0.425 - 0.0823], atol=1e-6)
-    np.testing.assert_allclose(np.degrees(get_arm("ur5").fixed), [0, -90, 90, -90, -90, 0], atol=1e-9)
+    np.testing.assert_allclose(np.degrees(get_arm("ur5").start_pose), [0, -90, 90, -90, -90, 0], atol=1e-9)
 
 
 @pytest.mark.parametrize("name, cites", [("puma560", "Corke"), ("ur5", "Universal Robots")])

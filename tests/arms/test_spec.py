@@ -29,9 +29,9 @@ def test_yaml_and_toml_arm_files(tmp_path):
 
 
 @pytest.mark.parametrize("text, match", [
-    ("joints: []", "non-empty"),
-    ("joints:\n  - {a: x}", "must be numbers"),
-    ("joints:\n  - {a: 0.1, lower: 1, upper: 0}", "lower limit"),
+    ("joints: []", "at least 1 item"),
+    ("joints:\n  - {a: x}", "expected a number"),
+    ("angles: radians\njoints:\n  - {a: 0.1, lower: 1, upper: 0}", "lower limit"),
     ("joints:\n  - {a: .nan}", "non-finite"),
     ("joints: [", "cannot parse"),
 ])
@@ -57,5 +57,5 @@ def test_base_pose_in_arm_file_moves_frame_0(tmp_path):
     assert math.isclose(arm.reach(), 0.5 + math.sqrt(14))
     bad = tmp_path / "bad.yaml"
     bad.write_text("base: {xyz: [1, 2]}\njoints:\n  - {a: 0.5}\n")
-    with pytest.raises(UserError, match="base.xyz must have 3 numbers"):
+    with pytest.raises(UserError, match="'base.xyz': expected 3 numbers"):
         load_arm_file(bad)

@@ -15,7 +15,7 @@ from neuroarm.tasks import ReachTask
 def targets_near_start(arm, n: int, spread_deg: float, seed: int = 0) -> jnp.ndarray:
     """Tool points (n, 3) of random poses within +-spread_deg of the start pose: reachable by construction."""
     rng = np.random.default_rng(seed)
-    q = np.clip(np.asarray(arm.fixed) + np.radians(rng.uniform(-spread_deg, spread_deg, (n, arm.n_joints))),
+    q = np.clip(np.asarray(arm.start_pose) + np.radians(rng.uniform(-spread_deg, spread_deg, (n, arm.n_joints))),
                 arm.lower, arm.upper)
     return jnp.asarray(np.asarray(frame_positions(arm, q))[:, arm.tool_frame], jnp.float32)
 

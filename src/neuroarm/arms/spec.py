@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from neuroarm.arms.schema import parse_arm_file
 from neuroarm.errors import UserError
 
 
@@ -42,13 +43,14 @@ class Arm:
         d, a, alpha, theta_offset: DH rows, tuples of length J (metres, radians).
         lower, upper: joint limits, radians, length J.
         active: which joints a controller may move; inactive joints stay at ``fixed``.
-        fixed: value of each joint when inactive (and the default start pose), radians.
+        fixed: value of each joint when inactive, radians (and the start pose when ``start`` is None).
         tool_frame: index of the frame (0..J) the tool point is attached to.
         tool_offset: tool point in that frame, metres.
         base_xyz, base_rpy: pose of DH frame 0 in the world, URDF-style: translation (metres), then
             fixed-axis roll, pitch, yaw (radians), rotation ``Rz(yaw) Ry(pitch) Rx(roll)``.
         gripper: optional gripper at the tool.
         source: where the table comes from.
+        start: the start pose, radians, length J (None: ``fixed``); see :attr:`start_pose`.
     """
 
     name: str
@@ -66,6 +68,7 @@ class Arm:
     base_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gripper: Gripper | None = None
     source: str = ""
+    start: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.d)
@@ -84,6 +87,12 @@ class Arm:
                 raise UserError(f"arm {self.name!r}: joint {i + 1} lower limit {lo} > upper limit {hi}")
             if not lo <= fx <= hi:
                 raise UserError(f"arm {self.name!r}: joint {i + 1} fixed value {fx} outside [{lo}, {hi}]")
+        if self.start is not None:
+            if len(self.start) != n:
+                raise UserError(f"arm {self.name!r}: 'start' has {len(self.start)} angles, expected {n}")
+            for i, (lo, hi, q0) in enumerate(zip(self.lower, self.upper, self.start)):
+                if not (math.isfinite(q0) and lo <= q0 <= hi):
+                    raise UserError(f"arm {self.name!r}: joint {i + 1} start {q0} outside [{lo}, {hi}]")
         if not 0 <= self.tool_frame <= n:
             raise UserError(f"arm {self.name!r}: tool_frame {self.tool_frame} outside 0..{n}")
 
@@ -91,6 +100,11 @@ class Arm:
     def n_joints(self) -> int:
         """Number of chain joints J (the width of ``q``)."""
         return len(self.d)
+
+    @property
+    def start_pose(self) -> tuple[float, ...]:
+        """Where episodes start unless a protocol says otherwise, radians (J,): ``start``, else ``fixed``."""
+        return self.fixed if self.start is None else self.start
 
     @property
     def active_indices(self) -> tuple[int, ...]:
@@ -110,75 +124,64 @@ class Arm:
         return dataclasses.replace(self, active=tuple(active))
 
 
-def _deg_or_rad(row: dict, key: str, default: float, degrees: bool) -> float:
-    value = row.get(key, default)
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise UserError(f"field {key!r}: expected a number, got {value!r}") from None
-    return math.radians(value) if degrees else value
-
-
 def arm_from_dict(data: dict, source: str = "") -> Arm:
-    """Build an arm from a mapping: the YAML/TOML layout of ``src/neuroarm/arms/data/ur5.yaml``
-    (``name``, ``angles``, ``source``; ``joints``: a list of rows with ``d``, ``a``, ``alpha``,
-    ``theta_offset``, ``lower``, ``upper``, ``fixed``, ``active``; ``tool: {frame, offset}``;
-    optional ``base: {xyz, rpy}``, docs/protocols.md), as :func:`write_arm_file` writes it.
+    """Build an arm from a mapping in the arm file format of ``docs/arms.md`` (the layout of
+    ``src/neuroarm/arms/data/ur5.yaml``; keys and checks in :mod:`neuroarm.arms.schema`), as
+    :func:`write_arm_file` writes it.
 
-    Angles are radians unless ``angles: degrees`` is given; lengths are metres.
+    Lengths are metres; angles are in the file's ``angles:`` unit, which a file writing any angle
+    must give. Refused with a :class:`UserError` naming the key: unknown keys (with the nearest
+    known one), non-numbers, a ``start`` of the wrong length, limits out of order, and an arm whose
+    tool point cannot move (zero reach).
     """
     where = source or "arm"
-    if not isinstance(data, dict) or "joints" not in data:
-        raise UserError(f"{where}: expected a mapping with a 'joints' list")
-    degrees = str(data.get("angles", "radians")).lower().startswith("deg")
-    rows = data["joints"]
-    if not isinstance(rows, list) or not rows:
-        raise UserError(f"{where}: 'joints' must be a non-empty list")
-    cols: dict[str, list] = {k: [] for k in ("d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed")}
-    for i, row in enumerate(rows):
-        if not isinstance(row, dict):
-            raise UserError(f"{where}: joint {i + 1} must be a mapping")
-        try:
-            cols["d"].append(float(row.get("d", 0.0)))
-            cols["a"].append(float(row.get("a", 0.0)))
-        except (TypeError, ValueError):
-            raise UserError(f"{where}: joint {i + 1}: 'd' and 'a' must be numbers") from None
-        cols["alpha"].append(_deg_or_rad(row, "alpha", 0.0, degrees))
-        cols["theta_offset"].append(_deg_or_rad(row, "theta_offset", 0.0, degrees))
-        cols["lower"].append(_deg_or_rad(row, "lower", -math.pi, degrees))
-        cols["upper"].append(_deg_or_rad(row, "upper", math.pi, degrees))
-        cols["active"].append(bool(row.get("active", True)))
-        cols["fixed"].append(_deg_or_rad(row, "fixed", 0.0, degrees))
-    tool = _section(data, "tool", where)
-    base = _section(data, "base", where)
-    rpy = _triple(base, "rpy", f"{where}: base")
-    return Arm(
-        name=str(data.get("name", Path(source).stem if source else "custom")),
-        **{k: tuple(v) for k, v in cols.items()},
-        tool_frame=int(tool.get("frame", len(rows))),
-        tool_offset=_triple(tool, "offset", f"{where}: tool"),
-        base_xyz=_triple(base, "xyz", f"{where}: base"),
-        base_rpy=tuple(math.radians(v) for v in rpy) if degrees else rpy,  # type: ignore[arg-type]
-        source=str(data.get("source", source)),
+    spec = parse_arm_file(data, where)
+    unit = math.radians if spec.angles == "degrees" else float
+    rows = spec.joints
+    cols = {
+        "d": tuple(r.d for r in rows), "a": tuple(r.a for r in rows),
+        "alpha": tuple(unit(r.alpha) for r in rows), "theta_offset": tuple(unit(r.theta_offset) for r in rows),
+        "lower": tuple(-math.pi if r.lower is None else unit(r.lower) for r in rows),
+        "upper": tuple(math.pi if r.upper is None else unit(r.upper) for r in rows),
+        "active": tuple(r.active for r in rows), "fixed": tuple(unit(r.fixed) for r in rows),
+    }
+    arm = Arm(
+        name=spec.name if spec.name is not None else (Path(source).stem if source else "custom"),
+        **cols,  # type: ignore[arg-type]
+        tool_frame=len(rows) if spec.tool.frame is None else spec.tool.frame,
+        tool_offset=spec.tool.offset,
+        base_xyz=spec.base.xyz,
+        base_rpy=tuple(unit(v) for v in spec.base.rpy),  # type: ignore[arg-type]
+        start=None if spec.start is None else tuple(unit(v) for v in spec.start),
+        source=spec.source or source,
     )
+    if tool_spread(arm) < 1e-6:
+        raise UserError(f"{where}: degenerate arm: the tool point does not move (zero reach: every link length d, a "
+                        f"up to tool frame {arm.tool_frame} and the tool offset are 0, or every joint is inactive)")
+    return arm
 
 
-def _section(data: dict, key: str, where: str) -> dict:
-    value = data.get(key, {}) or {}
-    if not isinstance(value, dict):
-        raise UserError(f"{where}: {key!r} must be a mapping")
-    return value
+def tool_spread(arm: Arm, n_poses: int = 64) -> float:
+    """Largest distance (m) of the tool point from its place at the start pose over ``n_poses``
+    poses drawn uniformly within the limits of the active joints (plain NumPy DH products): 0 for
+    an arm that cannot move its tool point."""
+    rng = np.random.default_rng(0)
+    q = np.tile(np.asarray(arm.start_pose, np.float64), (n_poses, 1))
+    for j in arm.active_indices:
+        q[:, j] = rng.uniform(arm.lower[j], arm.upper[j], n_poses)
+    home = _tool_point(arm, np.asarray(arm.start_pose, np.float64))
+    return max(float(np.linalg.norm(_tool_point(arm, qi) - home)) for qi in q)
 
 
-def _triple(section: dict, key: str, where: str) -> tuple[float, float, float]:
-    value = section.get(key, (0.0, 0.0, 0.0))
-    try:
-        out = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        out = ()
-    if len(out) != 3:
-        raise UserError(f"{where}.{key} must have 3 numbers, got {value!r}")
-    return out  # type: ignore[return-value]
+def _tool_point(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """The tool point (3,) of pose ``q`` (J,) in DH frame 0 (the base pose only moves it rigidly)."""
+    t = np.eye(4)
+    for i in range(arm.tool_frame):
+        th, ca, sa = q[i] + arm.theta_offset[i], math.cos(arm.alpha[i]), math.sin(arm.alpha[i])
+        ct, st = math.cos(th), math.sin(th)
+        t = t @ np.array([[ct, -st * ca, st * sa, arm.a[i] * ct], [st, ct * ca, -ct * sa, arm.a[i] * st],
+                          [0.0, sa, ca, arm.d[i]], [0.0, 0.0, 0.0, 1.0]])
+    return (t @ np.array([*arm.tool_offset, 1.0]))[:3]
 
 
 def arm_to_dict(arm: Arm, joint_names: tuple[str, ...] = ()) -> dict:
@@ -191,6 +194,8 @@ def arm_to_dict(arm: Arm, joint_names: tuple[str, ...] = ()) -> dict:
         rows.append({"name": joint_names[i], **row} if joint_names else row)
     data: dict = {"name": arm.name, "angles": "radians", "joints": rows,
                   "tool": {"frame": arm.tool_frame, "offset": list(arm.tool_offset)}}
+    if arm.start is not None:
+        data["start"] = list(arm.start)
     if any(arm.base_xyz) or any(arm.base_rpy):
         data["base"] = {"xyz": list(arm.base_xyz), "rpy": list(arm.base_rpy)}
     if arm.source:

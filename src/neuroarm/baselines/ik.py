@@ -75,7 +75,7 @@ def solve_ik(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] 
     """
     targets = np.asarray(targets, np.float64)
     n = len(targets)
-    q0 = np.asarray(arm.fixed if q0 is None else q0, np.float64)
+    q0 = np.asarray(arm.start_pose if q0 is None else q0, np.float64)
     free = tuple(bool(on) and j not in locked for j, on in enumerate(arm.active))
     rng = np.random.default_rng(seed)
     starts = rng.uniform(arm.lower, arm.upper, (restarts, arm.n_joints))

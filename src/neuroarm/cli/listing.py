@@ -85,23 +85,28 @@ def protocols() -> None:
 
 
 def targets(
-    protocol: str = typer.Option("thesis", help="target family (thesis | report | report-obstacles | toy) or protocol name"),
+    protocol: Optional[str] = typer.Option(None, help="target family (thesis | report | report-obstacles | toy) or "
+                                           "protocol name (default: thesis; arm-reach with --arm)"),
     n: int = typer.Option(1000, min=1, help="number of targets"),
     seed: int = typer.Option(0, min=0, help="seed of the sampler"),
     stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
-    arm: Optional[str] = typer.Option(None, help="arm-reach only: arm preset or DH file whose reach to sample "
-                                      "(default: the protocol's arm)"),
+    arm: Optional[str] = typer.Option(None, help="arm preset or DH file (docs/arms.md) whose reach to sample, with "
+                                      "arm-reach's family arm-poses: the tool points of poses drawn uniformly within "
+                                      "+-60 deg of the arm's start pose on every active joint, clipped to its limits "
+                                      "(default protocol with --arm: arm-reach)"),
     out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
     overwrite: bool = typer.Option(False, help="replace --out if it exists"),
 ) -> None:
     """Sample a target set as the protocol draws it and write it as CSV: with the protocol's one sphere
-    per target for report-obstacles; targets only for a changing world (evaluate draws its world)."""
+    per target for report-obstacles; targets only for a changing world (evaluate draws its world).
+    ``--arm ARM``: targets in any arm's reach (family arm-poses, docs/protocols.md)."""
     import numpy as np
 
     from neuroarm.arms import get_arm
     from neuroarm.experiments.protocols import ARM_TARGET_FAMILIES, PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
     from neuroarm.tasks import write_scenarios_csv, write_targets_csv
 
+    protocol = protocol or ("arm-reach" if arm is not None else "thesis")
     proto = PROTOCOLS.get(protocol)
     family = protocol if protocol in TARGET_FAMILIES else (proto.targets if proto else protocol.split("-")[0])
     if family not in TARGET_FAMILIES and family not in ARM_TARGET_FAMILIES:

@@ -51,7 +51,7 @@ def task_from_meta(meta: dict, arm: Arm):
 
 def arm_dict(arm: Arm) -> dict:
     keys = ("name", "d", "a", "alpha", "theta_offset", "lower", "upper", "active", "fixed", "tool_frame", "tool_offset",
-            "base_xyz", "base_rpy", "source")
+            "base_xyz", "base_rpy", "source", "start")
     gripper = None if arm.gripper is None else dataclasses.asdict(arm.gripper)
     return {**{k: getattr(arm, k) for k in keys}, "gripper": gripper}
 

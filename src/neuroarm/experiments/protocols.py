@@ -196,7 +196,7 @@ class Protocol:
         return WORLDS[self.world](self, np.random.default_rng(seed), targets, arm, start)
 
     def start_for(self, arm: Arm) -> tuple[float, ...]:
-        return tuple(arm.fixed) if self.start is None else self.start
+        return tuple(arm.start_pose) if self.start is None else self.start
 
     def noise_key(self, split: str):
         """The fixed noise key of the ``train`` or ``test`` set of a noisy protocol, else ``None``."""

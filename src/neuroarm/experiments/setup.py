@@ -95,7 +95,7 @@ def build(config: EvolveConfig) -> Setup:
     protocol = get_protocol(config.protocol)
     arm = get_arm(config.arm) if config.arm else get_arm(protocol.arm)
     if config.arm and arm.n_joints != get_arm(protocol.arm).n_joints and protocol.start is not None:
-        protocol = dataclasses.replace(protocol, start=arm.fixed)
+        protocol = dataclasses.replace(protocol, start=arm.start_pose)
     arm = disable_joints(arm, config.disabled_joints)
     task = protocol.make_task(arm)
     mlp = protocol.make_mlp(task, config.hidden)

@@ -162,7 +162,7 @@ class ReachTask:
 
     @property
     def start_pose(self) -> tuple[float, ...]:
-        return self.arm.fixed if self.start is None else self.start
+        return self.arm.start_pose if self.start is None else self.start
 
     def reset(self, key: jax.Array | None, target: jax.Array, obstacles: jax.Array | None = None,
               q0: jax.Array | None = None, target_path: jax.Array | None = None,

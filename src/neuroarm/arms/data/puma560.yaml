@@ -5,17 +5,18 @@
 # (d1 = 0, as mdl_puma560; the Python toolbox's Puma560 adds a 0.672 m pedestal).
 # At qz (all zeros) the flange is at (0.4521, -0.15005, 0.4318) m (Corke, Robotics, Vision and
 # Control, p560.fkine(qz)).
-# Start pose: the toolbox's nominal non-singular pose qn = (0, 45, 180, 0, 45, 0) deg, written
+# Start pose (key start): the toolbox's nominal non-singular pose qn = (0, 45, 180, 0, 45, 0) deg, written
 # with joint 3 at -180 deg (the same angle) because +180 lies outside joint 3's [-225, 45] deg.
 # Tool point at the flange (frame 6 origin, offset 0).
 name: puma560
 angles: degrees
 source: "Corke, A robotics toolbox for MATLAB, IEEE RAM 1996 (mdl_puma560: standard DH, joint limits of Wang & Chen 1991); start pose qn"
 joints:
-  - {name: waist,     d: 0.0,     a: 0.0,    alpha: 90,  lower: -160, upper: 160, fixed: 0}
-  - {name: shoulder,  d: 0.0,     a: 0.4318, alpha: 0,   lower: -45,  upper: 225, fixed: 45}
-  - {name: elbow,     d: 0.15005, a: 0.0203, alpha: -90, lower: -225, upper: 45,  fixed: -180}
-  - {name: wrist1,    d: 0.4318,  a: 0.0,    alpha: 90,  lower: -110, upper: 170, fixed: 0}
-  - {name: wrist2,    d: 0.0,     a: 0.0,    alpha: -90, lower: -100, upper: 100, fixed: 45}
-  - {name: wrist3,    d: 0.0,     a: 0.0,    alpha: 0,   lower: -266, upper: 266, fixed: 0}
+  - {name: waist,     d: 0.0,     a: 0.0,    alpha: 90,  lower: -160, upper: 160}
+  - {name: shoulder,  d: 0.0,     a: 0.4318, alpha: 0,   lower: -45,  upper: 225}
+  - {name: elbow,     d: 0.15005, a: 0.0203, alpha: -90, lower: -225, upper: 45}
+  - {name: wrist1,    d: 0.4318,  a: 0.0,    alpha: 90,  lower: -110, upper: 170}
+  - {name: wrist2,    d: 0.0,     a: 0.0,    alpha: -90, lower: -100, upper: 100}
+  - {name: wrist3,    d: 0.0,     a: 0.0,    alpha: 0,   lower: -266, upper: 266}
+start: [0, 45, -180, 0, 45, 0]  # degrees, one per joint
 tool: {frame: 6, offset: [0.0, 0.0, 0.0]}
