@@ -18,6 +18,7 @@ import yaml
 
 from neuroarm.arms.schema import parse_arm_file
 from neuroarm.errors import UserError
+from neuroarm.readers import load_yaml, read_text
 
 
 @dataclasses.dataclass(frozen=True)
@@ -227,14 +228,11 @@ def rpy_matrix(rpy: tuple[float, float, float]) -> np.ndarray:
 def load_arm_file(path: str | Path) -> Arm:
     """Read an arm from a YAML or TOML file."""
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such arm file")
-    text = path.read_text()
+    text = read_text(path, "arm")  # UTF-8, a byte-order mark accepted
+    if path.suffix.lower() != ".toml":
+        return arm_from_dict(load_yaml(text, path), source=str(path))  # duplicate keys refused
     try:
-        if path.suffix.lower() == ".toml":
-            data = tomllib.loads(text)
-        else:
-            data = yaml.safe_load(text)
+        data = tomllib.loads(text)
     except Exception as exc:  # parser errors carry line numbers; keep the first line only
         raise UserError(f"{path}: cannot parse: {str(exc).splitlines()[0]}") from None
     return arm_from_dict(data, source=str(path))

@@ -176,6 +176,17 @@ def _default_tip(children: dict[str, list[str]], root: str, path: Path) -> str:
     return link
 
 
+def _encoding_hint(path: Path) -> str:
+    """Why an unparsable file may have failed: bytes that are not UTF-8 and no XML encoding declaration."""
+    data = path.read_bytes()
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if not data.lstrip().startswith(b"<?xml") or b"encoding=" not in data.split(b"?>", 1)[0]:
+            return f" (not UTF-8 text: byte {exc.start} is 0x{data[exc.start]:02x}; save it as UTF-8)"
+    return ""
+
+
 def read_urdf(path: str | Path, tip: str | None = None) -> UrdfChain:
     """The serial chain from the root link to ``tip`` (default: the end of an unbranched tree).
 
@@ -185,9 +196,11 @@ def read_urdf(path: str | Path, tip: str | None = None) -> UrdfChain:
     if not path.is_file():
         raise UserError(f"{path}: no such URDF file")
     try:
-        robot = ET.parse(path).getroot()
+        robot = ET.parse(path).getroot()  # XML's own rules: a byte-order mark or an encoding declaration
     except ET.ParseError as exc:
-        raise UserError(f"{path}: not valid XML: {exc}") from None
+        raise UserError(f"{path}: not valid XML{_encoding_hint(path)}: {exc}") from None
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read URDF file: {exc.strerror}") from None
     if robot.tag != "robot":
         raise UserError(f"{path}: the root element is <{robot.tag}>, expected <robot>")
     parent_joint, children = _tree(robot, path)

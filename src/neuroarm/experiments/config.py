@@ -2,23 +2,30 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.protocols import PROTOCOLS
+from neuroarm.readers import read_yaml
 
 # With --minutes and no --evals a run is limited by time alone; the evaluation budget is then this
 # cap (the generation counter is int32 inside the jitted chunks).
 UNBOUNDED_EVALS = 2**31 - 1
+# Documented bounds of the network's hidden layers (docs/protocols.md "Bounds of the inputs"): what a
+# run can hold is checked against the machine's memory besides (neuroarm.experiments.memory).
+MAX_HIDDEN_LAYERS = 16
+MAX_HIDDEN_UNITS = 4096
+_NUMBERS = ("evals", "seed", "popsize", "sigma0", "hidden", "disabled_joints", "chunk_evals", "checkpoint_every_s",
+            "minutes")
 
 
 class EvolveConfig(BaseModel):
     """One evolution run. Every field is written to the run's ``config.yaml``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # inf/nan: "a finite number"
 
     protocol: str = Field("thesis-multistep", description="protocol name (neuroarm protocols)")
     algo: str = Field("cmaes", description="optimizer name")
@@ -55,6 +62,22 @@ class EvolveConfig(BaseModel):
             data = {**data, "evals": proto.default_evals if proto else 100_000}
         return data
 
+    @field_validator(*_NUMBERS, mode="before")
+    @classmethod
+    def _no_booleans(cls, v):
+        """YAML's ``true`` would pass as 1 (pydantic's lax mode); a number field takes numbers only."""
+        if any(isinstance(x, bool) for x in (v if isinstance(v, (list, tuple)) else [v])):
+            raise ValueError(f"expected a number, got {str(v).lower()!r}")
+        return v
+
+    @field_validator("algo_params", mode="before")
+    @classmethod
+    def _finite_params(cls, v):
+        for name, x in (v.items() if isinstance(v, dict) else ()):
+            if isinstance(x, float) and not math.isfinite(x):
+                raise ValueError(f"{name}: expected a finite number, got {x}")
+        return v
+
     @field_validator("disabled_joints")
     @classmethod
     def _joint_numbers(cls, v):
@@ -67,6 +90,9 @@ class EvolveConfig(BaseModel):
     def _positive_layers(cls, v):
         if v is not None and any(h < 1 for h in v):
             raise ValueError("every hidden layer size must be >= 1")
+        if v is not None and (len(v) > MAX_HIDDEN_LAYERS or any(h > MAX_HIDDEN_UNITS for h in v)):
+            raise ValueError(f"at most {MAX_HIDDEN_LAYERS} hidden layers of at most {MAX_HIDDEN_UNITS} units each, "
+                             f"got {','.join(map(str, v))}")
         return v
 
 
@@ -74,13 +100,8 @@ def read_yaml_mapping(path: str | Path, kind: str, expected: str, allow_empty: b
     """The mapping in a YAML file (an empty file is {} if ``allow_empty``); one-line UserErrors naming
     the file otherwise. ``kind`` names the file in the missing-file error, ``expected`` the mapping."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-        data = {} if data is None and allow_empty else data
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such {kind} file") from None
-    except yaml.YAMLError as exc:
-        raise UserError(f"{path}: cannot parse YAML: {str(exc).splitlines()[0]}") from None
+    data = read_yaml(path, kind)  # UTF-8 (BOM accepted), no duplicate keys
+    data = {} if data is None and allow_empty else data
     if not isinstance(data, dict):
         raise UserError(f"{path}: expected {expected}")
     return data

@@ -15,6 +15,7 @@ from neuroarm.arms import Arm, Gripper
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.readers import read_text
 from neuroarm.tasks.inputs import BLOCKS
 from neuroarm.tasks.serialize import task_from_dict, task_to_dict
 
@@ -124,7 +125,7 @@ def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
     if not meta_path.is_file() or not npz_path.is_file():
         raise UserError(f"{run_dir}: no controller.json/controller.npz (is this a finished run directory?)")
     try:
-        meta = json.loads(meta_path.read_text())
+        meta = json.loads(read_text(meta_path, "controller"))  # UTF-8, a byte-order mark accepted
     except json.JSONDecodeError as exc:
         raise UserError(f"{meta_path}: not valid JSON: {exc}") from None
     if meta.get("format_version") != FORMAT_VERSION:

@@ -30,6 +30,7 @@ from neuroarm.experiments.claim import RunDir
 from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
 from neuroarm.experiments.setup import Setup
+from neuroarm.readers import read_yaml
 
 CHECKPOINT = "checkpoint.npz"
 LEGACY_CHECKPOINT = "checkpoint.pkl"  # format 1, a pickle: recognised, never loaded
@@ -66,7 +67,7 @@ def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict) -> dict |
         if (run.path / LEGACY_CHECKPOINT).exists():
             raise UserError(f"{out}: {LEGACY_CHECKPOINT} is a checkpoint of an older neuroarm (the format changed and "
                             f"it is not loaded); start again with --overwrite")
-        saved = yaml.safe_load((run.path / "config.yaml").read_text()) if (run.path / "config.yaml").is_file() else None
+        saved = read_yaml(run.path / "config.yaml", "config") if (run.path / "config.yaml").is_file() else None
         if saved:  # stopped before its first checkpoint: start again, with the same config only
             saved.pop("resolved", None)
             check_same_config(out, saved_config(saved), config)
@@ -88,7 +89,7 @@ def check_resolved_unchanged(out: Path, now: dict) -> None:
     """Refuse to resume a run whose protocol now resolves differently (e.g. its inputs changed units
     in a later version): the checkpointed search would continue on other observations."""
     path = out / "config.yaml"
-    saved = (yaml.safe_load(path.read_text()) or {}).get("resolved") if path.is_file() else None
+    saved = (read_yaml(path, "config") or {}).get("resolved") if path.is_file() else None
     if not saved:
         return
     diff = [k for k in now if k in saved and saved[k] != now[k]]

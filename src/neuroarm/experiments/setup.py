@@ -181,6 +181,8 @@ def apply_overrides(optimizer: Algorithm, params, overrides: dict) -> object:
         if not isinstance(value, (bool, int, float)) or (not isinstance(value, bool) and not math.isfinite(value)):
             raise UserError(f"--set {optimizer.name}.{key}={value!r}: expected a finite number or true/false")
         lo, hi = RANGES.get(key, (-math.inf, math.inf))
+        if key == "sigma0" and not isinstance(value, bool) and value <= 0:  # as --sigma0: a spread > 0
+            raise UserError(f"--set {optimizer.name}.{key}={value}: must be > 0")
         if not isinstance(value, bool) and not lo <= value <= hi:
             raise UserError(f"--set {optimizer.name}.{key}={value}: outside the allowed range [{lo}, {hi}]")
         (top if key in {f.name for f in dataclasses.fields(params)} else nested)[key] = value

@@ -6,12 +6,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import yaml
-
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.claim import claim
 from neuroarm.experiments.config import make_config
+from neuroarm.readers import read_yaml
 from neuroarm.reproduce.ray_runs import check_address
 from neuroarm.reproduce.runs import run_all
 from neuroarm.reproduce.spec import RunSpec, load_summary, run_dir
@@ -25,7 +24,7 @@ def check_finished(specs: list[RunSpec], out: Path) -> None:
         path = run_dir(out, spec.name) / "config.yaml"
         if load_summary(out, spec.name) is None or not path.is_file():
             continue
-        saved = yaml.safe_load(path.read_text())
+        saved = read_yaml(path, "config")
         saved.pop("resolved", None)
         now = make_config(spec.config).model_dump(mode="json")
         diff = next((k for k in now if saved.get(k) != now[k]), None)

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
 from neuroarm.errors import UserError
+from neuroarm.readers import read_text
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,10 +71,10 @@ def read_scenarios_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]
     a wrong header, a wrong column count, a non-number, a non-finite value, a radius <= 0.
     """
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such targets file")
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        rows = list(csv.reader(io.StringIO(read_text(path, "targets"), newline="")))
+    except csv.Error as exc:
+        raise UserError(f"{path}: not a CSV file: {exc}") from None
     if not rows:
         raise UserError(f"{path}: empty file, expected a header 'x,y,z'")
     header = [h.strip().lower() for h in rows[0]]
