@@ -18,8 +18,9 @@ from neuroarm.export import export_run
 from neuroarm.tasks.inputs import unexportable
 
 # what the rules give today; a change to them must change this table on purpose
-NOT_EXPORTABLE = {"report-obstacles", "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles"}
+NOT_EXPORTABLE = {"report-obstacles", "report-obstacles-short", "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles"}
 NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-improved", "report-obstacles",
+                    "report-obstacles-short",
                     "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise"}
 
 

@@ -61,6 +61,9 @@ def main(argv: list[str]) -> int:
     recorded = json.loads(FILE.read_text()) if FILE.exists() else {}
     failed = 0
     for name in names or plan:
+        if not write and name not in recorded:  # a protocol added after the recording: nothing to compare
+            print(name, "new (not recorded; record it with --write", name + ")", flush=True)
+            continue
         now = figures(plan[name])
         if write:
             recorded[name] = now

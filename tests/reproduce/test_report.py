@@ -57,5 +57,12 @@ def test_reproduce_report_end_to_end(tmp_path):
     assert r["imp-reach"]["report"]["n"] == 168 and r["fresh"]["imp-obst"]["targets_seed"] is not None
     assert r["baselines"]["imp-obst-zero"]["collisions"] == 0  # the safety filter alone never hits the sphere
     assert (out / "evals" / "report-obstacles-train.csv").is_file()
+    # the short faithful protocols (issue 20): NEAT runs, baselines on their own scenarios, side by side
+    assert "Wide and short faithful-protocol scenarios" in md
+    assert r["neat-obst-short"]["train"]["runs"] == ["neat-obst-short-0", "neat-obst-short-1"]
+    assert 0.2794 <= r["baselines"]["pf-short"]["mean_path_length_m"] <= 0.3414  # the calibration
+    assert r["baselines"]["pf-short"]["mean_start_distance_m"] < 0.25 < r["baselines"]["pf"]["mean_start_distance_m"]
+    assert {g["goal"] for g in res["goals"]} >= {"short: path planner within 50 % of 2.83 cm",
+                                                 "wide, obstacles: best NEAT network's fitness >= 0.70"}
     for fig in ("fig3_3_fitness_reach.png", "fig3_10_fitness_map_obstacles.png", "fig3_11_paths_nn_vs_path_planner.png"):
         assert (out / "figures" / fig).stat().st_size > 1000

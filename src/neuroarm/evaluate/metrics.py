@@ -47,7 +47,8 @@ def report_fitness(d_start, final_distance, path_length, collided, a: float = 0.
 
 
 def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
-    """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness, the
+    """:func:`distance_metrics` of row ``k`` of :class:`Episodes`, plus the report's fitness and the
+    share of the start distance covered (its TargetDistanceRatio, ``distance_covered``), the
     path length over the straight line (ratio of the means, over the episodes without a collision),
     and the obstacle counts (``collisions``: episodes that hit an obstacle; ``avoided``: episodes
     that did not; ``reached_without_collision``: within 5 cm and no hit; ``held_episodes``: episodes in
@@ -58,6 +59,9 @@ def episode_metrics(ep, k: int = 0) -> dict[str, float | int]:
     out["mean_tracking_error_m"] = float(row["tracking_error"].mean())  # mean distance over each episode's second half
     out["mean_fitness"] = float(np.mean(report_fitness(row["d_start"].astype(np.float64), row["final_distance"],
                                                        row["path_length"], row["collided"])))
+    d0 = np.maximum(row["d_start"].astype(np.float64), 1e-9)  # the report's TargetDistanceRatio, mean over episodes
+    out["distance_covered"] = float(np.mean((d0 - row["final_distance"]) / d0))
+    out["mean_start_distance_m"] = float(row["d_start"].mean())
     free = ~row["collided"]  # path figures over the episodes that did not hit (a hit stops the arm early)
     out["mean_straight_line_m"] = float(row["d_start"][free].mean()) if free.any() else float("nan")
     out["mean_path_length_no_collision_m"] = float(row["path_length"][free].mean()) if free.any() else float("nan")

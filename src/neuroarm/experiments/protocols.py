@@ -27,6 +27,7 @@ actuation noise in training), ``beyond-failures`` (a random joint locked per epi
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 
@@ -80,14 +81,35 @@ def midpoint_obstacles(arm: Arm, start, targets: np.ndarray, radius: float = OBS
     return np.concatenate([centre, np.full((len(centre), 1), radius)], axis=1)[:, None, :]
 
 
-def report_obstacle_targets(rng: np.random.Generator, n: int) -> np.ndarray:
+# Short faithful protocols (issue 20, docs/protocols.md): report targets whose distance from the start
+# tool position lies in a band. The reach band makes the potential field's mean path on the 168
+# training targets 31.8 cm (report Table 3.2: 31.04 cm); the obstacle band is the narrowest of the same
+# width that leaves room for the midpoint sphere (MIN_OBSTACLE_START_DISTANCE).
+REPORT_SHORT_BAND = (0.10, 0.25)  # m
+REPORT_OBSTACLES_SHORT_BAND = (0.30, 0.45)  # m
+
+
+def report_band_targets(rng: np.random.Generator, n: int, band: tuple[float, float] = REPORT_SHORT_BAND) -> np.ndarray:
+    """Report targets (n, 3) m whose distance from the start tool position lies in ``band`` (rejection
+    sampling: still uniform in the report's joint-space reach space within the band)."""
+    tool = np.asarray(tool_position(get_arm("oscar6-wrist"), np.asarray(REPORT_START, np.float32)[None])[0], np.float64)
+    keep: list[np.ndarray] = []
+    while sum(len(k) for k in keep) < n:
+        cand = report_targets(rng, 4 * n)
+        d = np.linalg.norm(cand - tool, axis=1)
+        keep.append(cand[(d >= band[0]) & (d <= band[1])])
+    return np.concatenate(keep)[:n]
+
+
+def report_obstacle_targets(rng: np.random.Generator, n: int, band: tuple[float, float] | None = None) -> np.ndarray:
     """Report targets (n, 3) that leave room for the midpoint obstacle: at least 0.30 m from the
-    start tool position, and the sphere clear of the arm in its start pose (rejection sampling)."""
+    start tool position, and the sphere clear of the arm in its start pose (rejection sampling);
+    ``band``: only targets at such a distance from the start tool position (short protocol)."""
     arm = get_arm("oscar6-wrist")
     points = chain_points_jf(arm, np.asarray(REPORT_START, np.float32)[:, None])
     keep: list[np.ndarray] = []
     while sum(len(k) for k in keep) < n:
-        cand = report_targets(rng, 2 * n)
+        cand = report_targets(rng, 2 * n) if band is None else report_band_targets(rng, 2 * n, band)
         obs = midpoint_obstacles(arm, REPORT_START, cand)
         far = 2 * np.linalg.norm(obs[:, 0, :3] - cand, axis=1) >= MIN_OBSTACLE_START_DISTANCE
         free = ~np.asarray(collides(np.broadcast_to(np.asarray(points), points.shape[:2] + (len(cand),)),
@@ -135,6 +157,8 @@ ARM_TARGET_FAMILIES = {"arm-poses": arm_pose_targets}
 
 TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
     "thesis": thesis_targets, "report": report_targets, "report-obstacles": report_obstacle_targets,
+    "report-short": report_band_targets,
+    "report-obstacles-short": functools.partial(report_obstacle_targets, band=REPORT_OBSTACLES_SHORT_BAND),
     "toy": toy_targets,
 }
 
@@ -286,6 +310,13 @@ PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
     Protocol("report-obstacles", "report §3.2: report-reach plus a sphere between start and target, "
              "collisions along the arm, 3 obstacle sensors (15 inputs)", objective="report", n_obstacles=1,
              **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
+    Protocol("report-reach-short", "report-reach (same arm, inputs, outputs, 30 steps, fitness) on short scenarios: "
+             "targets 10-25 cm from the start tool position, calibrated so that the potential field's path matches "
+             "report Table 3.2", objective="report", **dict(_REPORT, targets="report-short")),
+    Protocol("report-obstacles-short", "report-obstacles (same sphere at the midpoint, sensors, fitness) on short "
+             "scenarios: targets 30-45 cm from the start tool position, the shortest that leave room for the sphere",
+             objective="report", n_obstacles=1, **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_sensors"),
+                                                        targets="report-obstacles-short", n_train=96)),
     Protocol("report-reach-improved", "beyond the report: report-reach with the cost distance + path beyond the "
              "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
              objective="report-improved",

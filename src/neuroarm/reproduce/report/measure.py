@@ -1,7 +1,7 @@
 """Measurements of the report reproduction over its finished runs: each setting's metrics, the
 best network against the baselines (analytical IK, potential field, path planner) on the same
 training set (report §3.1, §3.2, Tables 3.1-3.3), the rank-sum tests and the improved protocols
-on the report's own and on fresh scenarios."""
+on the faithful protocols' scenarios (our samples of the report's protocol) and on fresh ones."""
 
 from __future__ import annotations
 
@@ -25,8 +25,8 @@ def setting_metrics(out: Path, names: list[str], split: str = "train") -> dict:
     """Mean ± std over runs of the episode metrics of each run's best network."""
     rows = [load_summary(out, n)[split] for n in names]
     keys = ("mean_fitness", "mean_distance_m", "mean_path_length_m", "mean_path_length_no_collision_m",
-            "path_to_straight_ratio", "collisions", "avoided", "reached_without_collision")
-    return {k: mean_std([r[k] for r in rows]) for k in keys} | {"runs": names}
+            "path_to_straight_ratio", "collisions", "avoided", "reached_without_collision", "distance_covered")
+    return {k: mean_std([r[k] for r in rows]) for k in keys if all(k in r for r in rows)} | {"runs": names}
 
 
 def best_run(out: Path, names: list[str]) -> str:
@@ -68,7 +68,7 @@ def joint_distances(qs_nn: np.ndarray, qs_ik: np.ndarray) -> dict:
 
 def scenario_metrics(out: Path, names: list[str], protocol_name: str, seed: int | None = None) -> dict:
     """Improved runs on the scenarios of their faithful protocol (``FAITHFUL``): its training set
-    (the report's 168 targets or 96 scenarios), or as many drawn with ``seed`` (``neuroarm targets
+    (168 targets or 96 scenarios: the faithful-protocol scenarios), or as many drawn with ``seed`` (``neuroarm targets
     --seed``: fresh scenarios). The scenario file is written under ``out/evals``."""
     proto = get_protocol(FAITHFUL[protocol_name])
     csv = out / "evals" / f"{proto.name}-{'train' if seed is None else f'seed{seed}'}.csv"
@@ -89,22 +89,26 @@ def scenario_metrics(out: Path, names: list[str], protocol_name: str, seed: int 
 def comparisons(out: Path, runs: int) -> dict:
     names = {s: [f"{s}-{k}" for k in range(runs)] for s in SETTINGS}
     res = {s: {"train": setting_metrics(out, n), "test": setting_metrics(out, n, "test")} for s, n in names.items()}
-    best = {s: best_run(out, names[s]) for s in ("neat-reach", "neat-obst", "cma-reach", "cma-obst")}
-    ep = {"nn-reach": episodes_of(out, "report-reach", run_dir(out, best["neat-reach"])),
-          "nn-obst": episodes_of(out, "report-obstacles", run_dir(out, best["neat-obst"])),
-          "ik": episodes_of(out, "report-reach", IKController()),
-          "pf": episodes_of(out, "report-reach", PotentialField()),
-          "planner": episodes_of(out, "report-obstacles", PathPlanner())}
+    best = {s: best_run(out, names[s]) for s in ("neat-reach", "neat-obst", "cma-reach", "cma-obst",
+                                                 "neat-reach-short", "neat-obst-short")}
+    ep = {}
+    for sfx, reach, obst in (("", "report-reach", "report-obstacles"),
+                             ("-short", "report-reach-short", "report-obstacles-short")):
+        ep |= {f"nn-reach{sfx}": episodes_of(out, reach, run_dir(out, best[f"neat-reach{sfx}"])),
+               f"nn-obst{sfx}": episodes_of(out, obst, run_dir(out, best[f"neat-obst{sfx}"])),
+               f"ik{sfx}": episodes_of(out, reach, IKController()),
+               f"pf{sfx}": episodes_of(out, reach, PotentialField()),
+               f"planner{sfx}": episodes_of(out, obst, PathPlanner())}
     res["best"] = best
-    res["baselines"] = {k: ep[k]["metrics"] for k in ("ik", "pf", "planner")}
-    res["best_metrics"] = {k: ep[k]["metrics"] for k in ("nn-reach", "nn-obst")}
+    res["baselines"] = {k: ep[k]["metrics"] for k in ("ik", "pf", "planner", "ik-short", "pf-short", "planner-short")}
+    res["best_metrics"] = {k: ep[k]["metrics"] for k in ("nn-reach", "nn-obst", "nn-reach-short", "nn-obst-short")}
     res["ik_joint_distance_deg"] = joint_distances(ep["nn-reach"]["qs"], ep["ik"]["qs"])
     fit = lambda s: [load_summary(out, n)["train"]["mean_fitness"] for n in names[s]]  # noqa: E731
     res["tests"] = {"cma-es > neat fitness (no obstacles)": rank_sum([-v for v in fit("cma-reach")], [-v for v in fit("neat-reach")]),
                     "cma-es > neat fitness (obstacles)": rank_sum([-v for v in fit("cma-obst")], [-v for v in fit("neat-obst")])}
     res["fresh"] = {}
     for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
-        res[s]["report"] = scenario_metrics(out, names[s], proto)  # the report's own targets / scenarios
+        res[s]["report"] = scenario_metrics(out, names[s], proto)  # the faithful-protocol scenarios
         res["fresh"][s] = scenario_metrics(out, names[s], proto, FRESH_SCENARIO_SEED)
     res["baselines"]["imp-obst-zero"] = episodes_of(out, "report-obstacles-improved", zero_residual,
                                                     "report-obstacles")["metrics"]

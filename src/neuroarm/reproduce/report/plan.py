@@ -3,7 +3,8 @@
 Runs under ``DIR/runs``: NEAT for 400 generations of 150 (report §3.1, §3.2) on ``report-reach``
 (``neat-reach-<k>``) and ``report-obstacles`` (``neat-obst-<k>``); the MLP + CMA-ES at the same
 budget (``cma-reach-<k>``, ``cma-obst-<k>``); and the improved protocols (``imp-reach-<k>``,
-``imp-obst-<k>``). The baselines (analytical IK, potential field, path planner) run batched on
+``imp-obst-<k>``), and NEAT on the short faithful protocols (``neat-reach-short-<k>``,
+``neat-obst-short-<k>``: targets near the start, issue 20, docs/protocols.md). The baselines (analytical IK, potential field, path planner) run batched on
 the same task and targets. The report compares its *best* network with the baselines on the
 training set; so do we, and give mean ± std over runs beside it.
 """
@@ -25,7 +26,8 @@ PUBLISHED = {  # report Tables 3.1-3.3, §3.1, §3.2, chapter 4
 }
 SETTINGS = {"neat-reach": ("report-reach", "neat"), "cma-reach": ("report-reach", "cmaes"),
             "neat-obst": ("report-obstacles", "neat"), "cma-obst": ("report-obstacles", "cmaes"),
-            "imp-reach": ("report-reach-improved", "cmaes"), "imp-obst": ("report-obstacles-improved", "cmaes")}
+            "imp-reach": ("report-reach-improved", "cmaes"), "imp-obst": ("report-obstacles-improved", "cmaes"),
+            "neat-reach-short": ("report-reach-short", "neat"), "neat-obst-short": ("report-obstacles-short", "neat")}
 FAITHFUL = {"report-reach-improved": "report-reach", "report-obstacles-improved": "report-obstacles"}
 
 

@@ -38,6 +38,12 @@ def make_figures(out: Path, res: dict, ep: dict, runs: int) -> list[str]:
     figs.paths_3d({"NN": ep["nn-obst"]["tools"][:, k], "path planner": ep["planner"]["tools"][:, k]},
                   ep["nn-obst"]["targets"][k], d / "fig3_11_paths_nn_vs_path_planner.png", f"obstacle scenario {k}",
                   obstacle=ep["nn-obst"]["obstacles"][k, 0])
+    for sfx, base, label in (("reach", "pf", "potential field"), ("obst", "planner", "path planner")):  # short protocols
+        e = ep[f"nn-{sfx}-short"]
+        k = int(np.argsort(e["fitness"])[len(e["fitness"]) // 2])
+        figs.paths_3d({"NN": e["tools"][:, k], label: ep[f"{base}-short"]["tools"][:, k]}, e["targets"][k],
+                      d / f"fig_short_{sfx}_paths_nn_vs_{base}.png", f"short scenario {k} (median fitness)",
+                      obstacle=None if e["obstacles"] is None else e["obstacles"][k, 0])
     return sorted((p.name for p in d.glob("*.png")), key=figs.figure_order)
 
 
@@ -53,9 +59,9 @@ def goals(res: dict) -> list[dict]:
         ("improved, no obstacles (test): mean final distance <= 1.0 cm", ir["mean_distance_m"]["mean"] * 100, 1.0, "le"),
         ("improved, no obstacles (test): path within 10% of the straight line", ir["path_to_straight_ratio"]["mean"], 1.10, "le"),
         ("improved, obstacles (test): mean final distance <= 2.0 cm", io["mean_distance_m"]["mean"] * 100, 2.0, "le"),
-        ("improved, obstacles (the report's 96 scenarios): >= 94/96 reached without collision",
+        ("improved, obstacles (the 96 faithful-protocol scenarios): >= 94/96 reached without collision",
          res["imp-obst"]["report"]["reached_without_collision"]["mean"], 94, "ge"),
-        ("improved, obstacles (the report's 96 scenarios): mean path without collisions shorter than the path planner's (cm)",
+        ("improved, obstacles (the 96 faithful-protocol scenarios): mean path without collisions shorter than the path planner's (cm)",
          res["imp-obst"]["report"]["mean_path_length_no_collision_m"]["mean"] * 100,
          b["planner"]["mean_path_length_no_collision_m"] * 100, "le"),
         ("improved, fresh scenarios, no obstacles: <= 1.0 cm", res["fresh"]["imp-reach"]["mean_distance_m"]["mean"] * 100, 1.0, "le"),
@@ -63,9 +69,22 @@ def goals(res: dict) -> list[dict]:
         ("improved, fresh scenarios, obstacles: >= 94/96 reached without collision",
          res["fresh"]["imp-obst"]["reached_without_collision"]["mean"], 94, "ge"),
     ]
+    pf, pl = b["pf-short"], b["planner-short"]
+    rows += [  # the short faithful protocols (issue 20): scenarios as long as the report's tables imply
+        ("short, no obstacles: best network <= 4.43 cm", bm["nn-reach-short"]["mean_distance_m"] * 100, 4.43, "le"),
+        ("short: potential field within 50 % of 0.84 cm", pf["mean_distance_m"] * 100, (0.42, 1.26), "in"),
+        ("short: potential field's path within 10 % of 31.04 cm (the calibration)", pf["mean_path_length_m"] * 100,
+         (27.94, 34.14), "in"),
+        ("short, obstacles: best network <= 10.43 cm", bm["nn-obst-short"]["mean_distance_m"] * 100, 10.43, "le"),
+        ("short, obstacles: >= 59/96 scenarios without collision", bm["nn-obst-short"]["avoided"], 59, "ge"),
+        ("short: path planner within 50 % of 2.83 cm", pl["mean_distance_m"] * 100, (1.415, 4.245), "in"),
+        ("short: path planner's path within 25 % of 69.45 cm", pl["mean_path_length_m"] * 100, (52.09, 86.81), "in"),
+        ("wide, obstacles: best NEAT network's fitness >= 0.70", bm["nn-obst"]["mean_fitness"], 0.70, "ge"),
+    ]
     out = []
     for goal, value, limit, how in rows:
-        met = None if how is None else bool(value <= limit if how == "le" else value >= limit)
+        met = None if how is None else bool(
+            value <= limit if how == "le" else value >= limit if how == "ge" else limit[0] <= value <= limit[1])
         out.append({"goal": goal, "measured": float(value), "limit": limit, "met": met})
     return out
 
@@ -77,11 +96,13 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
           f"({info['neat_evals']} evaluations), MLP + CMA-ES at the same number of evaluations; "
           f"{info['runs_wall_s']:.0f} s of evolution in all ({info['n_runs']} runs), {info['wall_s']:.0f} s of wall "
           "time in the invocation that wrote this file. Distances and paths in cm on the training "
-          "set (the report's comparisons), fitness = 0.6 TDR + 0.4 PLR (0 on a collision).", "",
-          "## All runs (mean ± std over runs of each run's best network, training set)", ""]
+          "scenarios of the faithful protocols (our samples of the report's protocol, as the report's comparisons "
+          "use its training set), fitness = 0.6 TDR + 0.4 PLR (0 on a collision).", "",
+          "## All runs (mean ± std over runs of each run's best network, faithful-protocol training scenarios)", ""]
     rows = []
     for s, label in (("neat-reach", "NEAT, no obstacles"), ("cma-reach", "MLP + CMA-ES, no obstacles"),
-                     ("neat-obst", "NEAT, obstacles"), ("cma-obst", "MLP + CMA-ES, obstacles")):
+                     ("neat-obst", "NEAT, obstacles"), ("cma-obst", "MLP + CMA-ES, obstacles"),
+                     ("neat-reach-short", "NEAT, no obstacles, short"), ("neat-obst-short", "NEAT, obstacles, short")):
         m = res[s]["train"]
         rows.append([label, _ms(m["mean_fitness"], 1, 3), _ms(m["mean_distance_m"]), _ms(m["mean_path_length_m"]),
                      _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1)])
@@ -108,23 +129,37 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                   ["path planner", f"{P['path_planner']['path_cm']:.2f}", f"{b['planner']['mean_path_length_m'] * 100:.2f}",
                    f"{P['path_planner']['distance_cm']:.2f}", f"{b['planner']['mean_distance_m'] * 100:.2f}",
                    f"— / {b['planner']['avoided']}", str(b["planner"]["reached_without_collision"])]])
+    md += ["", "## Wide and short faithful-protocol scenarios beside the report (issue 20)", "",
+           "Our scenarios are samples of the report's protocol, not its published scenarios (it gives none). "
+           "Wide: targets anywhere in the report's reach space (`report-reach`, `report-obstacles`); short: "
+           "targets near the start, calibrated so that the potential field's path matches the report's "
+           "(`report-reach-short`, `report-obstacles-short`; docs/protocols.md). Covered: the share of the "
+           "start distance covered (the report's TargetDistanceRatio), mean over scenarios.", ""]
+    md += table(["controller", "report: final / path (cm), fitness", "wide: start / final / path (cm)", "wide: fitness, covered",
+                  "short: start / final / path (cm)", "short: fitness, covered"], [
+        [label, pub, *_scale_free(res, key)] for label, pub, key in (
+            ("best NEAT network, no obstacles", f"{P['reach']['distance_cm']:.2f} / {P['reach']['path_cm']:.2f}, {P['reach']['fitness']:.2f}", "nn-reach"),
+            ("potential field", f"{P['potential_field']['distance_cm']:.2f} / {P['potential_field']['path_cm']:.2f}", "pf"),
+            ("analytical IK", "—", "ik"),
+            ("best NEAT network, obstacles", f"{P['obstacles']['distance_cm']:.2f} / {P['obstacles']['path_cm']:.2f}, {P['obstacles']['fitness']:.2f}", "nn-obst"),
+            ("path planner", f"{P['path_planner']['distance_cm']:.2f} / {P['path_planner']['path_cm']:.2f}", "planner"))])
     md += ["", "## Beyond the report: improved protocols (MLP + CMA-ES, mean ± std over runs)", ""]
-    md += ["Each run's network on its protocol's training set, on the faithful protocol's own targets / scenarios "
-           "(the report's 168 and 96) and on as many fresh ones drawn with another seed. The last row is "
+    md += ["Each run's network on its protocol's training set, on the faithful protocol's training scenarios "
+           "(our samples of the report's protocol: 168 targets, 96 scenarios; \"faithful-protocol\") and on as many fresh ones drawn with another seed. The last row is "
            "the obstacle controller with the network's output removed: its base step and safety filter alone. "
            "With the filter a collision cannot end an episode: a step the collision check flags is held "
            "instead, and the last column counts the episodes in which that happened (the arm then waits "
            "there: the controller has no memory).", ""]
     rows = []
     for s, proto in (("imp-reach", "report-reach-improved"), ("imp-obst", "report-obstacles-improved")):
-        for label, m in (("training set", res[s]["train"]), ("the report's", res[s]["report"]),
+        for label, m in (("training set", res[s]["train"]), ("faithful-protocol", res[s]["report"]),
                          (f"fresh (seed {res['fresh'][s]['targets_seed']})", res["fresh"][s])):
             held = _ms(m["held_episodes"], 1, 1) if "held_episodes" in m else "—"  # (run summaries before it)
             rows.append([proto, label, _ms(m["mean_distance_m"]), _ms(m["path_to_straight_ratio"], 1, 3),
                          _ms(m["mean_path_length_m"]), _ms(m["reached_without_collision"], 1, 1), _ms(m["collisions"], 1, 1),
                          held])
     z = b["imp-obst-zero"]
-    rows.append(["report-obstacles-improved, network output zeroed", "the report's", f"{z['mean_distance_m'] * 100:.2f}",
+    rows.append(["report-obstacles-improved, network output zeroed", "faithful-protocol", f"{z['mean_distance_m'] * 100:.2f}",
                  f"{z['path_to_straight_ratio']:.3f}", f"{z['mean_path_length_m'] * 100:.2f}",
                  str(z["reached_without_collision"]), str(z["collisions"]), str(z["held_episodes"])])
     md += table(["protocol", "scenarios", "final distance", "path / straight line", "path", "reached (5 cm, no hit)",
@@ -134,6 +169,16 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                                          for g in info["goals"]])
     md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
     return "\n".join(md) + "\n"
+
+
+def _scale_free(res: dict, key: str) -> list[str]:
+    """Wide and short cells of one controller: start / final distance / path (cm), fitness and distance covered."""
+    cells = []
+    for k in (key, f"{key}-short"):
+        m = res["best_metrics"].get(k) or res["baselines"][k]
+        cells += [f"{m['mean_start_distance_m'] * 100:.1f} / {m['mean_distance_m'] * 100:.2f} / {m['mean_path_length_m'] * 100:.2f}",
+                  f"{m['mean_fitness']:.3f}, {m['distance_covered']:.1%}"]
+    return cells
 
 
 def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
