@@ -23,6 +23,7 @@ from neuroarm.experiments.rundir import (LEGACY_FILES, METRICS, RunInterrupted, 
                                          time_budget_s, truncate_metrics, write_checkpoint, write_summary)
 from neuroarm.experiments.search import Search
 from neuroarm.experiments.setup import build
+from neuroarm.experiments.tblog import EventLog
 from neuroarm.experiments.vector_search import VectorSearch
 
 SEARCHES: dict[str, type[Search]] = {"vector": VectorSearch, "genome": GenomeSearch}  # by optimizer family
@@ -61,7 +62,8 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, pr
     last_ckpt = time.perf_counter()
     with RunProgress(progress_total(config, total * lam), generation * lam, enabled=progress,
                      label=f"{config.protocol} {config.algo}", unit=unit_for(search.setup.protocol.objective)) as bar, \
-            (run.path / METRICS).open("a") as metrics_fh:  # the same file once ``run`` commits
+            (run.path / METRICS).open("a") as metrics_fh, \
+            EventLog(run.path, generation) as events:  # the same files once ``run`` commits
         try:
             # a resumed run whose time was already spent stops at once: its checkpoint is this state
             out_of_time = budget is not None and generation > 0 and wall() >= budget
@@ -73,7 +75,9 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, pr
                     line = {"generation": generation + k + 1, "evals": (generation + k + 1) * lam, **stats,
                             "wall_s": round(wall_start + (wall_end - wall_start) * (k + 1) / len(lines), 4)}
                     metrics_fh.write(json.dumps(line) + "\n")
+                    events.write(line)  # TensorBoard's scalars of the same line (experiments/tblog.py)
                 metrics_fh.flush()
+                events.flush()
                 generation += len(lines)
                 committed = (generation, search.snapshot())  # one store: generation and carry stay consistent
                 bar.update(generation * lam, lines[-1]["best_so_far"])
