@@ -150,6 +150,25 @@ def observation_bounds(task) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
+def observation(task, q, target, obstacles=None, params=None) -> jax.Array:
+    """The observation (obs_size, ...) a controller of ``task`` reads at pose ``q`` (J, ...) rad,
+    with ``target`` (3, ...) m and spheres ``obstacles`` (K, 4, ...) x, y, z, radius m (``None``
+    without obstacles): the task's own state at that pose (:meth:`ReachTask.reset` with ``q0=q``)
+    read block by block by :meth:`ReachTask.observe`, the function every rollout observes with.
+    Motion blocks read a world at rest (``target_velocity``, ``obstacle_velocity``: 0).
+
+    >>> from neuroarm.arms import get_arm
+    >>> from neuroarm.tasks import ReachTask
+    >>> task = ReachTask(get_arm("planar2"), inputs=("joints", "relative"))
+    >>> [round(float(v), 3) for v in observation(task, jnp.zeros(2), jnp.array([0.5, 0.0, 0.0]))]
+    [0.0, 0.0, -0.4, 0.0, 0.0]
+    """
+    target = jnp.asarray(target, jnp.float32)
+    obstacles = None if obstacles is None else jnp.asarray(obstacles, jnp.float32)
+    state = task.reset(None, target, obstacles, q0=jnp.asarray(q, jnp.float32), params=params)
+    return task.observe(state, params)
+
+
 def random_observations(task, rng: np.random.Generator, n: int) -> np.ndarray:
     """``n`` observations (n, obs_size) float32, uniform within :func:`observation_bounds`."""
     low, high = observation_bounds(task)
