@@ -66,6 +66,19 @@ def test_report_html_is_self_contained_with_the_summary_numbers(report, toy_run)
     assert "episodes.gif" in (toy_run / "report.md").read_text()
 
 
+def test_report_shows_the_runs_configuration(report, toy_run):
+    """report.md and report.html list config.yaml: what was asked and what it resolved to."""
+    import yaml
+
+    config = yaml.safe_load((toy_run / "config.yaml").read_text())
+    md, page = (toy_run / "report.md").read_text(), report.read_text()
+    assert "## Configuration" in md and "<h2>Configuration</h2>" in page
+    for key in ("protocol", "algo", "evals", "popsize", "seed"):
+        assert f"| {key} | {config[key]} |" in md and f"<td>{key}</td><td>{config[key]}</td>" in page
+    assert f"| resolved.arm | {config['resolved']['arm']} |" in md
+    assert f"| resolved.n_params | {config['resolved']['n_params']} |" in md
+
+
 @pytest.mark.skipif(CHROMIUM is None, reason="no chromium binary on PATH (apt-get install chromium)")
 def test_report_html_renders_the_3d_scene_in_headless_chromium(report):
     proc = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",

@@ -1,4 +1,4 @@
-"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | report | view | bench | reproduce | sweep | rl-baseline.
+"""``neuroarm`` command line: arms | protocols | targets | evolve | evaluate | compare | report | view | bench | reproduce | sweep | rl-baseline.
 
 User errors (bad file, option or value) print one line naming the file, row or field and exit
 with status 2; internal errors exit 1 (set NEUROARM_DEBUG=1 for the traceback).
@@ -64,7 +64,8 @@ def handles_errors(fn, computes: bool = True):
 
 COMMANDS = {  # in the order of `neuroarm --help`
     "arms": listing.arms, "protocols": listing.protocols, "targets": listing.targets, "evolve": evolution.evolve,
-    "algos": listing.algos, "evaluate": outputs.evaluate, "report": outputs.report, "view": outputs.view,
+    "algos": listing.algos, "evaluate": outputs.evaluate, "compare": outputs.compare,
+    "report": outputs.report, "view": outputs.view,
     "bench": studies.bench, "reproduce": studies.reproduce, "sweep": studies.sweep, "export": outputs.export,
     "rl-baseline": studies.rl_baseline,
 }

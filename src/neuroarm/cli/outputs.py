@@ -60,6 +60,19 @@ def report(run_dir: Path = typer.Argument(..., help="run directory")) -> None:
     typer.echo(f"wrote {md} and {md.with_suffix('.html')}")
 
 
+def compare(
+    runs: list[Path] = typer.Argument(..., help="finished run directories (metrics.jsonl, summary.json)"),
+    out: Path = typer.Option(..., help="directory for convergence.png, compare.csv and compare.md (created if missing)"),
+    overwrite: bool = typer.Option(False, help="replace those files if --out already has them"),
+) -> None:
+    """Compare runs: their convergence (best training cost so far against evaluations) on one figure
+    and their summaries (protocol, algorithm, budget, train and test distances) as one table."""
+    from neuroarm.viz.compare import compare_runs
+
+    for path in compare_runs(runs, out, overwrite):
+        typer.echo(f"wrote {path}")
+
+
 def view(
     run_dir: Path = typer.Argument(..., help="run directory with controller.json/.npz"),
     target: str = typer.Option(..., help="target x,y,z in metres, e.g. 0.5,0.2,0"),

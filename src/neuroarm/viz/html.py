@@ -69,9 +69,10 @@ def table_html(header: list[str], rows: list[list[str]]) -> str:
 
 
 def write_html(out: Path, title: str, intro: str, table: tuple[list[str], list[list[str]]],
-               figures: list[tuple[str, Path]], fig3d, animation: Path | None) -> Path:
+               figures: list[tuple[str, Path]], fig3d, animation: Path | None,
+               config: tuple[list[str], list[list[str]]] | None = None) -> Path:
     """Write the page to ``out``: ``figures`` are (caption, PNG path) pairs, ``fig3d`` a plotly
-    figure, ``animation`` a GIF (all embedded)."""
+    figure, ``animation`` a GIF (all embedded), ``config`` the run's configuration table."""
     parts = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(intro)}</p>", table_html(*table),
              "<h2>Tool paths in 3D</h2>", fig3d.to_html(full_html=False, include_plotlyjs=True, div_id="paths3d")]
     if animation is not None:
@@ -81,6 +82,8 @@ def write_html(out: Path, title: str, intro: str, table: tuple[list[str], list[l
     for caption, path in figures:
         parts.append(f'<figure><img alt="{html.escape(caption)}" src="{data_uri(path)}">'
                      f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+    if config is not None:
+        parts += ["<h2>Configuration</h2>", table_html(*config)]
     page = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f"<style>{STYLE}</style></head><body>\n" + "\n".join(parts) + "\n</body></html>\n")
     out.write_text(page, encoding="utf-8")

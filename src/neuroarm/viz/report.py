@@ -17,6 +17,7 @@ from neuroarm.errors import UserError  # noqa: E402
 from neuroarm.experiments.evaluation import paths_for  # noqa: E402
 from neuroarm.experiments.protocols import PROTOCOLS  # noqa: E402
 from neuroarm.viz.animate import animate_episodes  # noqa: E402
+from neuroarm.viz.compare import config_rows  # noqa: E402
 from neuroarm.viz.html import paths_figure, write_html  # noqa: E402
 
 
@@ -131,10 +132,15 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> 
     lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
               "![tool paths](figures/paths3d.png)", "", "![episodes](figures/episodes.gif)", "",
               "Interactive version: [report.html](report.html).", ""]
+    config = config_rows(run_dir)  # what the run was asked to do (config.yaml), and what that resolved to
+    if config:
+        lines += ["## Configuration", "", "| key | value |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in config] + [""]
     write_html(run_dir / "report.html", title, intro, (header, rows),
                [("convergence", figs / "convergence.png"), ("final tool-target distances", figs / "distance_hist.png"),
                 ("tool paths", figs / "paths3d.png")],
-               paths_figure(task.arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif")
+               paths_figure(task.arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif",
+               (["key", "value"], config) if config else None)
     out = run_dir / "report.md"
     out.write_text("\n".join(lines))
     return out
