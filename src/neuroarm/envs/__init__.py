@@ -21,12 +21,21 @@ Units and rules:
   (``reward_distance``), ``distance`` (m) and ``is_success`` (distance < tolerance).
 - ``terminated``: the tool is within ``tolerance`` of the target (default 0.01 m = 1 cm; pass
   ``terminate_on_success=False`` to run to the limit, e.g. with HER, which relabels rewards but
-  not terminations). ``truncated``: after 20 steps, from gymnasium's ``TimeLimit`` wrapper
-  (``max_episode_steps=20`` in the registration), never from the task.
-- reset: the thesis start pose; the target is ``options={"target": (x, y, z)}`` or drawn
-  uniformly from the thesis floor sector (radius 0.25-0.45 m, azimuth +-60 deg, z = 0) with the
-  env's ``np_random``, so ``reset(seed=...)`` is reproducible.
-- other protocols: ``gymnasium.make("neuroarm/Reach-v0", protocol="toy-reach", max_episode_steps=10)``.
+  not terminations). ``truncated``: after the protocol's step limit (thesis 20, report and
+  arm-reach 30; ``env.spec.max_episode_steps``), from gymnasium's ``TimeLimit`` wrapper that the
+  registered entry point puts around the env, never from the task; ``gymnasium.make(...,
+  max_episode_steps=N)`` adds a shorter one.
+- reset: the protocol's start pose; the target is ``options={"target": (x, y, z)}`` or drawn
+  from the protocol's target family (thesis: uniform on the floor sector, radius 0.25-0.45 m,
+  azimuth +-60 deg, z = 0) with the env's ``np_random``, so ``reset(seed=...)`` is reproducible.
+- other protocols: ``gymnasium.make("neuroarm/Reach-v0", protocol="toy-reach")`` (10 steps).
+- any arm: ``gymnasium.make("neuroarm/Reach-v0", arm="ur5")``, ``arm="my_arm.yaml"`` (docs/arms.md)
+  or ``arm="robot.urdf"`` replaces the protocol's arm (default protocol then ``arm-reach``, 30
+  steps); targets are drawn from poses of that arm within +-60 deg of its start (``arm-poses``).
+  ``scene=None`` only, for now (scene files do not exist yet).
+- ``render_mode="rgb_array"``: ``env.render()`` is an (H, W, 3) uint8 frame, top (x-y) and side
+  (x-z) views of the arm, tool, target and obstacles (:mod:`neuroarm.envs.render`);
+  ``"human"`` opens a window where a display exists, and is refused with a ValueError elsewhere.
 
 ``neuroarm/ReachObstacles-v0``: the report's obstacle task (protocol ``report-obstacles``, 30
 steps): a sphere between start and target, collisions along the whole arm terminate the episode
@@ -38,6 +47,8 @@ with an extra reward of -1 (``info["reward_collision"]``), observation = the pro
 >>> obs, info = env.reset(seed=0)
 >>> env.spec.max_episode_steps, obs.shape
 (20, (11,))
+>>> gym.make("neuroarm/Reach-v0", protocol="report-reach").spec.max_episode_steps
+30
 """
 
 from __future__ import annotations
@@ -49,18 +60,15 @@ from neuroarm.envs.vector import ReachVectorEnv
 
 __all__ = ["ENV_IDS", "ReachEnv", "ReachGoalEnv", "ReachObstaclesEnv", "ReachVectorEnv"]
 
-MAX_EPISODE_STEPS = 20  # thesis §3.2.3: 20 steps per reach
-REPORT_EPISODE_STEPS = 30  # report §3.1-3.2: at most 30 steps
-
+# No max_episode_steps here: each entry point wraps its env in a TimeLimit at the protocol's n_steps.
 _REGISTRATIONS = {
-    "neuroarm/Reach-v0": dict(entry_point="neuroarm.envs.reach:ReachEnv",
+    "neuroarm/Reach-v0": dict(entry_point="neuroarm.envs.reach:make_reach",
                               vector_entry_point="neuroarm.envs.vector:ReachVectorEnv"),
-    "neuroarm/ReachGoal-v0": dict(entry_point="neuroarm.envs.reach:ReachGoalEnv"),
-    "neuroarm/ReachObstacles-v0": dict(entry_point="neuroarm.envs.reach:ReachObstaclesEnv",
-                                       max_episode_steps=REPORT_EPISODE_STEPS),
+    "neuroarm/ReachGoal-v0": dict(entry_point="neuroarm.envs.reach:make_reach_goal"),
+    "neuroarm/ReachObstacles-v0": dict(entry_point="neuroarm.envs.reach:make_reach_obstacles"),
 }
 ENV_IDS = tuple(_REGISTRATIONS)
 
 for _id, _kw in _REGISTRATIONS.items():
     if _id not in gym.registry:  # re-importing (e.g. importlib.reload) must not warn about overriding
-        gym.register(_id, **{"max_episode_steps": MAX_EPISODE_STEPS, **_kw})
+        gym.register(_id, **_kw)

@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 from functools import partial
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from gymnasium import spaces
 
-from neuroarm.experiments.protocols import get_protocol
+from neuroarm.arms import Arm, get_arm
+from neuroarm.arms.urdf import import_urdf
+from neuroarm.experiments.protocols import ARM_TARGET_FAMILIES, Protocol, arm_pose_targets, get_protocol
 from neuroarm.tasks import ReachState, ReachTask, distance
 from neuroarm.tasks.inputs import observation_bounds
 
@@ -25,12 +28,41 @@ NO_STEP_LIMIT = 2**31 - 1
 DEFAULT_TOLERANCE = 0.01  # metres: an episode terminates when the tool is within 1 cm of the target
 
 
-def env_task(protocol: str, inputs: tuple[str, ...] | None = None, obstacles: bool = False) -> ReachTask:
+def resolve_arm(arm: str | Path | Arm | None) -> Arm | None:
+    """``arm`` as an :class:`Arm`: a preset name, a DH arm file (.yaml/.yml/.toml, docs/arms.md), a
+    URDF file (.urdf, imported as ``neuroarm arms --import`` does) or an Arm; ``None`` stays ``None``
+    (the protocol's arm). A bad name or file is a ValueError naming it."""
+    if arm is None or isinstance(arm, Arm):
+        return arm
+    if Path(arm).suffix.lower() == ".urdf":
+        return import_urdf(arm).arm
+    return get_arm(str(arm))
+
+
+def check_scene(scene) -> None:
+    """Only ``scene=None`` for now: no scene files exist yet (issue 17); obstacles come from the protocol."""
+    if scene is not None:
+        raise ValueError(f"scene={scene!r}: scene files are not supported yet; pass scene=None (obstacles, if "
+                         "any, come from the protocol, e.g. neuroarm/ReachObstacles-v0 with report-obstacles)")
+
+
+def env_protocol(protocol: str, arm: Arm | None = None) -> Protocol:
+    """The protocol as a run on ``arm`` uses it (``neuroarm evolve --arm``: an arm with another number
+    of joints than the protocol's starts at its own start pose)."""
+    proto = get_protocol(protocol)
+    if arm is not None and arm.n_joints != get_arm(proto.arm).n_joints and proto.start is not None:
+        proto = dataclasses.replace(proto, start=arm.start_pose)
+    return proto
+
+
+def env_task(protocol: str, inputs: tuple[str, ...] | None = None, obstacles: bool = False,
+             arm: Arm | None = None) -> ReachTask:
     """The protocol's task (arm, start pose, 5 deg per step) without its step limit; ``inputs`` replaces
-    the observation blocks. One rule decides which protocols an environment takes (ValueError, one
-    line, otherwise): the environments step joint deltas (``delta`` mode) without noise, and a
-    protocol places a sphere per episode exactly when the environment is the obstacle one (``obstacles``)."""
-    task = get_protocol(protocol).make_task()
+    the observation blocks, ``arm`` the protocol's arm. One rule decides which protocols an environment
+    takes (ValueError, one line, otherwise): the environments step joint deltas (``delta`` mode) without
+    noise, and a protocol places a sphere per episode exactly when the environment is the obstacle one
+    (``obstacles``)."""
+    task = env_protocol(protocol, arm).make_task(arm)
     if task.mode != "delta":
         raise ValueError(f"protocol {protocol!r} has {task.mode!r} actions; the environments step joint deltas: "
                          "choose a multi-step protocol (neuroarm protocols)")
@@ -44,9 +76,14 @@ def env_task(protocol: str, inputs: tuple[str, ...] | None = None, obstacles: bo
     return dataclasses.replace(task, n_steps=NO_STEP_LIMIT, inputs=task.inputs if inputs is None else inputs)
 
 
-def sample_targets(protocol: str, rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` targets (n, 3) metres from the protocol's family (thesis: uniform on the floor sector)."""
-    return get_protocol(protocol).draw_targets(rng, n)
+def sample_targets(protocol: str, rng: np.random.Generator, n: int, task: ReachTask | None = None) -> np.ndarray:
+    """``n`` targets (n, 3) metres from the protocol's family (thesis: uniform on the floor sector);
+    on another arm than the protocol's (``task.arm``), from poses of that arm within +-60 deg of its
+    start on every active joint (family ``arm-poses``, as ``neuroarm targets --arm``), within its reach."""
+    proto = get_protocol(protocol)
+    if task is None or task.arm == get_arm(proto.arm) or proto.targets in ARM_TARGET_FAMILIES:
+        return proto.draw_targets(rng, n, None if task is None else task.arm)
+    return arm_pose_targets(rng, n, task.arm, task.start_pose)
 
 
 def check_tolerance(tolerance: float) -> float:

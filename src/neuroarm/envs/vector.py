@@ -16,13 +16,15 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from neuroarm.envs import core
+from neuroarm.experiments.protocols import get_protocol
 
 
 class ReachVectorEnv(VectorEnv):
     """``num_envs`` reaching episodes stepped together; the same rules as :class:`~neuroarm.envs.reach.ReachEnv`.
 
-    Truncation at ``max_episode_steps`` is counted here (a vector env has no ``TimeLimit``
-    wrapper), as in Gymnasium's own ``CartPoleVectorEnv``.
+    Truncation at ``max_episode_steps`` (default: the protocol's step limit) is counted here (a
+    vector env has no ``TimeLimit`` wrapper), as in Gymnasium's own ``CartPoleVectorEnv``. ``arm``
+    and ``scene`` as in :class:`~neuroarm.envs.reach.ReachEnv`.
 
     >>> envs = ReachVectorEnv(num_envs=4)
     >>> obs, info = envs.reset(seed=0)
@@ -32,16 +34,22 @@ class ReachVectorEnv(VectorEnv):
 
     metadata: dict[str, Any] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, protocol: str = "thesis-multistep", max_episode_steps: int = 20,
-                 tolerance: float = core.DEFAULT_TOLERANCE, terminate_on_success: bool = True) -> None:
+    def __init__(self, num_envs: int = 1, protocol: str | None = None, max_episode_steps: int | None = None,
+                 tolerance: float = core.DEFAULT_TOLERANCE, terminate_on_success: bool = True, arm=None,
+                 scene=None) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        core.check_scene(scene)
+        arm = core.resolve_arm(arm)
+        protocol = protocol or ("thesis-multistep" if arm is None else "arm-reach")
+        if max_episode_steps is None:
+            max_episode_steps = get_protocol(protocol).n_steps
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1, got {max_episode_steps}")
         self.num_envs, self.max_episode_steps, self.protocol = int(num_envs), int(max_episode_steps), protocol
         self.tolerance = core.check_tolerance(tolerance)
         self.terminate_on_success = bool(terminate_on_success)
-        self.task = core.env_task(protocol)
+        self.task = core.env_task(protocol, arm=arm)
         self.single_observation_space = core.observation_box(self.task)
         self.single_action_space = core.action_box(self.task)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -57,7 +65,7 @@ class ReachVectorEnv(VectorEnv):
         if options and "targets" in options:
             targets = core.check_target(options["targets"], self.num_envs)
         else:
-            targets = core.sample_targets(self.protocol, self.np_random, self.num_envs)
+            targets = core.sample_targets(self.protocol, self.np_random, self.num_envs, self.task)
         self._targets = np.ascontiguousarray(targets.T, np.float32)
         self._state, obs, d = core.reset(self.task, jnp.asarray(self._targets))
         self._steps[:] = 0
@@ -73,7 +81,8 @@ class ReachVectorEnv(VectorEnv):
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {actions.shape}")
         resetting = self._prev_done.copy()
         if resetting.any():
-            self._targets[:, resetting] = core.sample_targets(self.protocol, self.np_random, int(resetting.sum())).T
+            self._targets[:, resetting] = core.sample_targets(self.protocol, self.np_random, int(resetting.sum()),
+                                                              self.task).T
         self._state, obs, d = core.step_autoreset(self.task, self._state, jnp.asarray(actions.T),
                                                   jnp.asarray(resetting), jnp.asarray(self._targets))
         d = np.asarray(d, np.float64)
