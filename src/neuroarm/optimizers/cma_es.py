@@ -210,7 +210,11 @@ class CMAES(Optimizer):
         fails in float32 (C numerically indefinite) keeps the previous factor."""
         C = self.covariance(state)
         C = (C + C.T) / 2
-        A = jnp.linalg.cholesky(C)
+        # C is exactly symmetric here, so C.T is C bit for bit (and needs no second symmetrisation);
+        # handing LAPACK's column-major potrf the transpose lets XLA keep C row-major in the carry:
+        # with C itself, every generation copied C to column-major and back around this cond
+        # (two 387 x 387 transposes; opt-only CMA-ES generation 1.15 -> 0.86 ms CPU, bits unchanged)
+        A = jax.lax.linalg.cholesky(C.T, symmetrize_input=False)
         A_inv = jax.scipy.linalg.solve_triangular(A, jnp.eye(A.shape[0], dtype=A.dtype), lower=True)
         ok = jnp.all(jnp.isfinite(A)) & jnp.all(jnp.isfinite(A_inv))
         return dataclasses.replace(
