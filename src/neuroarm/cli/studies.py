@@ -12,13 +12,14 @@ from neuroarm.errors import UserError
 
 
 def bench(
-    workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k | neat-report | vector-env (repeatable)"),
+    workload: list[str] = typer.Option(["report-reach"], help="report-reach | thesis-multistep-100k | neat-report | vector-env | generation-breakdown (repeatable)"),
     as_json: bool = typer.Option(False, "--json", help="print {'results': [...]} as JSON"),
     repeats: int = typer.Option(5, min=1, help="timed repetitions (the best is reported); "
                                   "thesis-multistep-100k ignores it: one whole run each"),
 ) -> None:
     """Measure speed beside a baseline run in the same process; prints ratios."""
     from neuroarm.bench import run_workloads
+    from neuroarm.bench_generation import format_rows
 
     results = run_workloads(workload, repeats=repeats)
     if as_json:
@@ -27,6 +28,8 @@ def bench(
     for r in results:
         typer.echo(f"{r['workload']:22s} {r['metric']:20s} {r['value']:.4g}  vs {r['baseline']}: {r['baseline_value']:.4g}"
                    f"  ratio {r['ratio']:.2f}  ({r['machine']})")
+        if "rows" in r:  # generation-breakdown: its table
+            typer.echo(format_rows(r["rows"]))
 
 
 STUDIES = ("thesis", "report", "pick-place", "beyond")

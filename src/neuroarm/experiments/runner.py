@@ -18,9 +18,11 @@ from pathlib import Path
 from neuroarm.experiments.claim import RunDir, claim
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.neat_search import GenomeSearch
+from neuroarm.experiments.pacing import Pacer, Timings, report_reserve
 from neuroarm.experiments.progress import RunProgress, unit_for
-from neuroarm.experiments.rundir import (LEGACY_FILES, METRICS, RunInterrupted, budget_fields, prepare_dir, progress_total, resolved,
-                                         time_budget_s, truncate_metrics, write_checkpoint, write_summary)
+from neuroarm.experiments.rundir import (LEGACY_FILES, METRICS, RunInterrupted, budget_fields, final_rollouts, prepare_dir,
+                                         progress_total, resolved, time_budget_s, truncate_metrics, write_checkpoint,
+                                         write_summary)
 from neuroarm.experiments.search import Search
 from neuroarm.experiments.setup import build
 from neuroarm.experiments.tblog import EventLog
@@ -30,9 +32,12 @@ SEARCHES: dict[str, type[Search]] = {"vector": VectorSearch, "genome": GenomeSea
 
 
 def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
-                  progress: bool = True) -> dict:
-    """Run (or resume) one evolution; returns the summary written to ``summary.json``."""
+                  progress: bool = True, started: float | None = None, report_after: bool = False) -> dict:
+    """Run (or resume) one evolution; returns the summary written to ``summary.json``.
+    A ``--minutes`` budget covers the whole command: ``started`` is its ``time.perf_counter()`` at
+    start (default: now), ``report_after`` that a report follows, whose time is kept free too."""
     t0 = time.perf_counter()  # wall_s covers everything: setup, compilation, loop, final evaluation
+    lead = 0.0 if started is None else max(0.0, t0 - started)  # the command's time before this call
     out = Path(out)
     setup = build(config)
     search = SEARCHES[setup.optimizer.family](setup, config)
@@ -47,30 +52,36 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
         def wall() -> float:
             return wall_before + time.perf_counter() - t0
 
-        generation = _loop(search, config, run, generation, progress, wall)
-        return _finish(search, config, run.path, generation * search.popsize, wall)
+        with RunProgress(progress_total(config, search.generations * search.popsize), generation * search.popsize,
+                         enabled=progress, label=f"{config.protocol} {config.algo}",
+                         unit=unit_for(setup.protocol.objective)) as bar:
+            pace = Pacer(getattr(search, "chunk_gens", 1),
+                         deadline=None if time_budget_s(config) is None else time_budget_s(config) - lead)
+            generation = _loop(search, config, run, generation, bar, pace, wall, report_after)
+            bar.phase("test set", pace.reserve_eval if pace.deadline is not None else None)
+            return _finish(search, config, run.path, generation * search.popsize, wall)
 
 
-def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, progress: bool,
-          wall: Callable[[], float]) -> int:
-    """Advance ``search`` from ``generation`` to its budget, or until ``wall()`` reaches the time
-    budget (checked after each step, so at least one runs); returns the generations done. Each
-    checkpoint commits ``run`` (an ``--overwrite`` replaces the old run at the first)."""
+def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, bar: RunProgress, pace: Pacer,
+          wall: Callable[[], float], report_after: bool) -> int:
+    """Advance ``search`` from ``generation`` to its budget, or while the time budget (``pace``'s
+    deadline less what follows the loop) holds another generation (the first step always runs);
+    returns the generations done. Each checkpoint commits ``run`` (an ``--overwrite`` replaces
+    the old run at the first)."""
     lam, total = search.popsize, search.generations
-    budget = time_budget_s(config)
     committed = (generation, search.snapshot())  # the state at the last generation boundary
     last_ckpt = time.perf_counter()
-    with RunProgress(progress_total(config, total * lam), generation * lam, enabled=progress,
-                     label=f"{config.protocol} {config.algo}", unit=unit_for(search.setup.protocol.objective)) as bar, \
-            (run.path / METRICS).open("a") as metrics_fh, \
+    with (run.path / METRICS).open("a") as metrics_fh, \
             EventLog(run.path, generation) as events:  # the same files once ``run`` commits
         try:
             # a resumed run whose time was already spent stops at once: its checkpoint is this state
-            out_of_time = budget is not None and generation > 0 and wall() >= budget
-            while generation < total and not out_of_time:
+            out_of_time = pace.deadline is not None and generation > 0 and wall() >= pace.deadline
+            n = pace.next(wall(), total - generation)
+            while generation < total and n > 0 and not out_of_time:
                 wall_start = wall()
-                lines = search.advance(generation)
+                lines = search.advance(generation, n)
                 wall_end = wall()
+                pace.record(len(lines), wall_end - wall_start)
                 for k, stats in enumerate(lines):  # a chunk's wall time is spread evenly over its generations
                     line = {"generation": generation + k + 1, "evals": (generation + k + 1) * lam, **stats,
                             "wall_s": round(wall_start + (wall_end - wall_start) * (k + 1) / len(lines), 4)}
@@ -80,8 +91,13 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, pr
                 events.flush()
                 generation += len(lines)
                 committed = (generation, search.snapshot())  # one store: generation and carry stay consistent
-                bar.update(generation * lam, lines[-1]["best_so_far"])
-                out_of_time = budget is not None and wall() >= budget
+                if pace.steps == 1 and pace.deadline is not None:
+                    bar.phase("test set")  # compiled and timed now, so the budget keeps exactly its time free
+                    _reserve(search, pace, report_after)
+                n = pace.next(wall(), total - generation)
+                eta = pace.eta(wall(), total - generation)
+                bar.update(generation * lam, lines[-1]["best_so_far"], None if eta is None else eta + pace.reserve)
+                out_of_time = n == 0 and generation < total
                 if time.perf_counter() - last_ckpt >= config.checkpoint_every_s or generation == total or out_of_time:
                     write_checkpoint(run.path, *committed, wall(), config)
                     run.commit()
@@ -92,6 +108,20 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, pr
             run.commit()
             raise RunInterrupted(run.out, committed[0]) from None
     return generation
+
+
+def _reserve(search: Search, pace: Pacer, report_after: bool) -> None:
+    """Set ``pace.reserve``: the final evaluation (run once now on the best network so far: the
+    first run compiles it, the second is its time) and, with ``report_after``, the report."""
+    best = search.best()
+    t = time.perf_counter()
+    final_rollouts(search.setup, best.controller, best.params)[1].final_distance.block_until_ready()
+    compiled = time.perf_counter() - t
+    t = time.perf_counter()
+    final_rollouts(search.setup, best.controller, best.params)[1].final_distance.block_until_ready()
+    pace.reserve_eval = 1.5 * (time.perf_counter() - t) + 0.5  # + controller files, evaluation.npz, summary.json
+    report = report_reserve(Timings.default(), search.setup.protocol.name, compiled) if report_after else 0.0
+    pace.reserve = pace.reserve_eval + report
 
 
 def _finish(search: Search, config: EvolveConfig, out: Path, evals: int, wall: Callable[[], float]) -> dict:
