@@ -144,7 +144,7 @@ def test_minutes_budget_stops_the_run_by_wall_clock(tmp_path, algo, popsize):
     assert summary["stopped_by"] == "minutes" and summary["minutes"] == 0.05
     lines = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     assert summary["generations"] == len(lines) > 0
-    assert summary["wall_s"] >= 3.0 and lines[-1]["wall_s"] < 3.0 + 10.0  # stops at the first boundary past 3 s
+    assert abs(summary["wall_s"] - 3.0) <= 10.0  # the final evaluation included: within max(5 %, 10 s) of the budget
     assert load_checkpoint(tmp_path / "run" / "checkpoint.npz")["generation"] == summary["generations"]
     assert np.isfinite(summary["test_mean_distance_m"])
     # resuming a run whose time is spent runs no further generation

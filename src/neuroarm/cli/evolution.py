@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from neuroarm.errors import UserError
+
+STARTED = time.perf_counter()  # the command's start (this module loads with the CLI): --minutes counts from here
 
 
 def evolve(
@@ -74,15 +77,27 @@ def evolve(
     from neuroarm.experiments.runner import run_evolution
 
     where = out.absolute()  # taken now: an --overwrite of "." replaces the directory "." names
-    summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress)
+    summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress, started=STARTED,
+                            report_after=report)
     if report:
-        from neuroarm.viz.report import write_report
-
-        write_report(where)
+        _report(where, cfg.protocol, progress)
     stop = f" (stopped by the {summary['minutes']:g}-minute budget)" if summary.get("stopped_by") == "minutes" else ""
     typer.echo(f"{summary['evals']} evals in {summary['wall_s']:.1f} s{stop}; train mean distance "
                f"{summary['train_mean_distance_m'] * 100:.2f} cm; test mean distance {summary['test_mean_distance_m'] * 100:.2f} cm "
                f"({summary['test']['n_targets']} targets) -> {out}")
+
+
+def _report(where: Path, protocol: str, progress: bool) -> None:
+    """Write the run's report, its phases shown as they run; its time is kept for the next run's
+    ``--minutes`` reserve (:class:`neuroarm.experiments.pacing.Timings`)."""
+    from neuroarm.experiments.pacing import Timings
+    from neuroarm.experiments.progress import Phases
+    from neuroarm.viz.report import write_report
+
+    t = time.perf_counter()
+    with Phases("report", enabled=progress) as phase:
+        write_report(where, phase=phase)
+    Timings.default().put("report_s", protocol, time.perf_counter() - t)
 
 
 def _echo_pick_place(s: dict, out: Path) -> None:

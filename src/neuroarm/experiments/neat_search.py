@@ -59,7 +59,7 @@ class GenomeSearch(Search):
         self.population.loads(np.asarray(blob, np.uint8).tobytes())
         self.evaluate = GenomeEvaluator(self.setup, self.population.config)
 
-    def advance(self, generation: int) -> list[dict[str, float]]:
+    def advance(self, generation: int, n: int | None = None) -> list[dict[str, float]]:  # one generation, whatever n
         stats = self.population.generation(self.evaluate)
         return [{**stats, "best_so_far": -self.population.best_genome.fitness, "max_nodes": self.evaluate.max_nodes}]
 

@@ -132,13 +132,20 @@ def budget_fields(config: EvolveConfig, evals: int) -> dict:
     return {"minutes": config.minutes, "stopped_by": "evals" if evals >= config.evals else "minutes"}
 
 
+def final_rollouts(setup: Setup, controller, params):
+    """``(train, test)`` episodes of one controller (``params`` with a population axis of 1): the
+    summary's evaluation (also run once early under a time budget, to compile and time it)."""
+    params = jax.tree.map(jnp.asarray, params)
+    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
+    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), **setup.split("test"))
+    return train, test
+
+
 def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float,
                   wall: Callable[[], float], extra: dict) -> dict:
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
     test sets; write ``evaluation.npz`` and ``summary.json`` (``extra``: fields after the seed)."""
-    params = jax.tree.map(jnp.asarray, params)
-    train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
-    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), **setup.split("test"))
+    train, test = final_rollouts(setup, controller, params)
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,

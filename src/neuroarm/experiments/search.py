@@ -56,9 +56,10 @@ class Search(abc.ABC):
         """Continue from a checkpoint's carry (as :meth:`snapshot` returned it, loaded from disk)."""
 
     @abc.abstractmethod
-    def advance(self, generation: int) -> list[dict[str, float]]:
-        """Run the generations after ``generation`` (at least one, never past :attr:`generations`);
-        one metrics dict per generation, each with ``best`` and ``best_so_far``."""
+    def advance(self, generation: int, n: int | None = None) -> list[dict[str, float]]:
+        """Run the generations after ``generation`` (at least one, never past :attr:`generations`;
+        at most ``n`` when given, the pacer's choice: :mod:`neuroarm.experiments.pacing`); one
+        metrics dict per generation, each with ``best`` and ``best_so_far``."""
 
     @abc.abstractmethod
     def snapshot(self) -> Any:

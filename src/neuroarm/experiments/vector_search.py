@@ -39,13 +39,15 @@ def make_chunk(setup: Setup, total_gens: int):
         _, shapes = jax.eval_shape(generation, carry)
         return carry, jax.tree.map(lambda s: jnp.full(s.shape, jnp.nan, s.dtype), shapes)
 
-    def maybe_generation(carry, g):
-        carry, stats = jax.lax.cond(g < total_gens, generation, skip, carry)
+    def maybe_generation(carry, g, stop):
+        carry, stats = jax.lax.cond(g < stop, generation, skip, carry)
         return carry, {**stats, "best_so_far": carry[3]}
 
     @partial(jax.jit, static_argnums=2)
-    def chunk(carry, first_gen, length: int):
-        return jax.lax.scan(maybe_generation, carry, first_gen + jnp.arange(length))
+    def chunk(carry, first_gen, length: int, stop_gen=total_gens):
+        # generations from stop_gen on are skipped (a traced bound: a shorter step reuses this program)
+        stop = jnp.minimum(stop_gen, total_gens)
+        return jax.lax.scan(lambda c, g: maybe_generation(c, g, stop), carry, first_gen + jnp.arange(length))
 
     return chunk
 
@@ -82,9 +84,9 @@ class VectorSearch(Search):
         treedef = jax.tree.structure(self.carry)
         self.carry = jax.tree.unflatten(treedef, [jnp.asarray(x) for x in jax.tree.leaves(carry)])
 
-    def advance(self, generation: int) -> list[dict[str, float]]:
-        length = min(self.chunk_gens, self.generations - generation)
-        carry, stats = self._chunk(self.carry, jnp.int32(generation), self.chunk_gens)
+    def advance(self, generation: int, n: int | None = None) -> list[dict[str, float]]:
+        length = min(self.chunk_gens if n is None else max(1, min(n, self.chunk_gens)), self.generations - generation)
+        carry, stats = self._chunk(self.carry, jnp.int32(generation), self.chunk_gens, jnp.int32(generation + length))
         stats = {k: np.asarray(v) for k, v in stats.items()}
         self.carry = carry
         return [{name: float(v[k]) for name, v in stats.items()} for k in range(length)]

@@ -97,9 +97,10 @@ def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> Path:
+def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, phase=lambda name: None) -> Path:
     """Write ``report.md``, ``report.html`` (self-contained) and ``figures/*`` (PNG, and a GIF of
-    ``n_animated`` of the ``n_paths`` plotted test episodes) for a finished run; returns report.md's path."""
+    ``n_animated`` of the ``n_paths`` plotted test episodes) for a finished run; returns report.md's path.
+    ``phase(name)`` is told each step as it starts ("paths", "animation", "html"; progress display)."""
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
@@ -117,9 +118,11 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> 
     pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
     # a changing world's spheres are drawn again with their motion for the plotted targets
     obstacles = None if test_obstacles is None or (proto and proto.world) else test_obstacles[pick]
+    phase("paths")
     task, ep, tools, qs = paths_for(run_dir, test_targets[pick], obstacles)
     plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
     k = min(n_animated, len(pick))
+    phase("animation")
     animate_episodes(task.arm, qs[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
                      None if obstacles is None else obstacles[:k], np.asarray(ep.steps)[0, :k])
     title = f"Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}"
@@ -127,6 +130,7 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3) -> 
              f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
              f"network with {summary['n_params']} parameters.")
     header, rows = summary_table(summary)
+    phase("html")
     lines = [f"# {title}", "", intro, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
