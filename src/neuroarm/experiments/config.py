@@ -58,7 +58,8 @@ class EvolveConfig(BaseModel):
         if isinstance(data, dict) and data.get("evals") is None and data.get("minutes") is not None:
             return {**data, "evals": UNBOUNDED_EVALS}
         if isinstance(data, dict) and data.get("evals") is None:
-            proto = PROTOCOLS.get(data.get("protocol", "thesis-multistep"))
+            name = data.get("protocol", "thesis-multistep")
+            proto = PROTOCOLS.get(name) if isinstance(name, str) else None  # a non-string: the field's own error
             data = {**data, "evals": proto.default_evals if proto else 100_000}
         return data
 
@@ -116,6 +117,10 @@ def config_from_yaml(path: str | Path, **overrides) -> EvolveConfig:
 
 
 def make_config(data: dict, source: str = "options") -> EvolveConfig:
+    odd = [k for k in data if not isinstance(k, str)] if isinstance(data, dict) else []
+    if odd:  # YAML keys may be numbers, null, lists ...
+        odd = odd[0]
+        raise UserError(f"{source}: field {odd!r}: field names are text (one of {', '.join(EvolveConfig.model_fields)})")
     try:
         return EvolveConfig(**data)
     except ValidationError as exc:

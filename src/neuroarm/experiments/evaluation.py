@@ -48,7 +48,7 @@ def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
     if targets is None:
         points, obstacles = protocol.test_targets(task.arm), None
     else:
-        points, obstacles = load_scenarios(targets, task.arm)
+        points, obstacles = load_scenarios(targets, task.arm, task.start_pose)
     world_obstacles, world = protocol.world_for(points, TEST_SEED + 2, task.arm, task.start_pose)
     if obstacles is None:
         obstacles = world_obstacles

@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 
 from neuroarm.arms import Arm, get_arm
+from neuroarm.arms.shell import check_in_shell, tool_point
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import load_controller
+from neuroarm.experiments.memory import check_fits
 from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
 from neuroarm.optimizers import RANGES, Algorithm, get_optimizer
 from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
@@ -50,15 +52,9 @@ class Setup:
 
 
 def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
-    """Reject targets farther from the base than the arm's total link length (row numbers 1-based, header excluded)."""
-    reach = arm.reach()
-    dist = np.linalg.norm(targets, axis=1)
-    bad = np.nonzero(dist > reach)[0]
-    if bad.size:
-        i = int(bad[0])
-        x, y, z = targets[i]
-        raise UserError(f"{source}: row {i + 2}: target ({x:.3f}, {y:.3f}, {z:.3f}) m is {dist[i]:.3f} m from the base, "
-                        f"outside the reach of arm {arm.name!r} ({reach:.3f} m)")
+    """Reject targets outside the arm's reach shell (:mod:`neuroarm.arms.shell`: too far from the base,
+    or too close to a point no joint moves); row numbers 1-based, header excluded."""
+    check_in_shell(arm, targets, source)
 
 
 def load_targets(path: str | Path, arm: Arm) -> np.ndarray:
@@ -67,17 +63,36 @@ def load_targets(path: str | Path, arm: Arm) -> np.ndarray:
     return targets
 
 
-def load_scenarios(path: str | Path, arm: Arm) -> tuple[np.ndarray, np.ndarray | None]:
-    """Targets (E, 3) and, for a scenario file (x,y,z,ox,oy,oz,radius), obstacles (E, 1, 4)."""
+def load_scenarios(path: str | Path, arm: Arm, start=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """Targets (E, 3) and, for a scenario file (x,y,z,ox,oy,oz,radius), obstacles (E, 1, 4);
+    refused where a target is out of reach or a sphere holds its target or the tool at ``start``
+    (the episodes' start pose, rad; default the arm's)."""
     targets, obstacles = read_scenarios_csv(path)
     check_reachable(arm, targets, str(path))
+    check_clear(arm, targets, obstacles, arm.start_pose if start is None else start, str(path))
     return targets, obstacles
+
+
+def check_clear(arm: Arm, targets: np.ndarray, obstacles: np.ndarray | None, start, source: str) -> None:
+    """Refuse the first row whose sphere (obstacles (E, K, 4): x, y, z, radius, m) holds its target
+    or the tool point of the start pose ``start`` (J,) rad: such an episode is lost before its first step."""
+    if obstacles is None:
+        return
+    tool = tool_point(arm, start)
+    for what, point in (("target", targets), ("start tool position", np.broadcast_to(tool, targets.shape))):
+        inside = np.linalg.norm(point[:, None, :] - obstacles[..., :3], axis=-1) < obstacles[..., 3]  # (E, K)
+        if inside.any():
+            i, k = (int(v) for v in np.argwhere(inside)[0])
+            o, p = obstacles[i, k], point[i]
+            raise UserError(f"{source}: row {i + 2}: the obstacle at ({o[0]:.3f}, {o[1]:.3f}, {o[2]:.3f}) m of radius "
+                            f"{o[3]:.3f} m holds the {what} ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m")
 
 
 def _scenarios(protocol: Protocol, arm: Arm, path: str | None, default: np.ndarray, seed: int):
     """A target set, its obstacles and world: a file's own obstacles, else the protocol's rule
     (a changing-world protocol draws its spheres and world with ``seed``)."""
-    targets, obstacles = load_scenarios(path, arm) if path else (default, None)
+    start = arm.start_pose if protocol.start is None else protocol.start
+    targets, obstacles = load_scenarios(path, arm, start) if path else (default, None)
     world_obstacles, world = protocol.world_for(targets, seed, arm)
     if world_obstacles is not None and obstacles is None:
         obstacles = world_obstacles
@@ -106,6 +121,9 @@ def build(config: EvolveConfig) -> Setup:
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
                   test_starts=protocol.starts_for(test, TEST_SEED + 1, arm), train_world=train_world, test_world=test_world)
+    episodes = max(len(train), len(test))
+    if config.popsize:  # before the optimizer allocates its population-sized arrays
+        check_fits(task, mlp, config.popsize, episodes, train_obs)
     optimizer = make_optimizer(get_optimizer(config.algo), task, mlp, config.popsize)
     params = optimizer.default_params()
     if "sigma0" in {f.name for f in dataclasses.fields(params)}:  # the spread of the start, where it has one
@@ -114,6 +132,7 @@ def build(config: EvolveConfig) -> Setup:
     if getattr(params, "restart_sigma", 0.0) >= config.sigma0:
         raise UserError(f"--set {config.algo}.restart_sigma={params.restart_sigma}: must be below sigma0 "
                         f"({config.sigma0}), or every generation would restart")
+    check_fits(task, mlp, getattr(optimizer, "popsize", config.popsize or 1), episodes, train_obs, optimizer, params)
     return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts)
 
 
@@ -181,6 +200,10 @@ def apply_overrides(optimizer: Algorithm, params, overrides: dict) -> object:
         if not isinstance(value, (bool, int, float)) or (not isinstance(value, bool) and not math.isfinite(value)):
             raise UserError(f"--set {optimizer.name}.{key}={value!r}: expected a finite number or true/false")
         lo, hi = RANGES.get(key, (-math.inf, math.inf))
+        current = getattr(params, key, getattr(getattr(params, "es", None), key, None))
+        if current is not None and isinstance(current, bool) != isinstance(value, bool):  # true is not 1.0
+            kind = "true or false" if isinstance(current, bool) else "a number"
+            raise UserError(f"--set {optimizer.name}.{key}={str(value).lower()}: expected {kind}")
         if key == "sigma0" and not isinstance(value, bool) and value <= 0:  # as --sigma0: a spread > 0
             raise UserError(f"--set {optimizer.name}.{key}={value}: must be > 0")
         if not isinstance(value, bool) and not lo <= value <= hi:

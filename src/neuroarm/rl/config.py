@@ -33,7 +33,7 @@ DEFAULT_N_ENVS = {"sac": 1, "td3": 1, "ppo": 64}
 class RLConfig(BaseModel):
     """One deep-RL baseline run; every field is written to the run's ``summary.json``."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # --minutes inf: "a finite number"
 
     algo: Literal["sac", "td3", "ppo"] = Field(..., description="Stable-Baselines3 algorithm")
     her: bool = Field(False, description="hindsight experience replay on neuroarm/ReachGoal-v0 (sac, td3)")

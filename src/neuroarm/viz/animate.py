@@ -22,6 +22,7 @@ from matplotlib import animation  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from neuroarm.arms import Arm, chain_points  # noqa: E402
+from neuroarm.arms.shell import check_in_shell  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
 from neuroarm.experiments.evaluation import controller_from_run, paths_for  # noqa: E402
 from neuroarm.experiments.protocols import get_protocol  # noqa: E402
@@ -154,9 +155,7 @@ def view_episode(run_dir: str | Path, target: str, obstacle: str | None = None, 
         obstacles = sphere[None, None].astype(np.float32)
     meta, task, _, _ = controller_from_run(run_dir)
     arm = task.arm
-    if np.linalg.norm(point) > arm.reach():
-        raise UserError(f"--target {target!r}: {np.linalg.norm(point):.3f} m from the base, outside the reach of "
-                        f"arm {arm.name!r} ({arm.reach():.3f} m)")
+    check_in_shell(arm, point[None], f"--target {target!r}", rows=False)
     if obstacles is None:  # the protocol's own sphere (between start and target), if it has one
         obstacles = get_protocol(meta["protocol"]).obstacles_for(point[None], arm, task.start_pose)
     task, ep, tools, qs = paths_for(run_dir, point[None].astype(np.float32), obstacles)
