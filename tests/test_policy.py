@@ -7,12 +7,14 @@ import math
 import subprocess
 import sys
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from dh_reference import dh_tool_point
 from typer.testing import CliRunner
 
 import neuroarm
+import neuroarm.envs  # noqa: F401  (registers the ids)
 from neuroarm.cli import app
 from neuroarm.errors import UserError
 from neuroarm.experiments.protocols import get_protocol
@@ -75,6 +77,17 @@ def test_episode_paths_follow_act_and_an_independent_dh_product(toy_run):
     q = rng.uniform(arm.lower, arm.upper)
     obs = policy.observation(q, TARGETS[1])  # toy-reach reads joints, then target - tool
     np.testing.assert_allclose(obs, np.concatenate([q, TARGETS[1] - dh_tool_point(arm, q)]), atol=2e-6)
+
+
+def test_observation_is_the_gymnasium_envs(toy_run):
+    policy = neuroarm.load_policy(toy_run)
+    env = gym.make("neuroarm/Reach-v0", protocol="toy-reach")
+    obs, _ = env.reset(options={"target": TARGETS[2]})
+    np.testing.assert_allclose(policy.observation(policy.task.start_pose, TARGETS[2]), obs, atol=1e-7)
+    action = policy.act(obs)  # radians; the env takes joint changes in units of max_delta
+    obs, *_ = env.step(action[:-1] / policy.task.max_delta)
+    q = np.asarray(env.unwrapped._state.q, np.float64)
+    np.testing.assert_allclose(policy.observation(q, TARGETS[2]), obs, atol=1e-7)
 
 
 def _mlp_forward(run, x: np.ndarray) -> np.ndarray:

@@ -108,6 +108,8 @@ class Policy:
         points = target[None].astype(np.float32)
         obstacles, world = self.protocol.world_for(points, TEST_SEED + 2, self.task.arm, start)
         spheres = self._spheres(scene, target, np.asarray(start))
+        if spheres is not None and world is not None and world.obstacle_vel is not None:
+            raise ValueError(f"scene: protocol {self.protocol.name!r} moves its own spheres; pass scene=None")
         if spheres is not None:
             obstacles = spheres[None]
         task = with_obstacles(self.task, obstacles, "scene")
