@@ -7,13 +7,16 @@ them, :mod:`~neuroarm.reproduce.beyond.results` writes results.md / results.json
 """
 
 from neuroarm.reproduce.beyond.measure import (
+    MOVING_OBSTACLE_ROWS,
     PARTS,
+    ZeroNetwork,
     cached,
     delta_task,
     dynamics,
     evaluate_net,
     evaluate_policy,
     failures,
+    filtered_planner_task,
     load_net,
     moving_obstacles,
     noise,
@@ -36,7 +39,8 @@ from neuroarm.reproduce.beyond.plan import (
 from neuroarm.reproduce.beyond.results import goals, write_results
 from neuroarm.reproduce.beyond.run import reproduce_beyond
 
-__all__ = ["ACTUATION_LEVELS_DEG", "BUDGETS", "GOAL_SCENARIO_SEED", "MIN_EVALS", "PARTS", "REACHED_M",
-           "SENSOR_LEVELS_CM", "SETTINGS", "cached", "delta_task", "dynamics", "evaluate_net", "evaluate_policy",
-           "failures", "goals", "load_net", "moving_obstacles", "names", "noise", "other_arms", "over_runs", "plan",
+__all__ = ["ACTUATION_LEVELS_DEG", "BUDGETS", "GOAL_SCENARIO_SEED", "MIN_EVALS", "MOVING_OBSTACLE_ROWS", "PARTS",
+           "REACHED_M", "SENSOR_LEVELS_CM", "SETTINGS", "ZeroNetwork", "cached", "delta_task", "dynamics", "evaluate_net",
+           "evaluate_policy", "failures", "filtered_planner_task", "goals", "load_net", "moving_obstacles", "names",
+           "noise", "other_arms", "over_runs", "plan",
            "reproduce_beyond", "sphere_scenarios", "tracking", "write_results"]

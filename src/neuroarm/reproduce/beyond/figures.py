@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from neuroarm.arms import get_arm  # noqa: E402
 from neuroarm.evaluate import World, rollout_trace  # noqa: E402
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol  # noqa: E402
-from neuroarm.reproduce.beyond.measure import load_net, sphere_scenarios  # noqa: E402
+from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, load_net, sphere_scenarios  # noqa: E402
 from neuroarm.reproduce.beyond.plan import GOAL_SCENARIO_SEED  # noqa: E402
 from neuroarm.reproduce.spec import run_dir  # noqa: E402
 from neuroarm.tasks.worlds import locked_joint  # noqa: E402
@@ -52,6 +52,11 @@ def _bars(path: Path, groups: list[str], series: dict, ylabel: str, title: str) 
     plt.close(fig)
 
 
+def _mean(stat) -> float:
+    """The mean of a mean_std dict (the networks, over runs), or a baseline's one value."""
+    return stat["mean"] if isinstance(stat, dict) else stat
+
+
 def make_figures(out: Path, res: dict) -> list[str]:
     d = out / "figures"
     d.mkdir(exist_ok=True)
@@ -61,8 +66,8 @@ def make_figures(out: Path, res: dict) -> list[str]:
                    "step (0.1 s)", "mean tool-target distance (cm)", "target moving at 10 cm/s", log=True)
     mo = res["moving_obstacles"]
     _bars(d / "moving_obstacles.png", ["1-3 spheres, some moving", "two moving spheres"],
-          {"networks": [mo[k]["nets"]["reached_no_collision"]["mean"] * 100 for k in ("mixed", "two_moving")],
-           "potential-field planner": [mo[k]["planner"]["reached_no_collision"] * 100 for k in ("mixed", "two_moving")]},
+          {name: [_mean(mo[k][key]["reached_no_collision"]) * 100 for k in ("mixed", "two_moving")]
+           for key, name in MOVING_OBSTACLE_ROWS.items()},
           "episodes within 2 cm, no collision (%)", "moving obstacles")
     for kind, unit in (("sensor", "cm"), ("actuation", "deg per step")):
         c = res["noise"][kind]

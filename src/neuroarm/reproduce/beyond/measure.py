@@ -35,14 +35,21 @@ from neuroarm.reproduce.stats import mean_std
 from neuroarm.tasks.worlds import locked_joint
 
 
+# a part whose figures changed shape: a cache written before (without this "format") is measured again
+PART_FORMATS = {"moving_obstacles": 2}
+
+
 def cached(out: Path, part: str, compute) -> dict:
     """``compute()`` once per reproduction directory: ``DIR/evals/<part>.json``."""
     path = out / "evals" / f"{part}.json"
+    fmt = PART_FORMATS.get(part)
     if path.is_file():
-        return json.loads(path.read_text())
+        res = json.loads(path.read_text())
+        if fmt is None or res.get("format") == fmt:
+            return res
     if sys.stderr.isatty():  # the evolution's progress bar has ended; say what the wait is for
         print(f"beyond: measuring {part.replace('_', ' ')} ...", file=sys.stderr, flush=True)
-    res = compute()
+    res = compute() if fmt is None else {"format": fmt, **compute()}
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, (json.dumps(res, indent=2) + "\n").encode())
     return res
@@ -52,6 +59,23 @@ def delta_task(task):
     """The baselines' task: the same world in joint-delta mode (the IK and potential-field
     controllers output joint deltas), without the networks' Cartesian residual and safety filter."""
     return dataclasses.replace(task, mode="delta", residual=False, safety_margin=0.0)
+
+
+def filtered_planner_task(task):
+    """The path planner's task behind the networks' safety filter: the same world and filter
+    (margin, barrier on where the spheres will be, hold or escape step) in joint-delta mode."""
+    return dataclasses.replace(task, mode="delta", residual=False)
+
+
+@dataclasses.dataclass(frozen=True)
+class ZeroNetwork:
+    """The networks' controller with the network's output zeroed: no residual displacement and
+    no stop, so a Cartesian residual task executes its base step alone, behind its safety filter.
+    The same as a network with every weight 0 (sigmoid outputs 0.5 are a zero displacement and a
+    stop value not above the threshold)."""
+
+    def __call__(self, task, state) -> jax.Array:
+        return jnp.zeros((task.action_size,) + state.done.shape, jnp.float32)
 
 
 def load_net(run: Path):
@@ -109,16 +133,26 @@ def sphere_scenarios(protocol, seed: int, n_spheres=None, n_moving=None):
     return targets, obstacles, world
 
 
+# the controllers of part 2, named by what does the work (the networks act on a base step behind the filter)
+MOVING_OBSTACLE_ROWS = {"nets": "network + base step + filter", "base_filter": "base step + filter (network zeroed)",
+                        "planner_filter": "planner + filter", "planner": "planner alone"}
+
+
 def moving_obstacles(out: Path, runs: int) -> dict:
     """Part 2: the protocol's test set (1-3 spheres, some moving) and two moving spheres per episode;
-    networks vs the potential-field path planner, which re-plans every step."""
+    the networks (residual on the cylindrical base step, behind the safety filter), the same with the
+    network zeroed, and the potential-field path planner (re-planning every step) with and without
+    the networks' safety filter (:data:`MOVING_OBSTACLE_ROWS`)."""
     p = get_protocol("beyond-moving-obstacles")
-    res = {}
+    task, res = p.make_task(), {}
     for label, seed, kw in (("mixed", TEST_SEED + 2, {}), ("two_moving", GOAL_SCENARIO_SEED, dict(n_spheres=2, n_moving=2))):
         targets, obstacles, world = sphere_scenarios(p, seed, **kw)
         nets = [evaluate_net(run_dir(out, n), targets, obstacles, world) for n in names("mobs", runs)]
-        planner = evaluate_policy(delta_task(p.make_task()), PathPlanner(), targets, obstacles, world)
-        res[label] = {"nets": over_runs(nets), "per_run": nets, "planner": planner, "n_scenarios": len(targets)}
+        res[label] = {"names": dict(MOVING_OBSTACLE_ROWS), "nets": over_runs(nets), "per_run": nets,
+                      "base_filter": evaluate_policy(task, ZeroNetwork(), targets, obstacles, world),
+                      "planner_filter": evaluate_policy(filtered_planner_task(task), PathPlanner(), targets, obstacles, world),
+                      "planner": evaluate_policy(delta_task(task), PathPlanner(), targets, obstacles, world),
+                      "n_scenarios": len(targets)}
     return res
 
 

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from neuroarm.reproduce.beyond.figures import make_animations, make_figures
-from neuroarm.reproduce.beyond.measure import PARTS, cached
+from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, cached
 from neuroarm.reproduce.markdown import table
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.spec import load_summary
@@ -38,10 +38,12 @@ def goals(res: dict) -> list[dict]:
          t["nets"]["tracking_error_m"]["mean"] * 100, 1.0, "le"),
         ("tracking: networks' error below the re-solving IK controller's (cm)",
          t["nets"]["tracking_error_m"]["mean"] * 100, t["ik"]["tracking_error_m"] * 100, "le"),
-        ("two moving obstacles: >= 95 % of episodes within 2 cm without collision (networks, %)",
+        ("two moving obstacles: >= 95 % of episodes within 2 cm without collision (network + base step + filter, %)",
          m2["nets"]["reached_no_collision"]["mean"] * 100, 95.0, "ge"),
-        ("two moving obstacles: networks' rate above the potential-field planner's (%)",
-         m2["nets"]["reached_no_collision"]["mean"] * 100, m2["planner"]["reached_no_collision"] * 100, "ge"),
+        ("two moving obstacles: network + base step + filter above planner + filter (%)",
+         m2["nets"]["reached_no_collision"]["mean"] * 100, m2["planner_filter"]["reached_no_collision"] * 100, "ge"),
+        ("two moving obstacles: network + base step + filter above base step + filter, network zeroed (%)",
+         m2["nets"]["reached_no_collision"]["mean"] * 100, m2["base_filter"]["reached_no_collision"] * 100, "gt"),
         ("sensor noise 1 cm: noise-trained networks' final distance <= 2 x their noise-free one (ratio)",
          s["noisy"][i1]["mean"] / s["noisy"][i0]["mean"], 2.0, "le"),
         (f"any one locked joint: within 1.5 x the best reachable distance (worst: joint {worst['joint']}, ratio)",
@@ -49,7 +51,7 @@ def goals(res: dict) -> list[dict]:
     ]
     out = []
     for goal, value, limit, how in rows:
-        met = bool(value <= limit if how == "le" else value >= limit)
+        met = bool({"le": value <= limit, "ge": value >= limit, "gt": value > limit}[how])
         out.append({"goal": goal, "measured": float(value), "limit": float(limit), "met": met})
     return out
 
@@ -57,6 +59,18 @@ def goals(res: dict) -> list[dict]:
 def _budget_goal(budget: str, seconds: float) -> dict:
     return {"goal": "--budget paper <= 60 minutes on 2 cores (s: the longer of this invocation and all runs' evolution)",
             "measured": float(seconds), "limit": 3600.0, "met": bool(seconds <= 3600) if budget == "paper" else None}
+
+
+def _moving_rows(mo: dict) -> list[list[str]]:
+    """Part 2's table rows: every controller of :data:`MOVING_OBSTACLE_ROWS` on both scenario sets."""
+    rows = []
+    for k, label in (("mixed", "test set: 1-3 spheres, about half moving"), ("two_moving", "two moving spheres")):
+        for key, name in MOVING_OBSTACLE_ROWS.items():
+            r = mo[k][key]
+            held = r["held_episodes"]
+            rows.append([label, name, _pct(r["reached_no_collision"]), _pct(r["collided"]), _cm(r["mean_distance_m"]),
+                         "—" if key == "planner" else f"{held['mean']:.1f}" if isinstance(held, dict) else str(held)])
+    return rows
 
 
 def _markdown(res: dict, info: dict, figures: list[str]) -> str:
@@ -71,15 +85,11 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                  [["networks (beyond-tracking)", _cm(t["nets"]["tracking_error_m"]), _cm(t["nets"]["mean_distance_m"])],
                   ["analytical IK, re-solved every step (±5°)", _cm(t["ik"]["tracking_error_m"]), _cm(t["ik"]["mean_distance_m"])]])
     md += ["", "## 2. Moving obstacles (1-3 spheres between start and target; moving ones cross the path at 5-10 cm/s)", ""]
-    rows = []
-    for k, label in (("mixed", "test set: 1-3 spheres, about half moving"), ("two_moving", "two moving spheres")):
-        r = mo[k]
-        rows.append([label, "networks", _pct(r["nets"]["reached_no_collision"]), _pct(r["nets"]["collided"]),
-                     _cm(r["nets"]["mean_distance_m"]), f"{r['nets']['held_episodes']['mean']:.1f}"])
-        rows.append([label, "potential-field planner", _pct(r["planner"]["reached_no_collision"]),
-                     _pct(r["planner"]["collided"]), _cm(r["planner"]["mean_distance_m"]), "—"])
+    md += ["Networks act as a residual on the cylindrical base step, behind a safety filter that knows where "
+           "the spheres will be after the step; each row is named by what does the work. The planner is the "
+           "report's potential-field path planner, re-planning every step, with and without that filter.", ""]
     md += table(["scenarios (1000)", "controller", "within 2 cm, no collision", "collided", "final distance",
-                  "episodes held by the filter"], rows)
+                  "episodes held by the filter"], _moving_rows(mo))
     md += ["", "## 3. Noise (report arm, 1000 test targets; final distance, cm)", ""]
     for kind, unit in (("sensor", "cm"), ("actuation", "deg")):
         c = res["noise"][kind]
