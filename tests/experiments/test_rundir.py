@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from neuroarm.errors import UserError
-from neuroarm.experiments.claim import LOCK, MARKER, claim
+from neuroarm.experiments.claim import LOCK, MARKER, claim, start_time
 from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.runner import run_evolution
 from neuroarm.experiments.search import Search
@@ -47,7 +47,7 @@ def test_overwrite_whose_new_run_fails_leaves_the_old_run_intact(tmp_path, monke
     run_evolution(EvolveConfig(**TOY), run, progress=False)
     before = {p: (run / p).read_bytes() for p in _files(run) if (run / p).is_file()}
 
-    def fail(self, generation):
+    def fail(self, *args):  # advance(generation, n): fails wherever the new run first steps
         raise UserError("--set: a bad option found after setup")
 
     for family in Search.__subclasses__():
@@ -95,7 +95,7 @@ def test_stale_lock_of_a_dead_process_is_taken_over(tmp_path):
 
 def test_lock_is_held_while_claimed(tmp_path):
     with claim(tmp_path / "d", "evolve", resume=False, overwrite=False) as run:
-        assert (run.path / LOCK).read_text().strip() == str(os.getpid())
+        assert (run.path / LOCK).read_text().split() == [str(os.getpid()), str(start_time(os.getpid()))]
         with pytest.raises(UserError, match=f"in use by process {os.getpid()}"):
             claim(tmp_path / "d", "evolve", resume=True, overwrite=False)
     assert not (tmp_path / "d" / LOCK).exists()

@@ -99,10 +99,12 @@ def test_pipeline_writes_stages_and_resumes(tmp_path, monkeypatch):
     import neuroarm.experiments.minimize as mz
 
     monkeypatch.setattr(mz, "minimize", lambda *a, **k: pytest.fail("a finished stage ran again"))
-    again = run_pick_place(cfg, tmp_path / "pp", progress=False)
+    with pytest.raises(Exception, match="pass --resume"):
+        run_pick_place(cfg, tmp_path / "pp", progress=False)
+    again = run_pick_place(cfg, tmp_path / "pp", progress=False, resume=True)
     assert (tmp_path / "pp" / "supervisor" / "summary.json").stat().st_mtime_ns == stamp
     assert again["evaluation"]["success"] == ev["success"]
     other = cfg.model_copy(update={"seed": 1})
     with pytest.raises(Exception, match="another config"):
-        run_pick_place(other, tmp_path / "pp", progress=False)
+        run_pick_place(other, tmp_path / "pp", progress=False, resume=True)
     assert json.loads((tmp_path / "pp" / "config.json").read_text())["seed"] == 0

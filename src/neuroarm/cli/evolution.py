@@ -43,9 +43,12 @@ def evolve(
     """Evolve a controller; writes metrics, checkpoints, the best controller and a summary to --out.
 
     A pick-and-place protocol (thesis-pickplace, thesis-pickplace-anystart) runs its stages one by
-    one: movement network, data set, supervisor, evaluation (resumable stage by stage)."""
+    one: movement network, data set, supervisor, evaluation (continued with --resume at the stage it was in)."""
     from neuroarm.experiments.config import config_from_yaml, make_config
     from neuroarm.experiments.pickplace import PIPELINES, PickPlaceConfig, run_pick_place
+    from neuroarm.seeds import check_seed
+
+    check_seed(seed, "--seed")
 
     if protocol in PIPELINES:
         others = dict(algo=algo, popsize=popsize, sigma0=sigma0, hidden=hidden, arm=arm, train_targets=train_targets,
@@ -55,9 +58,9 @@ def evolve(
             (["disable-joint"] if disable_joint else []) + ([] if report else ["no-report"])
         if given:
             raise UserError(f"--{given[0].replace('_', '-')}: not an option of the pick-and-place protocol {protocol!r} "
-                            f"(it takes --evals for the movement network, --seed, --out, --overwrite, --no-progress)")
+                            f"(it takes --evals for the movement network, --seed, --out, --resume, --overwrite, --no-progress)")
         pp = PickPlaceConfig.for_pipeline(protocol, movement_evals=evals, seed=seed)
-        return _echo_pick_place(run_pick_place(pp, out, overwrite=overwrite, progress=progress), out)
+        return _echo_pick_place(run_pick_place(pp, out, overwrite=overwrite, progress=progress, resume=resume), out)
 
     layers = None
     if hidden is not None:
@@ -77,8 +80,8 @@ def evolve(
     from neuroarm.experiments.runner import run_evolution
 
     where = out.absolute()  # taken now: an --overwrite of "." replaces the directory "." names
-    summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress, started=STARTED,
-                            report_after=report)
+    summary = run_evolution(cfg, out, resume=resume, overwrite=overwrite, progress=progress, config_file=config,
+                            started=STARTED, report_after=report)
     if report:
         _report(where, cfg.protocol, progress)
     stop = f" (stopped by the {summary['minutes']:g}-minute budget)" if summary.get("stopped_by") == "minutes" else ""

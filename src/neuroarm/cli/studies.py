@@ -92,8 +92,10 @@ def rl_baseline(
     progress: bool = typer.Option(True, help="show progress"),
 ) -> None:
     """Train a deep-RL baseline for --minutes, then test it (deterministic) like `neuroarm evaluate`."""
-    from neuroarm.rl import make_rl_config, run_rl_baseline
+    from neuroarm.seeds import check_seed
 
+    check_seed(seed, "--seed")  # before the deep-RL imports
+    from neuroarm.rl import make_rl_config, run_rl_baseline
     cfg = make_rl_config(algo=algo, her=her, protocol=protocol, minutes=minutes, seed=seed, n_envs=n_envs, device=device)
     s = run_rl_baseline(cfg, out, overwrite=overwrite, progress=progress)
     t = s["test"]

@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
-import tempfile
+import secrets
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -22,19 +25,32 @@ import numpy as np
 FORMAT_VERSION = 2  # 1: checkpoint.pkl, a pickle (never loaded now)
 
 
+class CorruptCheckpoint(ValueError):
+    """A checkpoint file that is not one neuroarm wrote: empty, truncated, foreign, or edited."""
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` so that ``path`` holds either the old or the new content, never a torn file."""
+    """Write ``data`` so that ``path`` holds either the old or the new content, never a torn file.
+
+    The temporary file is created with mode 0666 less the umask, as ``open(path, "w")`` creates
+    every other run file (``tempfile.mkstemp`` would leave 0600); the umask itself is not touched.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    while True:
+        tmp = path.parent / f".{path.name}.tmp-{secrets.token_hex(4)}"
+        try:
+            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+            break
+        except FileExistsError:
+            continue
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; run files are readable like those written with write_text
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
@@ -52,10 +68,39 @@ def save_checkpoint(path: Path, *, generation: int, carry: Any, wall_s: float, c
 
 
 def load_checkpoint(path: Path) -> dict:
-    """The checkpoint's meta fields and ``carry``, the list of its leaves (no pickle is read)."""
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(z["meta"].tobytes())
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: checkpoint format {meta.get('format_version')}, expected {FORMAT_VERSION}")
-        carry = [z[f"carry_{i:04d}"] for i in range(meta["n_leaves"])]
+    """The checkpoint's meta fields and ``carry``, the list of its leaves (no pickle is read).
+    Raises :class:`CorruptCheckpoint` naming what is wrong with a file neuroarm did not write."""
+    try:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise CorruptCheckpoint("a single .npy array, not an .npz archive")
+        with z:
+            if "meta" not in z.files:
+                raise CorruptCheckpoint("no 'meta' entry (not a neuroarm checkpoint)")
+            meta = json.loads(z["meta"].tobytes().decode("utf-8"))
+            _check_meta(meta)
+            names = [f"carry_{i:04d}" for i in range(meta["n_leaves"])]
+            missing = [n for n in names if n not in z.files]
+            if missing:
+                raise CorruptCheckpoint(f"no {missing[0]!r} entry ({meta['n_leaves']} carry leaves announced)")
+            carry = [z[n] for n in names]
+    except CorruptCheckpoint:
+        raise
+    except EOFError:
+        raise CorruptCheckpoint("the file is empty") from None
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, zlib.error) as exc:  # object arrays: refused, not unpickled
+        raise CorruptCheckpoint(f"{type(exc).__name__}: {exc}") from None
     return {**meta, "carry": carry}
+
+
+def _check_meta(meta) -> None:
+    if not isinstance(meta, dict):
+        raise CorruptCheckpoint(f"meta is a JSON {type(meta).__name__}, not an object")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise CorruptCheckpoint(f"checkpoint format {meta.get('format_version')!r}, expected {FORMAT_VERSION}")
+    for key, ok in (("generation", lambda v: type(v) is int and v >= 0),
+                    ("n_leaves", lambda v: type(v) is int and v >= 0),
+                    ("wall_s", lambda v: type(v) in (int, float) and math.isfinite(v) and v >= 0),
+                    ("config", lambda v: isinstance(v, dict))):
+        if key not in meta or not ok(meta[key]):
+            raise CorruptCheckpoint(f"meta field {key!r} is {meta.get(key, 'missing')!r}")

@@ -6,18 +6,21 @@ Every command that writes a run directory (``evolve``, pick-and-place, ``rl-base
 - ``neuroarm-run.json`` marks a directory as a neuroarm run when it is created; ``--resume`` and
   ``--overwrite`` act only on a marked directory (or an older run's own files, ``legacy``); any
   other non-empty directory is refused, with nothing written.
-- ``.neuroarm.lock`` holds the writer's process id: a second writer is refused and named; a lock
-  whose process is gone (a SIGKILLed run) is taken over.
+- ``.neuroarm.lock`` holds the writer's process id and start time (``/proc/PID/stat``): a second
+  writer is refused and named; a lock whose process is gone (a SIGKILLed run), or whose process id
+  now belongs to a process started at another time (pid reuse), is taken over.
 - ``--overwrite`` builds the new run in a hidden sibling and swaps it in at :meth:`RunDir.commit`
   (the new run's first checkpoint); a new run that fails before it leaves the old one as it was.
+- An ``--out`` that cannot be written (read-only, under a file, a name too long) is a one-line
+  UserError, and a directory this claim created is removed again.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -32,10 +35,26 @@ def is_run(path: Path, legacy: Iterable[str] = ()) -> bool:
     return (path / MARKER).is_file() or any((path / name).exists() for name in legacy)
 
 
-def _holder(lock: Path) -> int | None:
-    """The live process holding ``lock``, or ``None`` (no lock, unreadable, or its process is gone)."""
+def start_time(pid: int) -> int | None:
+    """When process ``pid`` started, in clock ticks after boot (field 22 of ``/proc/PID/stat``), or
+    ``None`` where there is no such file (no procfs, or no such process)."""
     try:
-        pid = int(lock.read_text().split()[0])
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    try:  # the command name (field 2) may hold spaces and parentheses: count from the last ')'
+        return int(stat[stat.rindex(")") + 2:].split()[19])
+    except (ValueError, IndexError):
+        return None
+
+
+def _holder(lock: Path) -> int | None:
+    """The live process holding ``lock``, or ``None`` (no lock, unreadable, its process is gone, or
+    its process id was reused: the recorded start time is not the running process's)."""
+    try:
+        fields = lock.read_text().split()
+        pid = int(fields[0])
+        started = int(fields[1]) if len(fields) > 1 else None  # locks of older neuroarm: the pid alone
     except (OSError, ValueError, IndexError):
         return None
     try:
@@ -43,7 +62,10 @@ def _holder(lock: Path) -> int | None:
     except ProcessLookupError:
         return None
     except PermissionError:
-        return pid  # exists, owned by another user
+        pass  # exists, owned by another user
+    now = start_time(pid)
+    if started is not None and now is not None and now != started:
+        return None  # another process has that id now
     return pid
 
 
@@ -60,7 +82,8 @@ def _lock(directory: Path, out: Path) -> Path:
             lock.unlink(missing_ok=True)  # stale: its process is gone
             continue
         with os.fdopen(fd, "w") as fh:
-            fh.write(f"{os.getpid()}\n")
+            started = start_time(os.getpid())
+            fh.write(f"{os.getpid()}\n" if started is None else f"{os.getpid()} {started}\n")
         return lock
     raise UserError(f"{out}: could not take the lock {lock}")
 
@@ -77,6 +100,7 @@ class RunDir:
 
     def __init__(self, out: Path, path: Path, locks: list[Path], existing: bool) -> None:
         self.out, self.path, self._locks, self.existing = out, path, locks, existing
+        self._alias: Path | None = None
 
     @property
     def pending(self) -> bool:
@@ -86,10 +110,13 @@ class RunDir:
         """The new run holds its first checkpoint: swap it in for the old run (once)."""
         if not self.pending:
             return
-        trash = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.old-", dir=self.out.parent))
+        trash = make_temp_dir(self.out.parent, f".{self.out.name}.old-")
         os.replace(self.out, trash / "run")
         os.replace(self.path, self.out)
-        self.path = self.out
+        # the staging name stays a link to the run until the claim ends: a writer that reopens its
+        # file by name (TensorBoard's event writer appends by path) keeps writing into the run
+        os.symlink(self.out.name, self.path)
+        self._alias, self.path = self.path, self.out
         self._locks = [self.out / LOCK]
         shutil.rmtree(trash)
 
@@ -99,8 +126,22 @@ class RunDir:
     def __exit__(self, exc_type, exc, tb) -> None:
         for lock in self._locks:
             _unlock(lock)
+        if self._alias is not None:
+            self._alias.unlink(missing_ok=True)
         if exc_type is not None and self.pending:
             shutil.rmtree(self.path, ignore_errors=True)
+
+
+def make_temp_dir(parent: Path, prefix: str) -> Path:
+    """A new, empty directory in ``parent`` named ``prefix`` + random hex, with mode 0777 less the
+    umask like any ``mkdir`` (``tempfile.mkdtemp`` gives 0700, which a run renamed into place would keep)."""
+    while True:
+        path = parent / f"{prefix}{secrets.token_hex(4)}"
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
 
 
 def _mark(path: Path, kind: str) -> None:
@@ -109,9 +150,12 @@ def _mark(path: Path, kind: str) -> None:
 
 def _remove_stale_staging(out: Path) -> None:
     """Remove the unfinished new runs of earlier ``--overwrite``s of ``out`` whose process was killed
-    before their first checkpoint (marked, and no live lock holder)."""
+    before their first checkpoint (marked, and no live lock holder), and the links to ``out`` left by
+    killed processes after their swap."""
     for d in out.parent.glob(f".{out.name}.new-*"):
-        if d.is_dir() and (d / MARKER).is_file() and _holder(d / LOCK) is None:
+        if d.is_symlink():  # we hold the lock of ``out`` now: the process that made the link is gone
+            d.unlink()
+        elif d.is_dir() and (d / MARKER).is_file() and _holder(d / LOCK) is None:
             shutil.rmtree(d, ignore_errors=True)
 
 
@@ -120,7 +164,27 @@ def claim(out: str | Path, kind: str, *, resume: bool, overwrite: bool, legacy: 
     ``reproduce``). A new or empty directory is created and marked; an existing run is locked and
     continued (``resume``) or replaced after commit (``overwrite``); anything else is refused.
     ``RunDir.existing`` says whether ``out`` already held a run that is being continued."""
-    shown, out = Path(out), Path(out).resolve()  # resolved: "." and symlinks name the real directory
+    shown = Path(out)
+    try:
+        out = Path(out).resolve()  # resolved: "." and symlinks name the real directory
+    except (OSError, RuntimeError) as exc:  # a symlink loop, a name too long
+        raise UserError(f"{shown}: not a usable --out ({exc})") from None
+    made: list[Path] = []  # directories this claim creates, removed again on failure
+    taken: list[Path] = []
+    try:
+        made += [p for p in [out, *out.parents] if not p.exists()]
+        return _claim(shown, out, kind, resume, overwrite, legacy, taken)
+    except OSError as exc:
+        for lock in taken:
+            _unlock(lock)
+        for p in made:  # deepest first; only directories this claim created and left empty
+            if p.is_dir() and not any(p.iterdir()):
+                p.rmdir()
+        raise UserError(f"{shown}: cannot write the run directory there ({exc.strerror or exc})") from None
+
+
+def _claim(shown: Path, out: Path, kind: str, resume: bool, overwrite: bool, legacy: Iterable[str],
+           taken: list[Path]) -> RunDir:
     if out.exists() and not out.is_dir():
         raise UserError(f"{shown}: exists and is not a directory")
     if out.is_dir() and (pid := _holder(out / LOCK)) is not None:
@@ -128,6 +192,7 @@ def claim(out: str | Path, kind: str, *, resume: bool, overwrite: bool, legacy: 
     if not out.is_dir() or not any(out.iterdir()):
         out.mkdir(parents=True, exist_ok=True)
         lock = _lock(out, shown)
+        taken.append(lock)
         _mark(out, kind)
         return RunDir(out, out, [lock], existing=False)
     if not is_run(out, legacy):
@@ -135,13 +200,21 @@ def claim(out: str | Path, kind: str, *, resume: bool, overwrite: bool, legacy: 
                         f"choose another directory")
     if not (resume or overwrite):
         raise UserError(f"{shown}: run directory exists; pass --resume to continue it or --overwrite to replace it")
-    marked = json.loads((out / MARKER).read_text()).get("neuroarm_run") if (out / MARKER).is_file() else None
+    try:
+        marked = json.loads((out / MARKER).read_text()).get("neuroarm_run") if (out / MARKER).is_file() else None
+    except (ValueError, AttributeError):  # not JSON, or not an object
+        raise UserError(f"{shown}: {MARKER} is not a neuroarm run marker; nothing was changed there") from None
     if resume and marked not in (None, kind):
         raise UserError(f"{shown}: holds a {marked} run, not a {kind} run; nothing was changed there")
     old_lock = _lock(out, shown)
+    taken.append(old_lock)
     if resume:
         return RunDir(out, out, [old_lock], existing=True)
     _remove_stale_staging(out)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
-    _mark(staging, kind)
-    return RunDir(out, staging, [old_lock, _lock(staging, shown)], existing=False)
+    staging = make_temp_dir(out.parent, f".{out.name}.new-")
+    try:
+        _mark(staging, kind)
+        return RunDir(out, staging, [old_lock, _lock(staging, shown)], existing=False)
+    except OSError:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from neuroarm.errors import UserError
 from neuroarm.experiments.protocols import PROTOCOLS
 from neuroarm.readers import read_yaml
+from neuroarm.seeds import MAX_SEED
 
 # With --minutes and no --evals a run is limited by time alone; the evaluation budget is then this
 # cap (the generation counter is int32 inside the jitted chunks).
@@ -18,6 +19,7 @@ UNBOUNDED_EVALS = 2**31 - 1
 # run can hold is checked against the machine's memory besides (neuroarm.experiments.memory).
 MAX_HIDDEN_LAYERS = 16
 MAX_HIDDEN_UNITS = 4096
+MAX_MINUTES = 1e6  # about two years; a larger budget is a typo (datetime.timedelta(minutes=1e300) overflows)
 _NUMBERS = ("evals", "seed", "popsize", "sigma0", "hidden", "disabled_joints", "chunk_evals", "checkpoint_every_s",
             "minutes")
 
@@ -29,9 +31,10 @@ class EvolveConfig(BaseModel):
 
     protocol: str = Field("thesis-multistep", description="protocol name (neuroarm protocols)")
     algo: str = Field("cmaes", description="optimizer name")
-    evals: int = Field(100_000, ge=1, description="budget of network evaluations (each on the whole training set; "
-                                                  "default: the protocol's, 100000 for the thesis protocols)")
-    seed: int = Field(0, ge=0, description="PRNG seed of the optimizer")
+    evals: int = Field(100_000, ge=1, le=UNBOUNDED_EVALS,  # the generation counter is int32
+                       description="budget of network evaluations (each on the whole training set; "
+                                   "default: the protocol's, 100000 for the thesis protocols)")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="PRNG seed of the optimizer (neuroarm.seeds)")
     popsize: int | None = Field(None, ge=2, description="population size (default: the algorithm's thesis value)")
     sigma0: float = Field(0.1, gt=0, description="CMA-ES initial step size")
     hidden: tuple[int, ...] | None = Field(None, description="hidden layer sizes (default: the protocol's)")
@@ -43,9 +46,10 @@ class EvolveConfig(BaseModel):
     disabled_joints: tuple[int, ...] = Field(
         (), description="1-based joints taken from the controller: held at the start pose, no output for them")
     seed_from: str | None = Field(None, description="run directory whose controller seeds the search (mean + injection)")
-    chunk_evals: int = Field(2000, ge=1, description="evaluations per jitted chunk (fixes the checkpoint schedule)")
+    chunk_evals: int = Field(2000, ge=1, le=UNBOUNDED_EVALS,
+                             description="evaluations per jitted chunk (fixes the checkpoint schedule)")
     checkpoint_every_s: float = Field(5.0, ge=0, description="seconds of work between checkpoints")
-    minutes: float | None = Field(None, gt=0, description="wall-clock budget: stop after this many minutes of run "
+    minutes: float | None = Field(None, gt=0, le=MAX_MINUTES, description="wall-clock budget: stop after this many minutes of run "
                                                           "time (setup and compilation included; resumed runs count "
                                                           "their earlier time), then checkpoint and summarise as usual; "
                                                           "without evals the budget is time alone")

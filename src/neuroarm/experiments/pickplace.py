@@ -1,7 +1,7 @@
 """Pick-and-place pipeline (thesis §3.3, §5.6): movement network -> data set -> supervisor -> 1000 episodes.
 
 ``neuroarm evolve --protocol thesis-pickplace --out DIR`` runs the stages one by one, each
-written to DIR as it finishes, so a killed pipeline resumes at the stage it was in:
+written to DIR as it finishes, so a killed pipeline continues (``--resume``) at the stage it was in:
 
 - ``movement/``: a reach run of the movement protocol (or ``movement_run``, an existing one);
 - ``dataset.npz``: (state, sub-task) pairs of scripted episodes, training and unseen test pairs;
@@ -34,6 +34,7 @@ from neuroarm.experiments.minimize import minimize
 from neuroarm.experiments.runner import run_evolution
 from neuroarm.experiments.supervisor import (SUPERVISOR, accuracy, evaluate_supervisor, label_cost, mover_from_run,
                                              sample_episodes, scripted_dataset, success_cost)
+from neuroarm.seeds import MAX_SEED
 from neuroarm.tasks.pick_place import PickPlace
 
 PIPELINES = {
@@ -63,7 +64,7 @@ class PickPlaceConfig(BaseModel):
     n_test_episodes: int = Field(1000, ge=1, description="scripted episodes of unseen test pairs")
     n_success_episodes: int = Field(500, ge=1, description="episodes scoring each supervisor (supervisor: success)")
     n_eval_episodes: int = Field(1000, ge=1, description="pick-and-place episodes of the final evaluation")
-    seed: int = Field(0, ge=0, description="seed of every stage (episodes use fixed offsets of it)")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of every stage (episodes use fixed offsets of it)")
 
     @classmethod
     def for_pipeline(cls, name: str, **fields) -> "PickPlaceConfig":
@@ -149,11 +150,14 @@ def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool)
     return res.best_x, summary
 
 
-def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
-    """Run (or resume) the pipeline; returns the summary written to ``summary.json``."""
+def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = False, progress: bool = True,
+                   resume: bool = False) -> dict:
+    """Run the pipeline, or continue it at the stage it stopped in (``resume``: an existing
+    pipeline directory is refused without it, as ``evolve`` refuses a run); returns the summary
+    written to ``summary.json``."""
     t0 = time.perf_counter()
     now = cfg.model_dump(mode="json")
-    with claim(out, "pick-place", resume=not overwrite, overwrite=overwrite) as run:
+    with claim(out, "pick-place", resume=resume, overwrite=overwrite) as run:
         saved = run.path / "config.json"
         if run.existing and saved.exists() and json.loads(saved.read_text()) != now:
             raise UserError(f"{out}: holds a pick-and-place run with another config; pass --overwrite to replace it")

@@ -12,9 +12,9 @@ loaded.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -24,10 +24,11 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
+from neuroarm.arms import PRESETS
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout
 from neuroarm.experiments.claim import RunDir
-from neuroarm.experiments.checkpoint import atomic_write_bytes, load_checkpoint, save_checkpoint
+from neuroarm.experiments.checkpoint import CorruptCheckpoint, atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
 from neuroarm.experiments.setup import Setup
 from neuroarm.readers import read_yaml
@@ -52,15 +53,19 @@ def resolved(setup: Setup, network: dict) -> dict:
             "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
 
 
-def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict) -> dict | None:
-    """Validate a continued run, or start the files of a new one; returns the checkpoint to resume from, if any."""
+def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict, config_file: str | Path | None = None) -> dict | None:
+    """Validate a continued run, or start the files of a new one; returns the checkpoint to resume from, if any.
+    The content hash of every file the run read (:func:`input_files`; ``config_file``: the
+    experiment file the config came from) is recorded in ``config.yaml`` (``resolved.files``)
+    and checked on resume."""
     out = run.out
+    now_resolved = {**now_resolved, "files": input_files(config, config_file)}
     if run.existing:
         if (run.path / CHECKPOINT).is_file():
             try:
                 ckpt = load_checkpoint(run.path / CHECKPOINT)
-            except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:  # object arrays are refused, not unpickled
-                raise UserError(f"{out}: {CHECKPOINT} is unreadable ({exc}); start again with --overwrite") from None
+            except CorruptCheckpoint as exc:  # object arrays are refused, not unpickled
+                raise UserError(f"checkpoint {run.path / CHECKPOINT} is corrupt: {exc}; start again with --overwrite") from None
             check_same_config(out, saved_config(ckpt["config"]), config)
             check_resolved_unchanged(out, now_resolved)
             return ckpt
@@ -92,10 +97,66 @@ def check_resolved_unchanged(out: Path, now: dict) -> None:
     saved = (read_yaml(path, "config") or {}).get("resolved") if path.is_file() else None
     if not saved:
         return
-    diff = [k for k in now if k in saved and saved[k] != now[k]]
+    check_files_unchanged(saved.get("files", {}), now.get("files", {}))
+    diff = [k for k in now if k != "files" and k in saved and saved[k] != now[k]]
     if diff:
         raise UserError(f"{out}: --resume, but the protocol now resolves differently ({diff[0]!r}: {saved[diff[0]]!r} "
                         f"in the run, {now[diff[0]]!r} now); start a new run directory")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def input_files(config: EvolveConfig, config_file: str | Path | None = None) -> dict[str, dict]:
+    """``{role: {"path", "sha256"}}`` of every file a run reads: its targets or scenario files, an
+    arm file, the controller of ``seed_from`` and the experiment file (``config_file``)."""
+    paths = {"train_targets": config.train_targets, "test_targets": config.test_targets,
+             "arm": config.arm if config.arm and config.arm not in PRESETS else None,
+             "config": config_file}
+    if config.seed_from:
+        paths.update({f"seed_from/{name}": Path(config.seed_from) / name for name in ("controller.json", "controller.npz")})
+    return {role: {"path": str(p), "sha256": _sha256(Path(p))} for role, p in paths.items()
+            if p is not None and Path(p).is_file()}
+
+
+def check_files_unchanged(saved: dict, now: dict) -> None:
+    """Refuse to resume when a file the run read has changed since it started, or is gone."""
+    for role, rec in saved.items():
+        if role not in now and role == "config":
+            continue  # resumed without --config: its fields are compared as the config
+        cur = now.get(role)
+        if cur is None:
+            raise UserError(f"{rec['path']}: the {role} file of this run is gone; --resume needs the files it "
+                            f"started with (or start a new run directory)")
+        if cur["sha256"] != rec["sha256"]:
+            raise UserError(f"{cur['path']}: the {role} file changed since the run started (sha256 "
+                            f"{rec['sha256'][:12]}... then, {cur['sha256'][:12]}... now); restore it or start a new run directory")
+
+
+def restore(search, ckpt: dict, path: Path) -> None:
+    """Put the checkpoint's carry into ``search``, refusing leaves that do not fit its own state
+    (count, dtype and shape; a 1-D uint8 leaf is a serialised blob of any length, NEAT's)."""
+    now = [np.asarray(x) for x in jax.tree.leaves(search.snapshot())]
+    saved = ckpt["carry"]
+
+    def corrupt(reason: str) -> UserError:
+        return UserError(f"checkpoint {path} is corrupt: {reason}; start again with --overwrite")
+
+    if len(saved) != len(now):
+        raise corrupt(f"{len(saved)} carry leaves, this run's search has {len(now)}")
+    for i, (a, b) in enumerate(zip(saved, now)):
+        blob = b.dtype == np.uint8 and b.ndim == 1 and a.ndim == 1
+        if a.dtype != b.dtype or not (blob or a.shape == b.shape):
+            raise corrupt(f"carry leaf {i} is {a.dtype}{list(a.shape)}, this run's search needs {b.dtype}{list(b.shape)}")
+    try:
+        search.restore(saved)
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError) as exc:
+        raise corrupt(f"{type(exc).__name__}: {exc}") from None
 
 
 def saved_config(saved: dict) -> dict:

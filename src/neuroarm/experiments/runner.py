@@ -20,9 +20,9 @@ from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.neat_search import GenomeSearch
 from neuroarm.experiments.pacing import Pacer, Timings, report_reserve
 from neuroarm.experiments.progress import RunProgress, unit_for
-from neuroarm.experiments.rundir import (LEGACY_FILES, METRICS, RunInterrupted, budget_fields, final_rollouts, prepare_dir,
-                                         progress_total, resolved, time_budget_s, truncate_metrics, write_checkpoint,
-                                         write_summary)
+from neuroarm.experiments.rundir import (CHECKPOINT, LEGACY_FILES, METRICS, RunInterrupted, budget_fields, prepare_dir,
+                                         final_rollouts, progress_total, resolved, restore, time_budget_s,
+                                         truncate_metrics, write_checkpoint, write_summary)
 from neuroarm.experiments.search import Search
 from neuroarm.experiments.setup import build
 from neuroarm.experiments.tblog import EventLog
@@ -32,8 +32,10 @@ SEARCHES: dict[str, type[Search]] = {"vector": VectorSearch, "genome": GenomeSea
 
 
 def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, overwrite: bool = False,
-                  progress: bool = True, started: float | None = None, report_after: bool = False) -> dict:
+                  progress: bool = True, config_file: str | Path | None = None, started: float | None = None,
+                  report_after: bool = False) -> dict:
     """Run (or resume) one evolution; returns the summary written to ``summary.json``.
+    ``config_file``: the experiment file ``config`` was read from (its hash is recorded and checked on resume).
     A ``--minutes`` budget covers the whole command: ``started`` is its ``time.perf_counter()`` at
     start (default: now), ``report_after`` that a report follows, whose time is kept free too."""
     t0 = time.perf_counter()  # wall_s covers everything: setup, compilation, loop, final evaluation
@@ -42,10 +44,10 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
     setup = build(config)
     search = SEARCHES[setup.optimizer.family](setup, config)
     with claim(out, "evolve", resume=resume, overwrite=overwrite, legacy=LEGACY_FILES) as run:
-        ckpt = prepare_dir(run, config, resolved(setup, search.network()))
+        ckpt = prepare_dir(run, config, resolved(setup, search.network()), config_file)
         generation, wall_before = 0, 0.0
         if ckpt:
-            search.restore(ckpt["carry"])
+            restore(search, ckpt, run.path / CHECKPOINT)
             generation, wall_before = ckpt["generation"], ckpt["wall_s"]
             truncate_metrics(run.path / METRICS, generation)
 

@@ -15,6 +15,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from neuroarm.errors import UserError
+from neuroarm.seeds import MAX_SEED
 
 ALGOS = ("sac", "td3", "ppo")
 OFF_POLICY = ("sac", "td3")
@@ -39,7 +40,7 @@ class RLConfig(BaseModel):
     her: bool = Field(False, description="hindsight experience replay on neuroarm/ReachGoal-v0 (sac, td3)")
     protocol: str = Field("thesis-multistep", description="multi-step protocol: env, episode length, test targets")
     minutes: float = Field(..., gt=0, description="wall-clock training budget (env and model setup included)")
-    seed: int = Field(0, ge=0, description="seed of the model, the exploration and the training targets")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of the model, the exploration and the training targets")
     n_envs: int | None = Field(None, ge=1, description="parallel episodes (default: 1 for sac/td3, 64 for ppo)")
     device: str = Field("cpu", description="torch device of the networks (cpu, cuda, auto)")
     torch_threads: int = Field(1, ge=1, description="torch CPU threads (one: on a busy 2-core machine two threads "

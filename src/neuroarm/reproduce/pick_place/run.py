@@ -26,5 +26,5 @@ def reproduce_pick_place(out: str | Path, budget: str = "quick", runs: int = 5, 
             if progress:
                 print(f"pick-and-place setting {name!r}: {SETTINGS[name][0]}", flush=True)
             cfg = PickPlaceConfig(**fields, movement_run=str(run_dir(out, SETTINGS[name][1])))
-            summaries[name] = run_pick_place(cfg, out / "pipelines" / name, progress=progress)
+            summaries[name] = run_pick_place(cfg, out / "pipelines" / name, progress=progress, resume=True)
         return write_results(out, budget, specs, summaries, t0)
