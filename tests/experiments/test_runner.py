@@ -183,6 +183,7 @@ def test_seed_from_a_network_reading_other_inputs_of_the_same_size_is_refused(tm
     run_evolution(EvolveConfig(**{**TOY, "evals": 300}), seed, progress=False)
     meta = json.loads((seed / "controller.json").read_text())
     meta["inputs"] = [{"block": "joints", "units": "rad"}, {"block": "relative_cm", "units": "0.01 m"}]
+    meta["task"]["inputs"] = ["joints", "relative_cm"]  # the task it trained, as such a run records it
     (seed / "controller.json").write_text(json.dumps(meta))
     with pytest.raises(UserError, match="reads joints, relative_cm"):
         run_evolution(EvolveConfig(**{**TOY, "evals": 300, "seed_from": str(seed)}), tmp_path / "r", progress=False)

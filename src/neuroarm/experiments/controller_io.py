@@ -4,9 +4,9 @@
 from __future__ import annotations
 
 import dataclasses
-
 import io
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +15,7 @@ from neuroarm.arms import Arm, Gripper
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
+from neuroarm.experiments.controller_schema import check_arm_keys, check_finite, check_keys, check_layout
 from neuroarm.readers import read_text
 from neuroarm.tasks.inputs import BLOCKS
 from neuroarm.tasks.serialize import task_from_dict, task_to_dict
@@ -33,14 +34,14 @@ def arm_from_meta(a: dict) -> Arm:
     return Arm(**fields)
 
 
-def task_from_meta(meta: dict, arm: Arm):
+def task_from_meta(meta: dict, arm: Arm, source: str = "controller.json"):
     """The task a run trained, from its ``controller.json``: every field (``task``), or for files
     written before that key existed, the fields they carry (the rest at their defaults)."""
     if "task" in meta:
         try:
             return task_from_dict(arm, meta["task"])
         except (TypeError, ValueError) as exc:
-            raise UserError(f"controller.json: task: {exc}") from None
+            raise UserError(f"{source}: key 'task': {exc}") from None
     fields = dict(n_steps=int(meta["n_steps"]), max_delta=float(meta["max_delta_rad"]),
                   inputs=[b["block"] for b in meta["inputs"]], start=meta["start_pose_rad"],
                   mode=meta.get("mode", "delta"), n_obstacles=int(meta.get("n_obstacles", 0)),
@@ -120,6 +121,30 @@ def _outputs(task) -> dict:
 
 
 def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
+    """``controller.json`` and ``controller.npz`` of a run, validated (:mod:`~neuroarm.experiments.controller_schema`):
+    a hand-edited or foreign file is a one-line UserError naming the key. Returns (meta, theta):
+    the MLP's flat parameters, or NEAT's dict of arrays."""
+    run_dir = Path(run_dir)
+    meta_path, npz_path = run_dir / "controller.json", run_dir / "controller.npz"
+    meta = controller_meta(run_dir)
+    try:
+        with np.load(npz_path, allow_pickle=False) as data:
+            theta = data["theta"] if meta.get("kind", "mlp") == "mlp" else {k: data[k] for k in data.files}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise UserError(f"{npz_path}: not a controller archive ({exc})") from None
+    check_finite(meta, str(meta_path))
+    check_keys(meta, str(meta_path))
+    check_arm_keys(meta["arm"], str(meta_path))
+    try:
+        arm = arm_from_meta(meta["arm"])
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{meta_path}: key 'arm': {exc}") from None
+    check_layout(meta, task_from_meta(meta, arm, str(meta_path)), theta, str(meta_path), str(npz_path))
+    return meta, theta
+
+
+def controller_meta(run_dir: str | Path) -> dict:
+    """The parsed ``controller.json`` of ``run_dir`` (format checked, not yet the schema)."""
     run_dir = Path(run_dir)
     meta_path, npz_path = run_dir / "controller.json", run_dir / "controller.npz"
     if not meta_path.is_file() or not npz_path.is_file():
@@ -128,11 +153,8 @@ def load_controller(run_dir: str | Path) -> tuple[dict, np.ndarray]:
         meta = json.loads(read_text(meta_path, "controller"))  # UTF-8, a byte-order mark accepted
     except json.JSONDecodeError as exc:
         raise UserError(f"{meta_path}: not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise UserError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
     if meta.get("format_version") != FORMAT_VERSION:
         raise UserError(f"{meta_path}: controller format {meta.get('format_version')!r}, expected {FORMAT_VERSION}")
-    try:
-        with np.load(npz_path) as data:
-            theta = data["theta"] if meta.get("kind", "mlp") == "mlp" else {k: data[k] for k in data.files}
-    except (OSError, ValueError, KeyError) as exc:
-        raise UserError(f"{npz_path}: not a controller archive ({exc})") from None
-    return meta, theta
+    return meta

@@ -13,7 +13,7 @@ from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import outputs_to_action
 from neuroarm.experiments.checkpoint import atomic_write_bytes
-from neuroarm.experiments.controller_io import load_controller
+from neuroarm.experiments.controller_io import controller_meta
 from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.inputs import export_layout, random_observations, unexportable
@@ -43,7 +43,7 @@ class RunController:
 
 def load_run(run_dir: str | Path) -> RunController:
     """The run's MLP controller; a clear error for kinds we cannot export."""
-    kind = load_controller(run_dir)[0].get("kind", "mlp")
+    kind = controller_meta(run_dir).get("kind", "mlp")  # before the schema: a NEAT file is refused by name
     if kind != "mlp":
         raise UserError(f"{run_dir}: exporting {kind!r} controllers is not supported yet (MLP controllers only)")
     meta, task, controller, theta = controller_from_run(run_dir)
@@ -59,9 +59,8 @@ def load_run(run_dir: str | Path) -> RunController:
 
 
 def write_file(path: Path, data: bytes) -> None:
-    """Atomic write, readable by others like any file the user creates (the temp file is 0600)."""
+    """Atomic write, with the mode of any file the user creates (0666 less the umask)."""
     atomic_write_bytes(path, data)
-    path.chmod(0o644)
 
 
 def action_affine(task: ReachTask) -> tuple[np.ndarray, np.ndarray]:
