@@ -51,3 +51,15 @@ def test_resume_drops_the_events_past_the_checkpoint(tmp_path):
         for g in range(7, 9):
             log.write({"generation": g, "evals": 10 * g, "wall_s": float(g), "best": 2.0, "mean": 2.0})
     assert scalars(tmp_path)["best"] == [(g, 1.0) for g in range(1, 7)] + [(7, 2.0), (8, 2.0)]
+
+
+def test_events_follow_a_renamed_run_directory(tmp_path):
+    """--overwrite renames the new run's directory at its first checkpoint while the loop writes on."""
+    new, final = tmp_path / ".run.new-x", tmp_path / "run"
+    new.mkdir()
+    with EventLog(new) as log:
+        log.write({"generation": 1, "evals": 10, "wall_s": 1.0, "best": 1.0, "mean": 1.0})
+        log.flush()
+        new.rename(final)
+        log.write({"generation": 2, "evals": 20, "wall_s": 2.0, "best": 0.5, "mean": 1.0})
+    assert scalars(final)["best"] == [(1, 1.0), (2, 0.5)]
