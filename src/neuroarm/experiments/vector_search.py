@@ -87,9 +87,10 @@ class VectorSearch(Search):
     def advance(self, generation: int, n: int | None = None) -> list[dict[str, float]]:
         length = min(self.chunk_gens if n is None else max(1, min(n, self.chunk_gens)), self.generations - generation)
         carry, stats = self._chunk(self.carry, jnp.int32(generation), self.chunk_gens, jnp.int32(generation + length))
-        stats = {k: np.asarray(v) for k, v in stats.items()}
+        stats = jax.device_get(stats)  # one transfer of the chunk's metrics, then plain floats
         self.carry = carry
-        return [{name: float(v[k]) for name, v in stats.items()} for k in range(length)]
+        columns = {name: np.asarray(v[:length], np.float64).tolist() for name, v in stats.items()}
+        return [dict(zip(columns, row)) for row in zip(*columns.values())]
 
     def snapshot(self):
         return self.carry
