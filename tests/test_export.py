@@ -177,3 +177,40 @@ def test_obstacle_input_controllers_are_refused(tmp_path):
     run_evolution(cfg, out, progress=False)
     with pytest.raises(UserError, match="obstacle_sensors"):
         export_run(out, "numpy", tmp_path / "x")
+
+
+def _listing(path):
+    return sorted(str(p.relative_to(path)) for p in path.rglob("*"))
+
+
+@pytest.mark.parametrize("fmt, out", [("numpy", "np"), ("onnx", "deep/er/c.onnx"), ("onnx", "dir")])
+def test_a_failing_export_leaves_nothing_at_out(toy_run, tmp_path, monkeypatch, fmt, out):
+    """The export is checked under a temporary name; a check that fails moves nothing into place."""
+    import neuroarm.export.layout as layout
+
+    monkeypatch.setattr(layout, "TOLERANCE", -1.0)  # every export now "differs" from our actions
+    res = CliRunner().invoke(app, ["export", str(toy_run), "--format", fmt, "--out", str(tmp_path / out)])
+    assert res.exit_code == 1 and "differs from neuroarm's actions" in res.stderr, res.output
+    assert _listing(tmp_path) == []  # no export, no temporary directory, no created parents
+
+
+def test_export_replaces_an_earlier_export_and_refuses_anything_else(toy_run, tmp_path):
+    run = lambda fmt, out: CliRunner().invoke(app, ["export", str(toy_run), "--format", fmt, "--out", str(out)])
+    assert run("numpy", tmp_path / "np").exit_code == 0
+    (tmp_path / "np" / "weights.npz").write_bytes(b"stale")
+    assert run("numpy", tmp_path / "np").exit_code == 0  # an earlier export: replaced whole
+    assert (tmp_path / "np" / "weights.npz").read_bytes() != b"stale"
+    assert sorted(p.name for p in (tmp_path / "np").iterdir()) == ["README.md", "controller.py", "io.json", "weights.npz"]
+    assert run("onnx", tmp_path / "c.onnx").exit_code == 0 and run("onnx", tmp_path / "c.onnx").exit_code == 0
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("mine")
+    (tmp_path / "model.onnx").write_bytes(b"my own model")
+    (tmp_path / "file").write_text("mine")
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    for fmt, out, says in [("numpy", tmp_path / "mine", "not a neuroarm export"), ("numpy", tmp_path / "file", "is a file"),
+                           ("onnx", tmp_path / "model.onnx", "not a model neuroarm exported"),
+                           ("onnx", tmp_path / "file", "is a file")]:
+        res = run(fmt, out)
+        assert res.exit_code == 2 and says in res.stderr and res.stderr.strip().count("\n") == 0, res.output
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    assert not [p for p in tmp_path.iterdir() if ".export-" in p.name]

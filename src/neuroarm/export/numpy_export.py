@@ -14,6 +14,7 @@ import numpy as np
 from neuroarm.export.layout import ExportResult, RunController, check_and_time, io_layout, write_file
 
 STANDALONE = Path(__file__).with_name("standalone.py")
+FILES = ("controller.py", "weights.npz", "io.json", "README.md")  # what an export directory holds
 
 README = string.Template('''# neuroarm controller: $protocol ($sizes MLP, arm $arm)
 
@@ -68,13 +69,14 @@ def load_exported(directory: Path):
     return module.load(directory)
 
 
-def export_numpy(rc: RunController, out: Path) -> ExportResult:
-    """Write the directory ``out`` and check the written code against our actions."""
+def export_numpy(rc: RunController, out: Path, final: Path | None = None) -> ExportResult:
+    """Write the directory ``out`` and check the written code against our actions (``final``: where
+    the directory will be moved once checked, named in its README; default ``out``)."""
     out.mkdir(parents=True, exist_ok=True)
     layout = io_layout(rc)
-    files = [out / "controller.py", out / "weights.npz", out / "io.json"]
+    files = [out / name for name in FILES[:3]]
     write_file(files[0], STANDALONE.read_bytes())
     write_file(files[1], _npz_bytes(rc.layers()))
     write_file(files[2], (json.dumps(layout, indent=2) + "\n").encode())
-    write_file(out / "README.md", _readme(layout, out).encode())
+    write_file(out / FILES[3], _readme(layout, final or out).encode())
     return check_and_time("numpy", out, files, rc, load_exported(out).act)

@@ -59,10 +59,23 @@ def build_model(rc: RunController):
     return model
 
 
-def export_onnx(rc: RunController, out: Path) -> ExportResult:
-    """Write ``out`` (a ``.onnx`` file, or ``out/controller.onnx`` for a directory) and check it with onnxruntime."""
+def onnx_path(out: Path) -> Path:
+    """The model file of ``--out``: ``out`` itself if it ends in ``.onnx``, else ``out/controller.onnx``."""
+    return out if out.suffix == ".onnx" else out / "controller.onnx"
+
+
+def is_neuroarm_model(path: Path) -> bool:
+    """Whether the file ``path`` is an ONNX model neuroarm wrote (its producer name; protobuf holds no code)."""
+    onnx, _ = _import_onnx()
+    try:
+        return onnx.load(str(path), load_external_data=False).producer_name == "neuroarm"
+    except Exception:  # noqa: BLE001 - any file that does not parse as a model is not ours
+        return False
+
+
+def export_onnx(rc: RunController, path: Path) -> ExportResult:
+    """Write the model file ``path`` and check it with onnxruntime."""
     _, ort = _import_onnx()
-    path = out if out.suffix == ".onnx" else out / "controller.onnx"
     path.parent.mkdir(parents=True, exist_ok=True)
     write_file(path, build_model(rc).SerializeToString())
     options = ort.SessionOptions()
