@@ -2,9 +2,9 @@
 ask -> rollout -> tell over the MLP's flat weights.
 
 The carry is ``(key, optimizer state, best_x, best_cost)``. Every chunk has the same length and
-compiles once; generations at or past the budget are skipped inside it, so the chunk schedule
-depends on the config only and a resumed run replays exactly the computation of an
-uninterrupted one.
+compiles once; generations at or past a traced stop (the budget, or the end of a shorter step the
+runner's pacer chose) are skipped inside it, so steps of any length compute the same generations
+and a resumed run replays exactly the computation of an uninterrupted one.
 """
 
 from __future__ import annotations
