@@ -118,8 +118,8 @@ def test_zeroed_network_steps_as_the_network_with_zero_weights_and_the_planner_g
     task, mlp, targets, obstacles, world = _goal_scenarios(6)
     zero_net = network_policy(task, mlp, jnp.zeros((1, mlp.n_params)))
     s = initial_states(task, targets, 1, obstacles, None, world)
-    # eager: one step of the real task (base step, filter, moving spheres); compiling a rollout costs ~20 s of CPU,
-    # the eager step about 10 s (the full rollouts are the slow test below)
+    # eager: one step of the real task (base step, filter, moving spheres), cheaper than compiling a rollout of
+    # this task; the full rollouts are the slow test below
     a, b = task.step(s, ZeroNetwork()(task, s)), task.step(s, zero_net(s))
     for field in ("q", "tool", "held", "collided", "done", "obstacles"):
         np.testing.assert_array_equal(np.asarray(getattr(a, field)), np.asarray(getattr(b, field)), err_msg=field)
@@ -129,7 +129,7 @@ def test_zeroed_network_steps_as_the_network_with_zero_weights_and_the_planner_g
     assert filtered.safety_margin == task.safety_margin > 0 == plain.safety_margin
 
 
-@pytest.mark.slow  # three rollouts of the moving-obstacle task: each compiles for about 20 s of CPU
+@pytest.mark.slow  # three rollouts of the moving-obstacle task, two programs to compile
 def test_zeroed_network_row_equals_a_rollout_with_zero_weights():
     import jax.numpy as jnp
     import numpy as np
