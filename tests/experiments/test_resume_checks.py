@@ -195,6 +195,9 @@ def test_pick_place_needs_resume_to_continue(tmp_path):
     code, err = _invoke("evolve", "--protocol", "thesis-pickplace", "--out", tmp_path / "pp", "--no-progress")
     _one_line_error(code, err, tmp_path / "pp", "pass --resume to continue it")
     assert _snapshot(tmp_path / "pp") == before
+    (tmp_path / "pp" / "config.json").write_text("{oops")  # a damaged stage file: refused, not a crash
+    code, err = _invoke("evolve", "--protocol", "thesis-pickplace", "--out", tmp_path / "pp", "--resume", "--no-progress")
+    _one_line_error(code, err, tmp_path / "pp" / "config.json", "is corrupt: JSONDecodeError", "--overwrite")
 
 
 def test_written_files_and_directories_follow_the_umask(tmp_path):

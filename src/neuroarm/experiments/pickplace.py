@@ -15,10 +15,12 @@ supervisor on whole episodes instead of labelled pairs.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
 import json
 import time
+import zipfile
 from pathlib import Path
 from typing import Literal
 
@@ -78,6 +80,17 @@ class PickPlaceConfig(BaseModel):
             raise UserError(f"field {'.'.join(map(str, err['loc']))!r}: {err['msg']}") from None
 
 
+@contextlib.contextmanager
+def _stage_file(path: Path):
+    """Read a stage's file of a resumed pipeline: damage is a user error naming it, not a crash."""
+    try:
+        yield
+    except UserError:
+        raise
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise UserError(f"{path} is corrupt: {type(exc).__name__}: {exc}; start again with --overwrite") from None
+
+
 def _write_json(path: Path, data: dict) -> None:
     atomic_write_bytes(path, (json.dumps(data, indent=2) + "\n").encode())
 
@@ -111,8 +124,9 @@ def _dataset(cfg: PickPlaceConfig, pp, out: Path) -> dict[str, np.ndarray]:
     """Stage 2: scripted training and unseen test pairs (thesis: 20,000 and 4000)."""
     path = out / "dataset.npz"
     if path.exists():
-        with np.load(path) as d:
-            return {k: d[k] for k in d.files}
+        with _stage_file(path):
+            with np.load(path, allow_pickle=False) as d:
+                return {k: d[k] for k in d.files}
     train = scripted_dataset(pp, cfg.n_dataset_episodes, cfg.seed + 10)
     test = scripted_dataset(pp, cfg.n_test_episodes, cfg.seed + 20)
     data = {"train_x": train["x"], "train_y": train["y"], "train_outcome": train["outcome"],
@@ -127,8 +141,9 @@ def _supervisor(cfg: PickPlaceConfig, pp, data: dict, out: Path, progress: bool)
     """Stage 3: evolve the supervisor by CMA-ES (on the labelled pairs, or on episode success)."""
     run = out / "supervisor"
     if (run / "summary.json").exists():
-        with np.load(run / "supervisor.npz") as d:
-            return d["theta"], json.loads((run / "summary.json").read_text())
+        with _stage_file(run / "supervisor.npz"):
+            with np.load(run / "supervisor.npz", allow_pickle=False) as d:
+                return d["theta"], json.loads((run / "summary.json").read_text())
     if cfg.supervisor == "labels":
         cost, unit = label_cost(SUPERVISOR, data["train_x"], data["train_y"]), "MSE"
     else:
@@ -159,7 +174,9 @@ def run_pick_place(cfg: PickPlaceConfig, out: str | Path, overwrite: bool = Fals
     now = cfg.model_dump(mode="json")
     with claim(out, "pick-place", resume=resume, overwrite=overwrite) as run:
         saved = run.path / "config.json"
-        if run.existing and saved.exists() and json.loads(saved.read_text()) != now:
+        with _stage_file(saved):
+            differs = run.existing and saved.exists() and json.loads(saved.read_text()) != now
+        if differs:
             raise UserError(f"{out}: holds a pick-and-place run with another config; pass --overwrite to replace it")
         _write_json(saved, now)
         if (run.path / "summary.json").exists() and (run.path / "episodes.npz").exists():  # finished: every stage is on disk
