@@ -81,7 +81,7 @@ FIELDS = st.sampled_from(["protocol", "evals", "seed", "popsize", "sigma0", "hid
                           "disabled_joints", "chunk_evals", "checkpoint_every_s", "arm", "nope"])
 
 
-@FAST
+@settings(FAST, max_examples=int(os.environ.get("NEUROARM_HYPOTHESIS_EXAMPLES", 25)))
 @given(data=st.dictionaries(FIELDS, STRUCTURES, max_size=5))
 def test_config_yaml_random_structures(tmp_path, data):
     try:

@@ -12,7 +12,8 @@ network's weights, ``B_state`` the bytes of one episode's task state (``eval_sha
 and ``A`` the network's activations per step (inputs + hidden + outputs, float32). Calibration:
 XLA's own memory analysis of the compiled generation chunk (arguments + temporaries) and one peak
 RSS. thesis-multistep with 1000 hidden units (19,007 weights, CMA-ES state 5.75 GB) peaked at
-17.6 GB RSS (``/usr/bin/time -f %M neuroarm evolve --protocol thesis-multistep --hidden 1000``);
+17.6 GB RSS (``/usr/bin/time -f %M neuroarm evolve --protocol thesis-multistep --hidden 1000``, stopped
+after 426 s by ``timeout``: a later peak is possible);
 the estimate says 20.6 GB. tests/experiments/test_memory.py checks that the estimate is at least
 XLA's figure and at most 4x of it on small cases. A run whose estimate exceeds
 the memory of the device it runs on (an accelerator's memory limit, else the host's physical
