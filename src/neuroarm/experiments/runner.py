@@ -77,7 +77,8 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, ba
             EventLog(run.path, generation) as events:  # the same files once ``run`` commits
         try:
             # a resumed run whose time was already spent stops at once: its checkpoint is this state
-            out_of_time = pace.deadline is not None and generation > 0 and wall() >= pace.deadline
+            out_of_time = pace.deadline is not None and generation > 0 and (wall() >= pace.deadline
+                                                                         or _ended_by_budget(run.path, generation))
             n = pace.next(wall(), total - generation)
             while generation < total and n > 0 and not out_of_time:
                 wall_start = wall()
@@ -110,6 +111,16 @@ def _loop(search: Search, config: EvolveConfig, run: RunDir, generation: int, ba
             run.commit()
             raise RunInterrupted(run.out, committed[0]) from None
     return generation
+
+
+def _ended_by_budget(path: Path, generation: int) -> bool:
+    """Whether the run's last session stopped for time at ``generation`` (its summary says so): it
+    kept its reserve for the final evaluation, so its checkpoint's wall time is below the budget."""
+    try:
+        summary = json.loads((path / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and summary.get("stopped_by") == "minutes" and summary.get("generations") == generation
 
 
 def _reserve(search: Search, pace: Pacer, report_after: bool) -> None:
