@@ -184,3 +184,53 @@ def test_obstacle_check_refuses_exactly_the_swallowing_spheres(target, centre, r
     except UserError as exc:
         refused = "row 2" in str(exc)
     assert refused == swallows
+
+
+def _rot(axis, angle) -> np.ndarray:
+    """Rodrigues: rotation by ``angle`` about the unit ``axis``, (3, 3)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def _urdf_tool(joints, q) -> np.ndarray:
+    """URDF forward kinematics written from the format (origin xyz, fixed-axis rpy, then the joint's
+    rotation about its axis): the tool link's origin, (3,)."""
+    rot, pos = np.eye(3), np.zeros(3)
+    for (xyz, rpy, axis), qi in zip(joints, q):
+        r, p, y = rpy
+        pos = pos + rot @ np.asarray(xyz)
+        rot = rot @ _rot([0, 0, 1], y) @ _rot([0, 1, 0], p) @ _rot([1, 0, 0], r) @ _rot(axis, qi)
+    return pos
+
+
+COORD = st.floats(-0.3, 0.3)
+JOINT = st.tuples(st.tuples(COORD, COORD, COORD), st.tuples(*[st.floats(-math.pi, math.pi)] * 3),
+                  st.tuples(COORD, COORD, COORD).filter(lambda v: np.linalg.norm(v) > 0.05))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(joints=st.lists(JOINT, min_size=2, max_size=5), tool=st.tuples(COORD, COORD, COORD),
+       u=st.lists(st.floats(0, 1), min_size=5, max_size=5))
+def test_random_urdf_chain_round_trips(tmp_path, joints, tool, u):
+    """A random revolute chain written as URDF, imported (neuroarm arms --import) and written as an
+    arm file, moves its tool like the URDF says: FK from the URDF format's own rules at a random pose."""
+    from neuroarm.arms.urdf import import_urdf
+
+    joints = [(xyz, rpy, tuple(float(v) for v in np.asarray(a) / np.linalg.norm(a))) for xyz, rpy, a in joints]
+    links = "".join(f'<link name="l{i}"/>' for i in range(len(joints) + 2))
+    body = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<origin xyz="{" ".join(map(repr, xyz))}" rpy="{" ".join(map(repr, rpy))}"/>'
+        f'<axis xyz="{" ".join(map(repr, axis))}"/><limit lower="-2" upper="2" effort="1" velocity="1"/></joint>'
+        for i, (xyz, rpy, axis) in enumerate(joints))
+    n = len(joints)
+    body += (f'<joint name="tool" type="fixed"><parent link="l{n}"/><child link="l{n + 1}"/>'
+             f'<origin xyz="{" ".join(map(repr, tool))}" rpy="0 0 0"/></joint>')
+    path = _write(tmp_path, "r.urdf", f'<?xml version="1.0"?><robot name="r">{links}{body}</robot>'.encode())
+    arm = import_urdf(path).arm
+    write_arm_file(arm, tmp_path / "arm.yaml")
+    back = load_arm_file(tmp_path / "arm.yaml")
+    q = -2 + 4 * np.asarray(u[:n])
+    want = _urdf_tool(joints + [(tool, (0, 0, 0), (0, 0, 1))], list(q) + [0.0])
+    np.testing.assert_allclose(dh_tool_point(arm, q), want, atol=1e-9)
+    np.testing.assert_allclose(dh_tool_point(back, q), want, atol=1e-9)
