@@ -113,3 +113,18 @@ def test_a_byte_order_mark_is_accepted(tmp_path):
     write_arm_file(PLANAR, tmp_path / "a.yaml")
     (tmp_path / "b.yaml").write_bytes(bom + (tmp_path / "a.yaml").read_bytes())
     assert load_arm_file(tmp_path / "b.yaml").a == load_arm_file(tmp_path / "a.yaml").a == PLANAR.a
+
+
+def test_obstacles_are_checked_against_each_episodes_start_pose():
+    """One start pose per episode (a protocol that draws them): row 3's sphere holds its own start's
+    tool point (NumPy DH reference), row 2's does not."""
+    from neuroarm.errors import UserError
+    from neuroarm.experiments.setup import check_clear
+
+    starts = np.array([[0.0, 0.0], [0.0, math.pi / 2]])
+    tool = dh_tool_point(PLANAR, starts[1])
+    targets = np.array([[0.0, 0.6, 0.0], [0.0, 0.6, 0.0]])
+    obstacles = np.array([[[*tool, 0.05]], [[*tool, 0.05]]])
+    with pytest.raises(UserError, match=r"s.csv: row 3: .*holds the start tool position"):
+        check_clear(PLANAR, targets, obstacles, starts, "s.csv")
+    check_clear(PLANAR, targets[:1], obstacles[:1], starts[:1], "s.csv")

@@ -75,11 +75,14 @@ def load_scenarios(path: str | Path, arm: Arm, start=None) -> tuple[np.ndarray, 
 
 def check_clear(arm: Arm, targets: np.ndarray, obstacles: np.ndarray | None, start, source: str) -> None:
     """Refuse the first row whose sphere (obstacles (E, K, 4): x, y, z, radius, m) holds its target
-    or the tool point of the start pose ``start`` (J,) rad: such an episode is lost before its first step."""
+    or the tool point of the start pose ``start`` ((J,) or one per episode (E, J), rad): such an episode
+    is lost before its first step."""
     if obstacles is None:
         return
-    tool = tool_point(arm, start)
-    for what, point in (("target", targets), ("start tool position", np.broadcast_to(tool, targets.shape))):
+    start = np.asarray(start, float)
+    tools = np.stack([tool_point(arm, q) for q in start]) if start.ndim == 2 else np.broadcast_to(
+        tool_point(arm, start), targets.shape)
+    for what, point in (("target", targets), ("start tool position", tools)):
         inside = np.linalg.norm(point[:, None, :] - obstacles[..., :3], axis=-1) < obstacles[..., 3]  # (E, K)
         if inside.any():
             i, k = (int(v) for v in np.argwhere(inside)[0])
@@ -121,6 +124,10 @@ def build(config: EvolveConfig) -> Setup:
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
                   test_starts=protocol.starts_for(test, TEST_SEED + 1, arm), train_world=train_world, test_world=test_world)
+    for path, targets, obstacles, drawn in ((config.train_targets, train, train_obs, starts["train_starts"]),
+                                            (config.test_targets, test, test_obs, starts["test_starts"])):
+        if path and drawn is not None:  # a file's spheres against each episode's drawn start pose
+            check_clear(arm, targets, obstacles, drawn, path)
     episodes = max(len(train), len(test))
     if config.popsize:  # before the optimizer allocates its population-sized arrays
         check_fits(task, mlp, config.popsize, episodes, train_obs)
