@@ -1,0 +1,119 @@
+"""A link capsule against an oriented box, exactly (no iteration).
+
+Work in the box frame (local = R^T (world - centre), half-extents h). The capsule's signed
+distance is the segment's minus its radius (geometry.simple).
+
+Separated: the squared distance of the segment point a + t d to the box,
+f(t)^2 = sum_i max(|a_i + t d_i| - h_i, 0)^2, is convex and piecewise quadratic in t, its pieces
+split where the segment crosses a slab plane x_i = +-h_i (six crossings, clipped to [0, 1]).
+On a piece each axis is below, inside or above its slab, so the piece is
+sum_active (a_i + t d_i - b_i)^2 with its minimiser t* = sum_active d_i (b_i - a_i) / sum_active d_i^2,
+clamped to the piece. The least of the seven pieces' minima is the exact distance.
+
+Penetrating (f = 0 somewhere): the depth is the shortest translation separating segment and
+box, the distance from the origin to the boundary of their Minkowski difference, a polytope
+whose face normals are the box axes e_i and d x e_i. For any unit u the overlap
+h_box(u) - min(a.u, b.u) (h_box(u) = sum_i h_i |u_i|) bounds the depth from above, and at a face
+normal it is exact (the separating axis theorem), so the depth is the least overlap over
++-e_i and +-d x e_i.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from neuroarm.geometry import vec as v
+from neuroarm.geometry.vec import Contact, Vec, make_contact
+
+
+def _piece_minimum(a: Vec, d: Vec, h: Vec) -> tuple[jax.Array, jax.Array]:
+    """(t, f(t)^2) at the minimum of the segment's squared distance to the box (docstring)."""
+    ts = [jnp.zeros_like(a[0] * d[0]), jnp.ones_like(a[0] * d[0])]
+    for i in range(3):
+        safe = jnp.where(d[i] != 0.0, d[i], 1.0)
+        for bound in (-h[i], h[i]):
+            ts.append(jnp.where(d[i] != 0.0, jnp.clip((bound - a[i]) / safe, 0.0, 1.0), 0.0))
+    ts = jnp.sort(jnp.stack(jnp.broadcast_arrays(*ts)), axis=0)
+    best_t, best_f2 = None, None
+    for k in range(len(ts) - 1):
+        lo, hi = ts[k], ts[k + 1]
+        mid = 0.5 * (lo + hi)
+        num, den = 0.0, 0.0
+        for i in range(3):
+            x = a[i] + mid * d[i]
+            b = jnp.where(x < -h[i], -h[i], jnp.where(x > h[i], h[i], 0.0))
+            active = (x < -h[i]) | (x > h[i])
+            num = num + jnp.where(active, d[i] * (b - a[i]), 0.0)
+            den = den + jnp.where(active, d[i] * d[i], 0.0)
+        t = jnp.clip(jnp.where(den > 0.0, num / jnp.where(den > 0.0, den, 1.0), mid), lo, hi)
+        f2 = sum(jnp.maximum(jnp.abs(a[i] + t * d[i]) - h[i], 0.0) ** 2 for i in range(3))
+        if best_f2 is None:
+            best_t, best_f2 = t, f2
+        else:
+            better = f2 < best_f2
+            best_t, best_f2 = jnp.where(better, t, best_t), jnp.minimum(f2, best_f2)
+    return best_t, best_f2
+
+
+def _least_overlap(a: Vec, b: Vec, h: Vec) -> tuple[jax.Array, Vec]:
+    """(depth, unit direction to move the segment) of the least overlap over the separating
+    axes +-e_i, +-d x e_i of a segment a-b that meets the box (docstring)."""
+    d = v.sub(b, a)
+    dd = v.dot(d, d)
+    zero, one = jnp.zeros_like(dd), jnp.ones_like(dd)
+    axes = [((one, zero, zero), True), ((zero, one, zero), True), ((zero, zero, one), True)]
+    for e in axes[:3]:
+        c = v.cross(d, e[0])
+        axes.append((c, v.dot(c, c) > 1e-10 * dd))  # skip axes of a segment along e_i
+    best, best_u = None, None
+    for u, valid in axes:
+        u = v.unit_or(u, (one, zero, zero))
+        sa, sb = v.dot(a, u), v.dot(b, u)
+        rb = h[0] * jnp.abs(u[0]) + h[1] * jnp.abs(u[1]) + h[2] * jnp.abs(u[2])
+        plus, minus = rb - jnp.minimum(sa, sb), rb + jnp.maximum(sa, sb)  # move along +u / -u
+        depth = jnp.where(valid, jnp.minimum(plus, minus), jnp.inf)
+        signed = v.where(plus <= minus, u, v.scale(u, -1.0))
+        if best is None:
+            best, best_u = depth, signed
+        else:
+            better = depth < best
+            best, best_u = jnp.where(better, depth, best), v.where(better, signed, best_u)
+    return best, best_u
+
+
+def capsule_box(p0: jax.Array, p1: jax.Array, radius, centre: jax.Array, rotation: jax.Array,
+                half_extents: jax.Array) -> Contact:
+    """Capsule (segment p0-p1 (3, ...), ``radius`` (...)) against the box ``centre`` (3, ...),
+    ``rotation`` (3, 3, ...; columns are the box axes in the world, as MuJoCo's geom_xmat),
+    ``half_extents`` (3, ...), metres.
+
+    >>> eye = jnp.eye(3)
+    >>> c = capsule_box(jnp.array([-1.0, 0, 0.5]), jnp.array([1.0, 0, 0.5]), 0.1, jnp.zeros(3), eye, jnp.full(3, 0.2))
+    >>> round(float(c.distance), 6)
+    0.2
+    >>> c = capsule_box(jnp.array([-1.0, 0, 0.15]), jnp.array([1.0, 0, 0.15]), 0.1, jnp.zeros(3), eye, jnp.full(3, 0.2))
+    >>> round(float(c.distance), 6)
+    -0.15
+    """
+    rot = v.unpack_rotation(rotation)
+    c, h = v.unpack(centre), v.unpack(half_extents)
+    a, b = v.rotate_t(rot, v.sub(v.unpack(p0), c)), v.rotate_t(rot, v.sub(v.unpack(p1), c))
+    d = v.sub(b, a)
+    t, f2 = _piece_minimum(a, d, h)
+    s = v.madd(a, t, d)
+    q = tuple(jnp.clip(s[i], -h[i], h[i]) for i in range(3))
+    gap = jnp.sqrt(jnp.maximum(f2, v.TINY))
+    n_out = v.unit_or(v.sub(s, q), v.perpendicular(d))
+    depth, n_in = _least_overlap(a, b, h)
+    # penetrating: A's core point is its deepest along the normal (an endpoint, or where the
+    # segment runs across the normal, the point found above)
+    sa, sb = v.dot(a, n_in), v.dot(b, n_in)
+    deep = v.where(jnp.abs(sa - sb) <= 1e-7 * (jnp.abs(sa) + jnp.abs(sb) + 1e-6), s, v.where(sa < sb, a, b))
+    inside = f2 <= 0.0
+    n = v.where(inside, n_in, n_out)
+    core = v.where(inside, deep, s)
+    core_b = v.where(inside, v.madd(deep, depth, n_in), q)
+    dist = jnp.where(inside, -depth, gap) - radius
+    to_world = lambda x: v.add(c, v.rotate(rot, x))  # noqa: E731
+    return make_contact(dist, to_world(v.madd(core, -radius, n)), to_world(core_b), v.rotate(rot, n))

@@ -1,0 +1,132 @@
+"""Hypothesis: random capsules and primitives in random poses against the dense-sampling
+reference (neuroarm.geometry.dense, NumPy float64), and the witness points' contract."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from neuroarm import geometry
+from neuroarm.geometry import dense
+from neuroarm.geometry.reference import TOL, dense_bounds, ours, sample
+from neuroarm.tasks.obstacles import link_distances
+
+coord = st.floats(-0.4, 0.4, allow_nan=False)
+point = st.tuples(coord, coord, coord).map(np.array)
+small = st.floats(0.005, 0.1)
+size = st.floats(0.02, 0.3)
+direction = st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda u: np.linalg.norm(u) > 0.1).map(
+    lambda u: np.array(u) / np.linalg.norm(u))
+rotation = st.tuples(*[st.floats(-1, 1)] * 4).filter(lambda q: np.linalg.norm(q) > 0.1).map(
+    lambda q: Rotation.from_quat(q).as_matrix())
+
+
+@st.composite
+def segment(draw, centre=point):
+    c, u = draw(centre), draw(direction)
+    half = draw(st.one_of(st.just(0.0), st.floats(0.0, 0.3)))
+    return c - half * u, c + half * u
+
+
+@st.composite
+def pair(draw, kind):
+    p0, p1 = draw(segment())
+    a = {"p0": p0, "p1": p1, "radius": draw(small)}
+    if kind == "halfspace":
+        b = {"point": draw(point) / 4, "normal": draw(direction)}
+    elif kind == "sphere":
+        b = {"centre": draw(point) / 4, "radius_b": draw(size)}
+    elif kind == "capsule":
+        q0, q1 = draw(segment(point.map(lambda x: x / 4)))
+        b = {"q0": q0, "q1": q1, "radius_b": draw(small)}
+    elif kind == "box":
+        b = {"centre": draw(point) / 4, "rotation": draw(rotation), "half": np.array(draw(st.tuples(size, size, size)))}
+    else:
+        b = {"centre": draw(point) / 4, "axis": draw(direction), "radius_b": draw(size), "half": draw(size)}
+    batch = lambda d: {k: np.asarray(x, np.float64)[None] for k, x in d.items()}  # noqa: E731
+    return batch(a), batch(b)
+
+
+def _segment_distance(x, p0, p1):
+    d = p1 - p0
+    t = np.clip((x - p0) @ d / max(d @ d, 1e-300), 0.0, 1.0)
+    return np.linalg.norm(x - p0 - t * d)
+
+
+@pytest.mark.parametrize("kind", dense.KINDS)
+def test_distance_and_witnesses_against_dense_sampling(kind):
+    @settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(pair(kind))
+    def run(ab):
+        a, b = ab
+        c = ours(kind, a, b)
+        low, high = dense_bounds(kind, a, b)
+        dist = c.distance[0]
+        assert low[0] - TOL <= dist <= high[0] + TOL, (dist, low[0], high[0])
+        pa, pb, n = c.point_a[:, 0], c.point_b[:, 0], c.normal[:, 0]
+        assert abs(np.linalg.norm(n) - 1.0) < 1e-5
+        assert np.linalg.norm(pa - (pb + dist * n)) < TOL  # point_a = point_b + distance * normal
+        core = _segment_distance(pa, a["p0"][0], a["p1"][0])
+        assert core <= a["radius"][0] + TOL  # point_a lies in A ...
+        on_b = dense.sdf(kind, b, pb[None, None])[0, 0]
+        exact_witness = dist > 0 or kind in ("halfspace", "sphere", "capsule")
+        if exact_witness:  # ... on its surface, and point_b on B's
+            assert abs(core - a["radius"][0]) < TOL and abs(on_b) < TOL, (core, on_b)
+        else:  # penetrating a box or cylinder: point_b on B's supporting plane along the normal
+            assert on_b > -TOL
+        assert bool(np.asarray(geometry.collides(c))[0]) == (dist < 0)
+
+    run()
+
+
+def test_capsule_sphere_is_the_simulators_check():
+    """The reach task's capsule-sphere distance (tasks/obstacles.py) is capsule_sphere's."""
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-0.5, 0.5, (4, 3, 7)).astype(np.float32)  # 4 chain points, batch 7
+    spheres = np.concatenate([rng.uniform(-0.5, 0.5, (2, 3, 7)), rng.uniform(0.05, 0.2, (2, 1, 7))], axis=1).astype(np.float32)
+    sim = np.asarray(link_distances(jnp.asarray(points), jnp.asarray(spheres))) - 0.03 - spheres[None, :, 3]
+    check = jax.jit(geometry.capsule_sphere)
+    for i in range(3):
+        for k in range(2):
+            c = check(points[i], points[i + 1], 0.03, spheres[k, :3], spheres[k, 3])
+            np.testing.assert_allclose(np.asarray(c.distance), sim[i, k], atol=2e-6)
+
+
+@pytest.mark.parametrize("kind", dense.KINDS)
+def test_float32_jit_vmap_and_gradient(kind):
+    """Batched arguments broadcast (a (3, 5, 4) batch against one primitive), the dtype stays
+    float32, vmap over pairs gives the same numbers, and the distance's derivative in p0 (forward
+    mode, along a random direction) matches central differences on separated pairs."""
+    a, b = sample(kind, 20, np.random.default_rng(3))
+    keep = (ours(kind, a, b).distance > 0.01) & (np.linalg.norm(a["p1"] - a["p0"], axis=1) > 0.05)
+    a, b = ({k: x[keep][:4] for k, x in d.items()} for d in (a, b))
+    fn, names = {"halfspace": (geometry.capsule_halfspace, ("point", "normal")),
+                 "sphere": (geometry.capsule_sphere, ("centre", "radius_b")),
+                 "capsule": (geometry.capsule_capsule, ("q0", "q1", "radius_b")),
+                 "box": (geometry.capsule_box, ("centre", "rotation", "half")),
+                 "cylinder": (geometry.capsule_cylinder, ("centre", "axis", "radius_b", "half"))}[kind]
+    prim = [jnp.asarray(b[k][0], jnp.float32) for k in names]
+    p0, p1 = (jnp.asarray(a[k].T, jnp.float32) for k in ("p0", "p1"))  # (3, 4)
+    r = jnp.asarray(a["radius"], jnp.float32)
+    c = jax.jit(fn)(jnp.broadcast_to(p0[:, None], (3, 5, p0.shape[1])), p1, r, *prim)
+    assert c.distance.shape == (5, p0.shape[1]) and c.point_a.shape == (3, 5, p0.shape[1])
+    assert c.distance.dtype == jnp.float32
+    tangent = jnp.asarray(np.random.default_rng(4).normal(size=p0.shape), jnp.float32)
+
+    @jax.jit
+    @jax.vmap
+    def value_slope(x, y, z, t):  # one pair: distance and its derivative along t (forward mode)
+        return jax.jvp(lambda x: fn(x, y, z, *prim).distance, (x,), (t,))
+
+    value, slope = value_slope(p0.T, p1.T, r, tangent.T)
+    np.testing.assert_allclose(np.asarray(value), np.asarray(c.distance[0]), atol=1e-6)
+    h = 1e-3
+    fd = (value_slope((p0 + h * tangent).T, p1.T, r, tangent.T)[0]
+          - value_slope((p0 - h * tangent).T, p1.T, r, tangent.T)[0]) / (2 * h)
+    assert np.all(np.isfinite(np.asarray(slope)))
+    np.testing.assert_allclose(np.asarray(slope), np.asarray(fd), atol=1e-3)
