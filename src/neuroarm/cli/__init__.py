@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import os
 import signal
+import sys
 
 import typer
 
@@ -77,6 +78,32 @@ for _name, _command in COMMANDS.items():
     app.command(_name, short_help=_summary)(handles_errors(_command, computes=_name not in LISTINGS))
 
 
+# click's exception classes, reached through the one typer exports (typer ships click as a private module)
+_CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+_USAGE_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+
+
+def _run_app(args: list[str] | None = None) -> int:
+    """Run :data:`app`; click's own usage errors (an option value it rejects, an unknown command or
+    option) become one line and exit 2, like ours, instead of click's usage block."""
+    try:
+        rc = app(args=args, standalone_mode=False)
+    except _USAGE_ERROR as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError" and exc.ctx is not None:  # bare `neuroarm`: the help
+            typer.echo(exc.ctx.get_help(), err=True)
+            return 2
+        where = exc.ctx.command_path if exc.ctx is not None else "neuroarm"
+        typer.echo(f"error: {exc.format_message()} (see '{where} --help')", err=True)
+        return 2
+    except _CLICK_ERROR as exc:
+        typer.echo(f"error: {exc.format_message()}", err=True)
+        return exc.exit_code
+    except typer.Abort:
+        typer.echo("error: interrupted", err=True)
+        return 130
+    return rc if isinstance(rc, int) else 0  # a command's return value is not an exit status
+
+
 def _sigterm_to_interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -87,4 +114,4 @@ def main() -> None:
     signal.signal(signal.SIGTERM, _sigterm_to_interrupt)  # a killed run checkpoints like Ctrl-C
     if hasattr(signal, "SIGPIPE"):
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `neuroarm algos | head` ends quietly
-    app()
+    sys.exit(_run_app())
