@@ -78,6 +78,11 @@ ROWS = [  # (id, command line, what the one line must name)
     ("controller-json-not-utf8", ["evaluate", "{d}/run_latin1"], r"controller.json: not UTF-8"),
     ("sweep-duplicate-key", ["sweep", "{d}/sweep_dup.yaml", "--out", "{d}/out"], r"sweep_dup.yaml: .*duplicate key 'runs'"),
     ("rl-minutes-inf", ["rl-baseline", "--algo", "ppo", "--minutes", "inf", "--out", "{d}/out"], r"'minutes'"),
+    ("targets-out-under-a-file", ["targets", "--protocol", "toy-reach", "--n", "5", "--out", "{d}/far.csv/t.csv"],
+     r"cannot write .*t.csv: .*far.csv is not a directory"),
+    ("targets-out-unwritable", ["targets", "--protocol", "toy-reach", "--n", "5", "--out", "/proc/neuroarm-t.csv"],
+     r"cannot write /proc/neuroarm-t.csv"),
+    ("evaluate-out-under-a-file", ["evaluate", "{run}", "--out", "{d}/far.csv/r.csv"], r"--out .*far.csv/r.csv: no directory"),
 ]
 
 

@@ -87,7 +87,7 @@ def protocols() -> None:
 def targets(
     protocol: Optional[str] = typer.Option(None, help="target family (thesis | report | report-obstacles | toy) or "
                                            "protocol name (default: thesis; arm-reach with --arm)"),
-    n: int = typer.Option(1000, min=1, help="number of targets"),
+    n: int = typer.Option(1000, min=1, max=10_000_000, help="number of targets (at most 10,000,000)"),
     seed: int = typer.Option(0, min=0, help="seed of the sampler"),
     stratified: bool = typer.Option(False, help="thesis only: one uniform point in each of 50 equal-area cells"),
     arm: Optional[str] = typer.Option(None, help="arm preset or DH file (docs/arms.md) whose reach to sample, with "

@@ -12,8 +12,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
-import secrets
 import zipfile
 import zlib
 from pathlib import Path
@@ -22,36 +20,13 @@ from typing import Any
 import jax
 import numpy as np
 
+from neuroarm.atomic import atomic_write_bytes
+
 FORMAT_VERSION = 2  # 1: checkpoint.pkl, a pickle (never loaded now)
 
 
 class CorruptCheckpoint(ValueError):
     """A checkpoint file that is not one neuroarm wrote: empty, truncated, foreign, or edited."""
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` so that ``path`` holds either the old or the new content, never a torn file.
-
-    The temporary file is created with mode 0666 less the umask, as ``open(path, "w")`` creates
-    every other run file (``tempfile.mkstemp`` would leave 0600); the umask itself is not touched.
-    """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    while True:
-        tmp = path.parent / f".{path.name}.tmp-{secrets.token_hex(4)}"
-        try:
-            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
-            break
-        except FileExistsError:
-            continue
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def save_checkpoint(path: Path, *, generation: int, carry: Any, wall_s: float, config: dict) -> None:

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
-import yaml
 
 from neuroarm.errors import UserError
 from neuroarm.evaluate import rollout
@@ -26,6 +25,7 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.evaluation import controller_from_run, run_scenarios, with_obstacles
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
 from neuroarm.experiments.setup import load_scenarios
+from neuroarm.readers import read_yaml
 
 REGION_TOLERANCE_M = 1e-3
 COLUMNS = ("target", "x", "y", "z", "final_distance_m", "steps", "stopped", "path_length_m", "collided",
@@ -60,7 +60,7 @@ def outside_region(region: dict, points: np.ndarray, tol: float = REGION_TOLERAN
 def train_targets_of(run_dir: Path, meta: dict, arm) -> np.ndarray:
     """The targets (N, 3) m the run trained on: its config's ``train_targets`` file, else the protocol's set."""
     config_path = run_dir / "config.yaml"
-    path = (yaml.safe_load(config_path.read_text()) or {}).get("train_targets") if config_path.is_file() else None
+    path = (read_yaml(config_path, "run config") or {}).get("train_targets") if config_path.is_file() else None
     if path:
         if not Path(path).is_file():
             raise UserError(f"{run_dir}: its training targets {path} are gone; the training region is unknown")

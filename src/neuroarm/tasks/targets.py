@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from neuroarm.atomic import atomic_write_text
 from neuroarm.errors import UserError
 from neuroarm.readers import read_text
 
@@ -109,21 +110,20 @@ def read_targets_csv(path: str | Path) -> np.ndarray:
 
 
 def write_targets_csv(path: str | Path, points: np.ndarray) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["x", "y", "z"])
-        for p in np.asarray(points):
-            writer.writerow([f"{v:.6f}" for v in p])
+    """Targets (n, 3) m as ``x,y,z``, written whole or not at all."""
+    fh = io.StringIO(newline="")
+    writer = csv.writer(fh)
+    writer.writerow(["x", "y", "z"])
+    for p in np.asarray(points):
+        writer.writerow([f"{v:.6f}" for v in p])
+    atomic_write_text(Path(path), fh.getvalue())
 
 
 def write_scenarios_csv(path: str | Path, targets: np.ndarray, obstacles: np.ndarray) -> None:
     """Targets (n, 3) and one sphere per target (n, 1, 4) as ``x,y,z,ox,oy,oz,radius``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(SCENARIO_COLUMNS)
-        for t, o in zip(np.asarray(targets), np.asarray(obstacles)[:, 0]):
-            writer.writerow([f"{v:.6f}" for v in (*t, *o)])
+    fh = io.StringIO(newline="")
+    writer = csv.writer(fh)
+    writer.writerow(SCENARIO_COLUMNS)
+    for t, o in zip(np.asarray(targets), np.asarray(obstacles)[:, 0]):
+        writer.writerow([f"{v:.6f}" for v in (*t, *o)])
+    atomic_write_text(Path(path), fh.getvalue())

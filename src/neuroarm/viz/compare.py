@@ -17,9 +17,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import yaml  # noqa: E402
 
+from neuroarm.atomic import atomic_write_text  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
+from neuroarm.readers import read_yaml  # noqa: E402
 
 OUTPUTS = ("convergence.png", "compare.csv", "compare.md")
 COLUMNS = ("run", "protocol", "algo", "seed", "evals", "generations", "popsize", "wall_s", "stopped_by",
@@ -41,7 +42,7 @@ def read_run(run_dir: Path) -> dict:
     except (ValueError, UnicodeDecodeError) as exc:
         raise UserError(f"{run_dir}: unreadable summary.json or metrics.jsonl: {str(exc).splitlines()[0]}") from None
     config_path = run_dir / "config.yaml"
-    config = yaml.safe_load(config_path.read_text(encoding="utf-8")) if config_path.is_file() else {}
+    config = read_yaml(config_path, "run config") if config_path.is_file() else {}
     return {"metrics": metrics, "summary": summary, "config": config or {}}
 
 
@@ -121,9 +122,9 @@ def compare_runs(run_dirs: list[Path], out: Path, overwrite: bool = False) -> li
     w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
     w.writeheader()
     w.writerows(rows)
-    (out / "compare.csv").write_text(buf.getvalue(), encoding="utf-8")
+    atomic_write_text(out / "compare.csv", buf.getvalue())
     md = f"# Comparison of {len(rows)} runs\n\n![convergence](convergence.png)\n\n" + markdown_table(rows)
-    (out / "compare.md").write_text(md, encoding="utf-8")
+    atomic_write_text(out / "compare.md", md)
     return [out / n for n in OUTPUTS]
 
 
@@ -133,7 +134,7 @@ def config_rows(run_dir: Path) -> list[list[str]]:
     path = run_dir / "config.yaml"
     if not path.is_file():
         return []
-    config = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    config = read_yaml(path, "run config") or {}
     resolved = config.pop("resolved", {}) or {}
     rows = [[k, _value(v)] for k, v in config.items()]
     return rows + [[f"resolved.{k}", _value(v)] for k, v in resolved.items()]
