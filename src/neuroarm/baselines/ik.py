@@ -76,6 +76,23 @@ def solve_ik(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] 
     targets = np.asarray(targets, np.float64)
     n = len(targets)
     q0 = np.asarray(arm.start_pose if q0 is None else q0, np.float64)
+    qs, pe, de = ik_restarts(arm, targets, approach, q0, locked, iters, restarts, seed, w_dir)
+    score = pe + (de * 0.01 if approach is not None else 0.0)
+    ok = (pe < POS_TOL) & ((de < DIR_TOL) if approach is not None else True)
+    near = np.linalg.norm(qs - q0, axis=-1)
+    pick = np.where(ok.any(axis=1), np.argmin(np.where(ok, near, np.inf), axis=1), np.argmin(score, axis=1))
+    idx = np.arange(n)
+    return qs[idx, pick], pe[idx, pick], de[idx, pick]
+
+
+def ik_restarts(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] = (), iters: int = 100,
+                restarts: int = 16, seed: int = 0, w_dir: float = 0.3):
+    """Every restart's solution, for callers that choose among them (a collision-free one):
+    ``(q (E, R, J) rad, position error (E, R) m, direction error (E, R))``, arguments as
+    :func:`solve_ik` (restart 0 starts at q0)."""
+    targets = np.asarray(targets, np.float64)
+    n = len(targets)
+    q0 = np.asarray(arm.start_pose if q0 is None else q0, np.float64)
     free = tuple(bool(on) and j not in locked for j, on in enumerate(arm.active))
     rng = np.random.default_rng(seed)
     starts = rng.uniform(arm.lower, arm.upper, (restarts, arm.n_joints))
@@ -86,13 +103,7 @@ def solve_ik(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] 
     rep = lambda x: np.repeat(x[:, None], restarts, axis=1).reshape(n * restarts, -1)  # noqa: E731
     qs, pe, de = _lm(arm, jnp.asarray(np.tile(starts, (n, 1)), jnp.float32), jnp.asarray(rep(targets), jnp.float32),
                      jnp.asarray(rep(a), jnp.float32), jnp.full(n * restarts, w, jnp.float32), free, iters)
-    qs, pe, de = (np.asarray(x, np.float64).reshape((n, restarts) + x.shape[1:]) for x in (qs, pe, de))
-    score = pe + (de * 0.01 if approach is not None else 0.0)
-    ok = (pe < POS_TOL) & ((de < DIR_TOL) if approach is not None else True)
-    near = np.linalg.norm(qs - q0, axis=-1)
-    pick = np.where(ok.any(axis=1), np.argmin(np.where(ok, near, np.inf), axis=1), np.argmin(score, axis=1))
-    idx = np.arange(n)
-    return qs[idx, pick], pe[idx, pick], de[idx, pick]
+    return tuple(np.asarray(x, np.float64).reshape((n, restarts) + x.shape[1:]) for x in (qs, pe, de))
 
 
 def approach_from_above(targets, pitch: float) -> np.ndarray:

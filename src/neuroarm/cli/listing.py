@@ -96,10 +96,20 @@ def targets(
                                       "(default protocol with --arm: arm-reach)"),
     out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
     overwrite: bool = typer.Option(False, help="replace --out if it exists"),
+    scene: Optional[Path] = typer.Option(None, help="scene file (docs/scenes.md): write --n scenarios for --arm "
+                                         "(target and obstacles each, JSON lines) instead of a CSV"),
 ) -> None:
     """Sample a target set as the protocol draws it and write it as CSV: with the protocol's one sphere
     per target for report-obstacles; targets only for a changing world (evaluate draws its world).
-    ``--arm ARM``: targets in any arm's reach (family arm-poses, docs/protocols.md)."""
+    ``--arm ARM``: targets in any arm's reach (family arm-poses, docs/protocols.md).
+    ``--scene FILE --arm ARM``: scenarios of a scene (docs/scenes.md)."""
+    if scene is not None:
+        if protocol is not None or stratified:
+            raise UserError("--scene: goes with --arm, --n, --seed and --out, not --protocol or --stratified")
+        from neuroarm.scenes.command import scene_targets
+
+        typer.echo(scene_targets(scene, arm, n, seed, out, overwrite))
+        return
     import numpy as np
 
     from neuroarm.arms import get_arm

@@ -1,0 +1,102 @@
+"""Links against every primitive of a scenario: signed distances by :mod:`neuroarm.geometry`.
+
+A link is the capsule of ``link_radius`` around one segment between consecutive chain points
+(:func:`neuroarm.arms.kinematics.chain_points_jf`: frame origins, then the tool point). It
+collides with a primitive when their signed distance is negative (touching is not a collision,
+as :func:`neuroarm.geometry.collides`). A point (a target) is a capsule of zero length and radius.
+
+Arrays go to the geometry feature-first: segments (3, L, E, 1) against obstacles (3, 1, E, K),
+so one call per kind covers every link, episode and slot; padding slots count as +inf.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from neuroarm import geometry
+from neuroarm.arms import Arm
+from neuroarm.arms.kinematics import chain_points_jf
+from neuroarm.scenes.scenarios import ObstacleSet
+
+
+def device_obstacles(obstacles: ObstacleSet, dtype=jnp.float32) -> dict:
+    """Feature-first JAX arrays per kind: vectors (3, 1, E, K), scalars (1, E, K), a box's
+    ``rotation`` (3, 3, 1, E, K) from its quaternion, ``mask`` (1, E, K)."""
+    out = {}
+    for kind, prim in obstacles.kinds.items():
+        arrays = {}
+        for name, a in prim.params.items():
+            a = jnp.asarray(a, dtype)
+            arrays[name] = jnp.moveaxis(a, -1, 0)[:, None] if a.ndim == 3 else a[None]
+        if kind == "box":
+            arrays["rotation"] = geometry.quat_to_matrix(arrays.pop("quat_wxyz"))
+        arrays["mask"] = jnp.asarray(prim.mask)[None]
+        out[kind] = arrays
+    return out
+
+
+def _kind_distance(kind: str, p0, p1, radius, o: dict) -> jax.Array:
+    if kind == "halfspace":
+        c = geometry.capsule_halfspace(p0, p1, radius, o["point"], o["normal"])
+    elif kind == "sphere":
+        c = geometry.capsule_sphere(p0, p1, radius, o["centre"], o["radius"])
+    elif kind == "capsule":
+        c = geometry.capsule_capsule(p0, p1, radius, o["p0"], o["p1"], o["radius"])
+    elif kind == "box":
+        c = geometry.capsule_box(p0, p1, radius, o["centre"], o["rotation"], o["half_extents"])
+    else:
+        c = geometry.capsule_cylinder(p0, p1, radius, o["centre"], o["axis"], o["radius"], o["half_length"])
+    return c.distance
+
+
+def segment_clearances(p0: jax.Array, p1: jax.Array, radius, obstacles: dict) -> dict[str, jax.Array]:
+    """Per kind, the smallest signed distance (L, E) m of capsules ``p0``-``p1`` (3, L, E) of
+    ``radius`` to that kind's obstacles (``device_obstacles``); +inf where a kind has none."""
+    a, b = p0[..., None], p1[..., None]
+    out = {}
+    for kind, o in obstacles.items():
+        if o["mask"].shape[-1] == 0:
+            out[kind] = jnp.full(p0.shape[1:], jnp.inf, p0.dtype)
+            continue
+        d = _kind_distance(kind, a, b, radius, o)
+        out[kind] = jnp.min(jnp.where(o["mask"], d, jnp.inf), axis=-1)
+    return out
+
+
+@partial(jax.jit, static_argnums=0)
+def _link_clearances(arm: Arm, q: jax.Array, link_radius, obstacles: dict) -> dict[str, jax.Array]:
+    pts = chain_points_jf(arm, q)  # (M, 3, E)
+    p0, p1 = jnp.moveaxis(pts[:-1], 1, 0), jnp.moveaxis(pts[1:], 1, 0)  # (3, L, E)
+    return segment_clearances(p0, p1, link_radius, obstacles)
+
+
+def link_clearances(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> dict[str, np.ndarray]:
+    """Per kind, each link's smallest signed distance (L, E) m to the obstacles of its episode,
+    for poses ``q`` (E, J) rad (L = chain points - 1); +inf where the kind has none."""
+    q = jnp.asarray(np.asarray(q).T, jnp.float32)
+    out = _link_clearances(arm, q, jnp.float32(link_radius), device_obstacles(obstacles))
+    return {k: np.asarray(v, np.float64) for k, v in out.items()}
+
+
+def pose_clearance(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> np.ndarray:
+    """The smallest signed distance (E,) m between any link of pose ``q`` (E, J) and any
+    obstacle of its episode; negative: a collision."""
+    per_kind = link_clearances(arm, q, obstacles, link_radius)
+    return np.min(np.stack([v.min(axis=0) for v in per_kind.values()]), axis=0)
+
+
+@jax.jit
+def _point_clearance(points: jax.Array, obstacles: dict) -> jax.Array:
+    d = segment_clearances(points, points, 0.0, obstacles)
+    return jnp.min(jnp.stack(list(d.values())), axis=0)[0]
+
+
+def point_clearance(points, obstacles: ObstacleSet) -> np.ndarray:
+    """Signed distance (E,) m of each episode's point ``points`` (E, 3) to its nearest obstacle
+    (negative: inside one)."""
+    p = jnp.asarray(np.asarray(points).T[:, None], jnp.float32)  # (3, 1, E)
+    return np.asarray(_point_clearance(p, device_obstacles(obstacles)), np.float64)
