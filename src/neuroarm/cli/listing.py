@@ -69,16 +69,13 @@ def _print_import(console, table, imp) -> None:
 
 def protocols() -> None:
     """List protocols (arm, task, network, target sets)."""
-    from neuroarm.experiments.protocols import PROTOCOLS
+    from neuroarm.experiments.protocol_table import PIPELINES, PROTOCOL_SPECS, n_weights
 
-    for p in PROTOCOLS.values():
-        task = p.make_task()
-        mlp = p.make_mlp(task)
-        sizes = "-".join(map(str, mlp.sizes))
-        typer.echo(f"{p.name:24s} arm={p.arm:13s} net={sizes:9s} ({mlp.n_params} params) steps={p.n_steps:2d} "
+    for p in PROTOCOL_SPECS.values():  # the table itself (no JAX); tests check it equals the built tasks' nets
+        net = p.net_sizes()
+        sizes = "-".join(map(str, net))
+        typer.echo(f"{p.name:24s} arm={p.arm:13s} net={sizes:9s} ({n_weights(net)} params) steps={p.n_steps:2d} "
                    f"train={p.n_train} test={p.n_test}  {p.description}")
-    from neuroarm.experiments.pickplace import PIPELINES
-
     for name, p in PIPELINES.items():
         typer.echo(f"{name:24s} pipeline: movement={p['movement_protocol']} -> supervisor 12-20-4 (softmax)  "
                    f"{p['description']}")

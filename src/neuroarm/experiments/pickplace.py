@@ -33,21 +33,12 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.claim import claim
 from neuroarm.experiments.config import make_config
 from neuroarm.experiments.minimize import minimize
+from neuroarm.experiments.protocol_table import PIPELINES
 from neuroarm.experiments.runner import run_evolution
 from neuroarm.experiments.supervisor import (SUPERVISOR, accuracy, evaluate_supervisor, label_cost, mover_from_run,
                                              sample_episodes, scripted_dataset, success_cost)
 from neuroarm.seeds import MAX_SEED
 from neuroarm.tasks.pick_place import PickPlace
-
-PIPELINES = {
-    "thesis-pickplace": dict(movement_protocol="thesis-multistep", return_to_start=True,
-                             description="thesis §3.3/§5.6: multi-step movement network (500k evaluations), "
-                                         "supervisor 12-20-4 fitted to 20,000 scripted pairs (400k), 1000 episodes"),
-    "thesis-pickplace-anystart": dict(movement_protocol="thesis-multistep-anystart", return_to_start=False,
-                                      movement_evals=None,
-                                      description="beyond the thesis: a movement network from random start poses, "
-                                                  "no return to the start pose after grasping"),
-}
 
 
 class PickPlaceConfig(BaseModel):

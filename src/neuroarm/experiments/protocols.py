@@ -40,14 +40,13 @@ from neuroarm.baselines import expert_demonstrations
 from neuroarm.controllers import MLP
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
+from neuroarm.experiments.protocol_table import (DEG, PROTOCOL_SPECS, REPORT_START, TEST_SEED, THESIS_START, TRAIN_SEED,
+                                                 ProtocolSpec)
 from neuroarm.tasks import FloorSector, ReachTask
 from neuroarm.tasks.obstacles import collides
 from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
 
-DEG = math.pi / 180.0
-THESIS_START = tuple(v * DEG for v in (0, 20, 70, 0, 60, 0))
 THESIS_SECTOR = FloorSector()
-TRAIN_SEED, TEST_SEED = 1000, 2000  # fixed data sets, shared by every run (as in the thesis)
 
 
 def thesis_targets(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -69,7 +68,6 @@ def report_targets(rng: np.random.Generator, n: int) -> np.ndarray:
     return np.asarray(frames(arm, q.astype(np.float32), upto=4)[:, 4], dtype=np.float64)
 
 
-REPORT_START = tuple(v * DEG for v in (0, -30, -90, 0, 0, 0))
 OBSTACLE_RADIUS = 0.08  # m, report §3.2 gives none (docs/protocols.md)
 MIN_OBSTACLE_START_DISTANCE = 0.30  # m: closer targets leave no room for a sphere between tool and target
 
@@ -164,36 +162,9 @@ TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
 
 
 @dataclasses.dataclass(frozen=True)
-class Protocol:
-    """Everything a run needs besides the optimizer."""
-
-    name: str
-    description: str
-    arm: str
-    n_steps: int
-    inputs: tuple[str, ...]
-    start: tuple[float, ...] | None
-    hidden: tuple[int, ...]
-    targets: str  # target family
-    n_train: int
-    n_test: int
-    stratified_train: bool = False
-    grid: tuple[int, int] = (5, 10)  # rings x sectors of the stratified training set
-    default_evals: int = 100_000  # budget when a run does not give one
-    max_delta_deg: float = 5.0
-    max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
-    residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
-    residual_base: str = "straight"  # that step: "straight", "cylindrical" or "ik" (ReachTask.residual_base)
-    safety_margin: float = 0.0  # m, > 0: the task's safety filter between controller and arm (ReachTask)
-    mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
-    objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
-    n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
-    starts: str | None = None  # start-pose family (START_FAMILIES) per episode; None: every episode at ``start``
-    world: str | None = None  # changing world (WORLDS): "tracking", "moving-spheres", "failures"; None: fixed
-    residual_fade: bool = True  # cartesian residual fades near the target (ReachTask.residual_fade)
-    run_full: bool = False  # the stop value is ignored; every episode runs n_steps
-    sensor_noise: float = 0.0  # m, training's sensor noise (ReachTask.sensor_noise)
-    actuation_noise: float = 0.0  # rad, training's executed-delta noise (ReachTask.actuation_noise)
+class Protocol(ProtocolSpec):
+    """Everything a run needs besides the optimizer: the fields of
+    :class:`~neuroarm.experiments.protocol_table.ProtocolSpec`, and what builds the run from them."""
 
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
@@ -218,9 +189,6 @@ class Protocol:
         arm = arm or get_arm(self.arm)
         start = self.start_for(arm) if start is None else start
         return WORLDS[self.world](self, np.random.default_rng(seed), targets, arm, start)
-
-    def start_for(self, arm: Arm) -> tuple[float, ...]:
-        return tuple(arm.start_pose) if self.start is None else self.start
 
     def noise_key(self, split: str):
         """The fixed noise key of the ``train`` or ``test`` set of a noisy protocol, else ``None``."""
@@ -275,97 +243,8 @@ TRACKING_SPEED = 0.10  # m/s, beyond-tracking's target speed
 FAILURE_INTACT_SHARE = 1 / 7  # beyond-failures: episodes with no joint locked (one in seven, as one of six joints each)
 WORLDS = {"tracking": _tracking_world, "moving-spheres": _sphere_world, "failures": _failure_world}
 
-_THESIS = dict(arm="thesis6", n_steps=20, start=THESIS_START, hidden=(20,), targets="thesis",
-               n_train=50, n_test=1000, stratified_train=True)
-
-_REPORT = dict(arm="oscar6-wrist", n_steps=30, inputs=("joints", "relative_scaled"), start=REPORT_START, hidden=(20,),
-               targets="report", n_train=168, n_test=1000)
-_SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute")
-
-PROTOCOLS: dict[str, Protocol] = {p.name: p for p in (
-    Protocol("thesis-singlestep", "thesis §3.2.2: 2-20-6 net outputs the six joint angles (sigmoid scaled to the limits), one step",
-             **_SINGLE),
-    Protocol("thesis-imitation", "thesis §3.2.4: the 2-20-6 single-step net fitted (MSE, rad²) to IK expert joint angles",
-             objective="imitation", **_SINGLE),
-    Protocol("thesis-multistep", "thesis §3.2.3: 11-20-7 net, relative target input, 20 steps",
-             inputs=("joints", "target_xy", "relative"), **_THESIS),
-    Protocol("thesis-multistep-norel", "thesis §5.2: multi-step without the relative target input (8-20-7)",
-             inputs=("joints", "target_xy"), **_THESIS),
-    Protocol("thesis-multistep-fine", "thesis-multistep (same arm, start, targets, 11-20-7 net) with target - tool "
-             "read in centimetres instead of metres", inputs=("joints", "target_xy", "relative_cm"), **_THESIS),
-    Protocol("thesis-singlestep-improved",
-             "beyond the thesis: single-step 2-20-6 on 200 stratified targets, 300k evaluations by default",
-             **dict(_SINGLE, grid=(10, 20), n_train=200, default_evals=300_000)),
-    Protocol("thesis-multistep-improved",
-             "beyond the thesis: multi-step 11-20-7 on 100 stratified targets, 300k evaluations by default",
-             inputs=("joints", "target_xy", "relative"), **dict(_THESIS, grid=(10, 10), n_train=100, default_evals=300_000)),
-    Protocol("thesis-multistep-anystart",
-             "beyond the thesis: multi-step from random start poses (over the floor or the start pose), "
-             "tool position in, target - tool in 10 cm units (14-20-7), 30 steps, 200 stratified targets, "
-             "300k evaluations by default",
-             inputs=("joints", "tool_xyz", "target_xy", "relative_scaled"),
-             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=300_000, starts="floor-poses")),
-    Protocol("report-reach", "report §3.1: oscar6 joints 1-3, wrist centre, joints + relative target (10 cm units) in (6), "
-             "3 deltas + stop out, 30 steps, fitness 0.6 TDR + 0.4 PLR", objective="report", **_REPORT),
-    Protocol("report-obstacles", "report §3.2: report-reach plus a sphere between start and target, "
-             "collisions along the arm, 3 obstacle sensors (15 inputs)", objective="report", n_obstacles=1,
-             **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_sensors"), targets="report-obstacles", n_train=96)),
-    Protocol("report-reach-short", "report-reach (same arm, inputs, outputs, 30 steps, fitness) on short scenarios: "
-             "targets 10-25 cm from the start tool position, calibrated so that the potential field's path matches "
-             "report Table 3.2", objective="report", **dict(_REPORT, targets="report-short")),
-    Protocol("report-obstacles-short", "report-obstacles (same sphere at the midpoint, sensors, fitness) on short "
-             "scenarios: targets 30-45 cm from the start tool position, the shortest that leave room for the sphere",
-             objective="report", n_obstacles=1, **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_sensors"),
-                                                        targets="report-obstacles-short", n_train=96)),
-    Protocol("report-reach-improved", "beyond the report: report-reach with the cost distance + path beyond the "
-             "straight line, target xyz and the relative target in 10 cm units as inputs (9-20-4), CMA-ES",
-             objective="report-improved",
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), default_evals=150_000)),
-    Protocol("report-obstacles-improved", "beyond the report: report-obstacles with a residual Cartesian controller "
-             "behind a safety filter: the network (joints, target - tool in 10 cm, the sphere's centre - tool and radius: "
-             "10-20-4) corrects a 10 cm step toward the target along the cylindrical path around the base, turned into "
-             "joint deltas by damped least squares; a control barrier function keeps every link 1 cm clear of the "
-             "sphere; improved cost; 512 training scenarios", objective="report-improved", mode="cartesian",
-             residual=True, residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=1,
-             **dict(_REPORT, inputs=("joints", "relative_scaled", "obstacle_relative"), targets="report-obstacles",
-                    n_train=512, default_evals=60_000)),
-    Protocol("beyond-tracking", "beyond both studies: the report arm follows a target moving at 10 cm/s on a random "
-             "smooth path (40 steps of 0.1 s; cost: mean distance over the second half); a residual Cartesian "
-             "controller reading the target's last displacement (joints, target - tool in 10 cm, target velocity "
-             "in cm per step: 9-20-4)", objective="tracking", mode="cartesian", residual=True,
-             residual_base="cylindrical", residual_fade=False, max_cartesian=0.10, run_full=True, world="tracking",
-             **dict(_REPORT, n_steps=40, inputs=("joints", "relative_scaled", "target_velocity"), n_train=256,
-                    default_evals=60_000)),
-    Protocol("beyond-moving-obstacles", "beyond both studies: report-obstacles-improved among 1-3 spheres placed between "
-             "start and target, about half of them crossing the path at 5-10 cm/s; 40 steps, every one run; the "
-             "network reads each sphere's position and displacement (joints, target - tool, 3 x (centre - tool, "
-             "radius), 3 x velocity: 27-20-4)", objective="report-improved", mode="cartesian", residual=True,
-             residual_base="cylindrical", safety_margin=0.01, max_cartesian=0.10, n_obstacles=3, run_full=True,
-             world="moving-spheres",
-             **dict(_REPORT, n_steps=40, inputs=("joints", "relative_scaled", "obstacle_relative", "obstacle_velocity"),
-                    targets="report-obstacles", n_train=256, default_evals=25_000)),
-    Protocol("beyond-noise", "beyond both studies: report-reach-improved (9-20-4, joint deltas) evolved with 1 cm "
-             "sensor noise (target; joints 1 cm / reach) and 0.25 deg noise on every executed joint step",
-             objective="report-improved", sensor_noise=0.01, actuation_noise=0.25 * DEG,
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=100_000)),
-    Protocol("beyond-noise-free", "beyond both studies: beyond-noise's task, network and targets evolved without noise",
-             objective="report-improved",
-             **dict(_REPORT, inputs=("joints", "target_xyz", "relative_scaled"), n_train=256, default_evals=100_000)),
-    Protocol("beyond-failures", "beyond both studies: thesis multi-step with one random joint locked per episode "
-             "(none in one of seven) and the joints' health as input (joints, target x y, target - tool in 10 cm, "
-             "health: 17-20-7), 30 steps, 200 stratified targets",
-             inputs=("joints", "target_xy", "relative_scaled", "joint_health"), world="failures",
-             **dict(_THESIS, n_steps=30, grid=(10, 20), n_train=200, default_evals=200_000)),
-    Protocol("arm-reach", "beyond both studies: any arm (--arm; default ur5) from its start pose to targets of poses "
-             "within +-60 deg of it on every active joint; joints, target xyz, target - tool in 10 cm in; joint "
-             "deltas + stop out; 30 steps; improved cost", arm="ur5", n_steps=30,
-             inputs=("joints", "target_xyz", "relative_scaled"), start=None, hidden=(20,), targets="arm-poses",
-             n_train=256, n_test=1000, objective="report-improved", default_evals=150_000),
-    Protocol("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
-             arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
-             targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
-)}
-
+PROTOCOLS: dict[str, Protocol] = {name: Protocol(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)})
+                                  for name, spec in PROTOCOL_SPECS.items()}
 
 def get_protocol(name: str) -> Protocol:
     if name not in PROTOCOLS:

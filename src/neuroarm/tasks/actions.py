@@ -13,8 +13,9 @@ Each adapter is one mode of :class:`~neuroarm.tasks.reach.ReachTask` (``ACTIONS[
   (``RESIDUAL_BASES``): a network outputting zero (all outputs 0.5) already reaches every free target.
 
 Network outputs are sigmoids in (0, 1); :meth:`ActionAdapter.from_unit` maps them to the action.
-Adding a mode: one class here with ``name``, ``kind``, ``size``, ``from_unit`` and (for
-``kind = "delta"``) ``deltas``, and an entry in ``ACTIONS``.
+Adding a mode: one class here with ``name``, ``kind``, ``from_unit`` and (for
+``kind = "delta"``) ``deltas``, an entry in ``ACTIONS``, and its size in
+:data:`neuroarm.tasks.sizes.ACTION_SIZES`.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import jax.numpy as jnp
 from neuroarm.arms.jacobian import column, dls_step, norm, scaled_to_limit
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
 from neuroarm.tasks.params import TaskParams
+from neuroarm.tasks.sizes import ACTION_SIZES
 
 
 class ActionAdapter:
@@ -36,7 +38,8 @@ class ActionAdapter:
     has_stop: bool = True
 
     def size(self, task) -> int:
-        raise NotImplementedError
+        """Outputs of a controller in this mode (:data:`neuroarm.tasks.sizes.ACTION_SIZES`, JAX-free)."""
+        return ACTION_SIZES[self.name](task)
 
     def from_unit(self, task, params: TaskParams, y: jax.Array) -> jax.Array:
         """The action (size, ...) for network outputs ``y`` (size, ...) in (0, 1)."""
@@ -50,9 +53,6 @@ class ActionAdapter:
 class JointDeltas(ActionAdapter):
     name = "delta"
 
-    def size(self, task) -> int:
-        return task.arm.n_active + 1
-
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_delta, y[-1:]])
 
@@ -62,9 +62,6 @@ class JointDeltas(ActionAdapter):
 
 class JointAngles(ActionAdapter):
     name, kind, has_stop = "absolute", "pose", False
-
-    def size(self, task) -> int:
-        return task.arm.n_active
 
     def from_unit(self, task, params, y):
         idx = list(task.arm.active_indices)
@@ -79,9 +76,6 @@ class JointAngles(ActionAdapter):
 
 class Cartesian(ActionAdapter):
     name = "cartesian"
-
-    def size(self, task) -> int:
-        return 4
 
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_cartesian, y[-1:]])

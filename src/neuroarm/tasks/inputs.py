@@ -27,6 +27,7 @@ import numpy as np
 from neuroarm.arms.jacobian import norm
 from neuroarm.tasks.changing import path_at
 from neuroarm.tasks.obstacles import sensor_readings_chain
+from neuroarm.tasks.sizes import BLOCK_SIZES
 
 RELATIVE_SCALE = 0.1  # m: ``relative_scaled`` reads target - tool in units of 10 cm
 RELATIVE_CM = 0.01  # m: ``relative_cm`` reads target - tool in centimetres
@@ -40,7 +41,7 @@ class InputBlock:
     Attributes:
         name: the block's name in ``inputs``.
         units: what one unit of the block is (human-readable; written to controller.json / io.json).
-        size: ``task -> int``.
+        size: ``task -> int`` (:data:`neuroarm.tasks.sizes.BLOCK_SIZES`, JAX-free).
         bounds: ``task -> (low, high)`` NumPy arrays (size,), or a number h: every component within
             +-h times the arm's reach (:meth:`limits`).
         read: ``(task, params, state) -> (size, ...)`` from a (batched, feature-first) task state.
@@ -62,10 +63,6 @@ class InputBlock:
             return self.bounds(task)
         n, half = self.size(task), self.bounds * task.arm.reach()
         return np.full(n, -half), np.full(n, half)
-
-
-def _fixed(n: int) -> Callable:
-    return lambda task: n
 
 
 def _joints(task, params, state) -> jax.Array:
@@ -92,31 +89,31 @@ def _target_velocity(task, params, state) -> jax.Array:
 
 
 BLOCKS: dict[str, InputBlock] = {b.name: b for b in (
-    InputBlock("joints", "rad", lambda task: task.arm.n_active, _joint_bounds, _joints, ("joints", 1.0)),
-    InputBlock("tool_xyz", "m", _fixed(3), 1, lambda task, p, s: s.tool, ("tool", 1.0)),
-    InputBlock("target_xy", "m", _fixed(2), 1, lambda task, p, s: s.target[:2], ("target_xy", 1.0)),
-    InputBlock("target_xyz", "m", _fixed(3), 1, lambda task, p, s: s.target, ("target", 1.0)),
-    InputBlock("target_polar", "m, rad", _fixed(2),
+    InputBlock("joints", "rad", BLOCK_SIZES["joints"], _joint_bounds, _joints, ("joints", 1.0)),
+    InputBlock("tool_xyz", "m", BLOCK_SIZES["tool_xyz"], 1, lambda task, p, s: s.tool, ("tool", 1.0)),
+    InputBlock("target_xy", "m", BLOCK_SIZES["target_xy"], 1, lambda task, p, s: s.target[:2], ("target_xy", 1.0)),
+    InputBlock("target_xyz", "m", BLOCK_SIZES["target_xyz"], 1, lambda task, p, s: s.target, ("target", 1.0)),
+    InputBlock("target_polar", "m, rad", BLOCK_SIZES["target_polar"],
                lambda task: (np.array([0.0, -np.pi]), np.array([task.arm.reach(), np.pi])),
                lambda task, p, s: jnp.stack([norm(s.target[:2]), jnp.arctan2(s.target[1], s.target[0])]),
                ("target_polar", 1.0)),
-    InputBlock("relative", "m", _fixed(3), 2, lambda task, p, s: s.target - s.tool, ("relative", 1.0)),
-    InputBlock("relative_scaled", "0.1 m", _fixed(3), 20,
+    InputBlock("relative", "m", BLOCK_SIZES["relative"], 2, lambda task, p, s: s.target - s.tool, ("relative", 1.0)),
+    InputBlock("relative_scaled", "0.1 m", BLOCK_SIZES["relative_scaled"], 20,
                lambda task, p, s: (s.target - s.tool) / RELATIVE_SCALE, ("relative", RELATIVE_SCALE)),
-    InputBlock("relative_cm", "0.01 m", _fixed(3), 200,
+    InputBlock("relative_cm", "0.01 m", BLOCK_SIZES["relative_cm"], 200,
                lambda task, p, s: (s.target - s.tool) / RELATIVE_CM, ("relative", RELATIVE_CM)),
-    InputBlock("obstacle_relative", "0.1 m (centre - tool, radius per obstacle)", lambda task: 4 * task.n_obstacles,
+    InputBlock("obstacle_relative", "0.1 m (centre - tool, radius per obstacle)", BLOCK_SIZES["obstacle_relative"],
                20, _obstacle_relative, None, needs_obstacles=True),
     InputBlock("obstacle_sensors", "0..1 (0.5 + 0.5 offset/range; 1, 1, 1 = nothing within range)",
-               lambda task: 3 * len(task.sensor_points),
+               BLOCK_SIZES["obstacle_sensors"],
                lambda task: (np.zeros(3 * len(task.sensor_points)), np.ones(3 * len(task.sensor_points))),
                _sensors, None, needs_obstacles=True),
-    InputBlock("obstacle_velocity", "0.01 m per step (each sphere's displacement)", lambda task: 3 * task.n_obstacles, 200,
+    InputBlock("obstacle_velocity", "0.01 m per step (each sphere's displacement)", BLOCK_SIZES["obstacle_velocity"], 200,
                lambda task, p, s: s.obstacle_vel.reshape((-1,) + s.tool.shape[1:]) / RELATIVE_CM, None,
                needs_obstacles=True),
-    InputBlock("target_velocity", "0.01 m per step (the target's displacement over the last step)", _fixed(3), 200,
+    InputBlock("target_velocity", "0.01 m per step (the target's displacement over the last step)", BLOCK_SIZES["target_velocity"], 200,
                _target_velocity, ("target_motion", RELATIVE_CM)),
-    InputBlock("joint_health", "1 working, 0 locked (per active joint)", lambda task: task.arm.n_active,
+    InputBlock("joint_health", "1 working, 0 locked (per active joint)", BLOCK_SIZES["joint_health"],
                lambda task: (np.zeros(task.arm.n_active), np.ones(task.arm.n_active)),
                lambda task, p, s: s.free[jnp.asarray(task.arm.active_indices)].astype(s.q.dtype), ("health", 1.0)),
 )}

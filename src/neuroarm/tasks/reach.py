@@ -36,6 +36,7 @@ from neuroarm.tasks.actions import ACTIONS, RESIDUAL_BASES
 from neuroarm.tasks.changing import path_at, spheres_after
 from neuroarm.tasks.obstacles import collides_chain
 from neuroarm.tasks.params import SWITCHES, TUNABLE, TaskParams
+from neuroarm.tasks.sizes import SENSOR_POINTS
 
 MODES = tuple(ACTIONS)
 
@@ -99,7 +100,7 @@ class ReachTask:
     n_obstacles: int = 0
     link_radius: float = 0.03
     sensor_range: float = 0.10
-    sensor_points: tuple[int, ...] = (1, 2, -1)
+    sensor_points: tuple[int, ...] = SENSOR_POINTS
     collision_substeps: int = 2
     max_cartesian: float = 0.05
     residual: bool = False
