@@ -98,9 +98,9 @@ def test_no_module_above_400_lines():
 # command bodies (start-up time), the JAX cache set up before jax loads, and evosax (~1.8 s to
 # import; a CMA-ES or NEAT run does not pay it), the arms package's kinematics (JAX) on first use
 # (`neuroarm arms` lists the presets without JAX), the package's load_policy on first use (import neuroarm stays light),
-# the tasks package's simulator (JAX) on first use (`neuroarm protocols` and `targets` read sizes and write CSV without JAX)
+# the tasks and optimizers packages' JAX modules on first use (`neuroarm protocols`, `targets` and `algos` without JAX)
 LOCAL_OK = {"neuroarm._platform": {"jax"}, "neuroarm.optimizers.evosax_adapter": {"evosax"}, "neuroarm.arms": {"neuroarm"},
-            "neuroarm": {"neuroarm"}, "neuroarm.tasks": {"neuroarm"}}
+            "neuroarm": {"neuroarm"}, "neuroarm.tasks": {"neuroarm"}, "neuroarm.optimizers": {"neuroarm"}}
 
 
 def local_imports() -> list[str]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from typing import Optional
@@ -149,17 +148,7 @@ def targets(
 
 def algos(n_params: int = typer.Option(387, min=1, help="problem size used to show default population sizes")) -> None:
     """List the optimizers with their default population size and parameters."""
-    from neuroarm.optimizers import all_optimizers
+    from neuroarm.optimizers.catalog import DEFAULTS, algo_line
 
-    for name, cls in sorted(all_optimizers().items()):
-        try:
-            popsize, params = cls.defaults(n_params)
-        except Exception as exc:  # noqa: BLE001 - a strategy that cannot be built at this size
-            typer.echo(f"{name:22s} (unavailable at n={n_params}: {exc})")
-            continue
-        flat = {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.name != "es"}
-        if hasattr(params, "es"):
-            flat.update({f.name: getattr(params.es, f.name) for f in dataclasses.fields(params.es) if f.name != "std_init"})
-        shown = {k: v for k, v in flat.items() if isinstance(v, (bool, int, float))}
-        text = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in shown.items())
-        typer.echo(f"{name:22s} popsize={popsize:<4d} {text}")
+    for name in sorted(DEFAULTS):  # the static table (no JAX, no evosax); a test checks it against the live registry
+        typer.echo(algo_line(name, n_params))
