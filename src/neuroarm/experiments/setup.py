@@ -23,6 +23,7 @@ from neuroarm.experiments.controller_io import load_controller
 from neuroarm.experiments.memory import check_fits
 from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
 from neuroarm.optimizers import RANGES, Algorithm, get_optimizer
+from neuroarm.scenes.scenarios import is_scenario_file
 from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
 
 
@@ -57,7 +58,15 @@ def check_reachable(arm: Arm, targets: np.ndarray, source: str) -> None:
     check_in_shell(arm, targets, source)
 
 
+def refuse_scene_file(path: str | Path) -> None:
+    """A scene's scenarios (several primitives each) are not a CSV of targets: one line saying so."""
+    if is_scenario_file(path):
+        raise UserError(f"{path}: a scene scenario file (neuroarm targets --scene); evaluating scenes needs a "
+                        f"scene-reach run (issue 17), this run's task has spheres only")
+
+
 def load_targets(path: str | Path, arm: Arm) -> np.ndarray:
+    refuse_scene_file(path)
     targets = read_targets_csv(path)
     check_reachable(arm, targets, str(path))
     return targets
@@ -67,6 +76,7 @@ def load_scenarios(path: str | Path, arm: Arm, start=None) -> tuple[np.ndarray, 
     """Targets (E, 3) and, for a scenario file (x,y,z,ox,oy,oz,radius), obstacles (E, 1, 4);
     refused where a target is out of reach or a sphere holds its target or the tool at ``start``
     (the episodes' start pose, rad; default the arm's)."""
+    refuse_scene_file(path)
     targets, obstacles = read_scenarios_csv(path)
     check_reachable(arm, targets, str(path))
     check_clear(arm, targets, obstacles, arm.start_pose if start is None else start, str(path))

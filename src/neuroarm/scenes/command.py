@@ -30,10 +30,7 @@ def scene_targets(scene_path: Path, arm_name: str | None, n: int, seed: int, out
     scene = read_scene(scene_path)
     arm = get_arm(arm_name)
     scenarios, draws = generate_scenarios(scene, arm, n, seed)
-    try:
-        write_scenarios(out, {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius},
-                        scenarios)
-    except OSError as exc:
-        raise UserError(f"--out {out}: cannot write: {exc.strerror}") from None
+    write_scenarios(out, {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius},
+                    scenarios)
     return (f"wrote {n} scenarios of scene {scene.name!r} for arm {arm.name!r} to {out} "
             f"({draws} draws, {draws - n} rejected: start pose hit, target inside a primitive or no collision-free IK pose)")

@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError
 
 from neuroarm.arms.schema import Number, Triple
+from neuroarm.atomic import atomic_write_bytes
 from neuroarm.errors import UserError
 from neuroarm.readers import read_text
 
@@ -154,13 +155,11 @@ def _dumps(obj) -> str:
 
 
 def write_scenarios(path: str | Path, header: dict, scenarios: list[Scenario]) -> None:
-    """Write the header and ``scenarios`` as JSON lines (module docstring), atomically."""
+    """Write the header and ``scenarios`` as JSON lines (module docstring), whole or not at all."""
     path = Path(path)
     head = Header.model_validate({**header, "format": FORMAT, "version": VERSION, "n": len(scenarios)})
     lines = [_dumps(head.model_dump())] + [_dumps(s.model_dump(exclude_none=True)) for s in scenarios]
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode("ascii"))
 
 
 def _refuse_constant(name: str):

@@ -1,0 +1,136 @@
+"""Scenario generation: seeded and reproducible, and every rejection rule holds, checked against
+an independent NumPy float64 reference (the DH chain of tests/dh_reference.py and the dense
+signed distance functions of neuroarm.geometry.dense)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dh_reference import dh_frame_origins, dh_tool_point
+from neuroarm.arms import get_arm
+from neuroarm.errors import UserError
+from neuroarm.geometry import dense
+from neuroarm.scenes.generate import admit, generate_scenarios, quat_matrix
+from neuroarm.scenes.scenarios import write_scenarios
+from neuroarm.scenes.schema import parse_scene, read_scene
+
+EXAMPLES = Path(__file__).parents[2] / "examples" / "scenes"
+N = 6  # every test here uses N scenarios of table-boxes on ur5: one compiled shape
+
+
+@pytest.fixture(scope="module")
+def table():
+    scene, arm = read_scene(EXAMPLES / "table-boxes.yaml"), get_arm("ur5")
+    scenarios, draws = generate_scenarios(scene, arm, N, 0)
+    return scene, arm, scenarios, draws
+
+
+def _chain(arm, q) -> np.ndarray:
+    """Chain points (frame origins 0..tool_frame, then the tool point), NumPy float64."""
+    return np.vstack([dh_frame_origins(arm, q)[:arm.tool_frame + 1], dh_tool_point(arm, q)])
+
+
+def _ref(o: dict) -> tuple[str, dict]:
+    """An obstacle in neuroarm.geometry.dense's batch-first form (one pair)."""
+    a = lambda v: np.asarray(v, float)[None]  # noqa: E731
+    if o["kind"] == "halfspace":
+        n = a(o["normal"]) / np.linalg.norm(o["normal"])
+        return "halfspace", {"point": a(o["point"]), "normal": n}
+    if o["kind"] == "sphere":
+        return "sphere", {"centre": a(o["centre"]), "radius_b": a(o["radius"])}
+    if o["kind"] == "capsule":
+        return "capsule", {"q0": a(o["p0"]), "q1": a(o["p1"]), "radius_b": a(o["radius"])}
+    if o["kind"] == "box":
+        q = np.asarray(o["quat_wxyz"], float)
+        return "box", {"centre": a(o["centre"]), "rotation": quat_matrix(q / np.linalg.norm(q))[None],
+                       "half": a(o["half_extents"])}
+    return "cylinder", {"centre": a(o["centre"]), "axis": a(o["axis"]), "radius_b": a(o["radius"]),
+                        "half": a(o["half_length"])}
+
+
+def _sdf(o: dict, points: np.ndarray) -> np.ndarray:
+    kind, b = _ref(o)
+    return dense.sdf(kind, b, points[None])[0]
+
+
+def _link_clearance(arm, q, obstacles, link_radius, k: int = 257) -> float:
+    """Smallest sampled signed distance between the links of pose q and the obstacles (an upper
+    bound of the true one, exact to the sampling)."""
+    pts = _chain(arm, q)
+    t = np.linspace(0.0, 1.0, k)[:, None]
+    samples = np.concatenate([p0 + t * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])])
+    return min(_sdf(o, samples).min() for o in obstacles) - link_radius
+
+
+def test_same_seed_same_bytes_other_seed_other_scenarios(table, tmp_path):
+    scene, arm, scenarios, _ = table
+    again, _ = generate_scenarios(scene, arm, N, 0)
+    head = {"scene": scene.name, "arm": arm.name, "seed": 0, "link_radius": scene.link_radius}
+    write_scenarios(tmp_path / "a.jsonl", head, scenarios)
+    write_scenarios(tmp_path / "b.jsonl", head, again)
+    assert (tmp_path / "a.jsonl").read_bytes() == (tmp_path / "b.jsonl").read_bytes()
+    other, _ = generate_scenarios(scene, arm, N, 1)
+    assert [s.target for s in other] != [s.target for s in scenarios]
+
+
+def test_scenarios_follow_the_scene(table):
+    scene, _, scenarios, draws = table
+    assert len(scenarios) == N and draws >= N
+    region = scene.target.regions[0]
+    for s in scenarios:
+        assert np.all(np.abs(np.asarray(s.target) - region.centre) <= np.asarray(region.halves()) + 1e-12)
+        extra = s.obstacles[len(scene.static):]
+        assert 1 <= len(extra) <= 3 and all(o.kind == "box" for o in extra)
+        assert all(0.02 - 1e-12 <= h <= 0.05 + 1e-12 for o in extra for h in o.half_extents)
+
+
+def test_no_target_inside_a_primitive(table):
+    scene, _, scenarios, _ = table
+    for s in scenarios:
+        gaps = [_sdf(o.model_dump(), np.asarray([s.target]))[0] for o in s.obstacles]
+        assert min(gaps) >= scene.target_clearance - 1e-6, gaps
+
+
+def test_ik_pose_reaches_the_target_without_collision(table):
+    scene, arm, scenarios, _ = table
+    for s in scenarios:
+        q = np.asarray(s.ik_pose_rad)
+        assert np.linalg.norm(dh_tool_point(arm, q) - s.target) < 2e-4
+        assert np.all(q >= np.asarray(arm.lower) - 1e-6) and np.all(q <= np.asarray(arm.upper) + 1e-6)
+        assert _link_clearance(arm, q, [o.model_dump() for o in s.obstacles], scene.link_radius) >= -1e-5
+
+
+def test_start_pose_is_clear(table):
+    scene, arm, scenarios, _ = table
+    for s in scenarios:
+        gap = _link_clearance(arm, np.asarray(arm.start_pose), [o.model_dump() for o in s.obstacles], scene.link_radius)
+        assert gap >= scene.start_clearance - 1e-5
+
+
+def test_admit_rejects_each_rule(table):
+    """Candidates built by hand, one per rule, beside one that passes (same compiled shape)."""
+    scene, arm, scenarios, _ = table
+    static = [o.model_dump() for o in scenarios[0].obstacles[:len(scene.static)]]
+    good = np.asarray(scenarios[0].target)
+    tool0 = _chain(arm, np.asarray(arm.start_pose))[-1]
+    box = lambda c, h: {"kind": "box", "centre": list(c), "half_extents": [h] * 3, "quat_wxyz": [1, 0, 0, 0]}  # noqa: E731
+    cases = [
+        (good, static + [o.model_dump() for o in scenarios[0].obstacles[len(scene.static):]], True),
+        (good, static + [box(good, 0.03)], False),  # the target inside a box
+        (good, static + [box(tool0, 0.05)], False),  # a box swallowing the start pose's tool
+        (np.array([-2.0, 0.0, 0.2]), static, False),  # out of reach: no IK pose
+        (np.array([-0.6, 0.0, 0.02]), static, False),  # on the table: the tool's link would enter it
+    ]
+    targets = np.array([c[0] for c in cases] + [good])
+    ok, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, N)
+    assert ok.tolist() == [c[2] for c in cases] + [True]
+    assert np.linalg.norm(dh_tool_point(arm, poses[0]) - good) < 2e-4
+
+
+def test_a_static_primitive_swallowing_the_start_pose_is_refused():
+    scene = read_scene(EXAMPLES / "table-boxes.yaml")
+    data = scene.model_dump(exclude_none=True)
+    data["static"].append({"kind": "sphere", "centre": [-0.49, -0.11, 0.43], "radius": 0.05})
+    with pytest.raises(UserError, match=r"static\[2\] \(sphere\) is -0\.\d+ m from the start pose of arm 'ur5'.*swallows"):
+        generate_scenarios(parse_scene(data, "x.yaml"), get_arm("ur5"), N, 0)
