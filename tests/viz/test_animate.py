@@ -81,3 +81,33 @@ def test_view_bad_input_exits_2_with_one_line(toy_run, tmp_path, args, match):
     assert res.exit_code == 2 and "Traceback" not in res.output
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and match in lines[0], res.stderr
+
+
+def test_blitted_frames_equal_a_full_redraw(tmp_path, monkeypatch):
+    """Each frame drawn onto the saved background equals the whole figure drawn again at that
+    frame (savefig draws every artist: what the animation did before it blitted)."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from neuroarm.viz import frames
+
+    arm = get_arm("planar2")
+    t = 5
+    qs = np.stack([np.linspace([0.0, 1.5], [0.8, 0.4], t + 1), np.linspace([0.0, 1.5], [-0.8, 0.4], t + 1)], 1)
+    obstacles = np.array([[[0.5, 0.0, 0.0, 0.05]], [[0.4, -0.2, 0.0, 0.05]]])
+    worst = []
+    add = frames.FrameSink.add
+
+    def check(sink, rgba):
+        buf = io.BytesIO()
+        plt.gcf().savefig(buf, format="rgba", dpi=80)
+        full = np.frombuffer(buf.getvalue(), np.uint8).reshape(rgba.shape)
+        worst.append((np.abs(full.astype(int) - rgba).max(-1) > 40).mean())
+        add(sink, rgba)
+
+    monkeypatch.setattr(frames.FrameSink, "add", check)
+    n = animate_episodes(arm, qs, chains(arm, qs)[:, :, -1], np.array([[0.6, 0.3, 0.0], [0.6, -0.3, 0.0]]),
+                         tmp_path / "a.gif", obstacles, hold=1)
+    assert len(worst) == n == 2 * (t + 2)
+    assert max(worst) < 1e-3  # measured 3e-4: a few pixels where the arm crosses a sphere's edge

@@ -112,3 +112,21 @@ def test_paths_figure_draws_one_sphere_per_obstacle_and_equal_axes():
     spans = [hi - lo for lo, hi in ranges]
     assert ratio.x / ratio.y == pytest.approx(spans[0] / spans[1])  # 1 m is as long on every axis
     assert len(paths_figure(arm, tools, qs, targets).data) == len(fig.data) - 2
+
+
+def test_report_html_holds_plotly_js_once(report):
+    """plotly.js (its licence banner opens the bundle) is inlined once, whatever the figure count."""
+    page = report.read_text()
+    assert len(re.findall(r"\* plotly\.js v\d", page)) == 1 and page.count("Plotly.newPlot(") == 1
+
+
+def test_plotly_divs_inline_plotly_js_once_for_several_figures():
+    import plotly.graph_objects as go
+
+    from neuroarm.viz.html import plotly_divs
+
+    figs = [(f"f{i}", go.Figure(go.Scatter(x=[0, 1], y=[i, i]))) for i in range(3)]
+    page = "".join(plotly_divs(figs))
+    assert len(re.findall(r"\* plotly\.js v\d", page)) == 1 and page.count("Plotly.newPlot(") == 3
+    assert page.index("plotly.js v") < page.index('id="f0"')  # defined before the first figure uses it
+    assert plotly_divs([]) == []

@@ -26,7 +26,7 @@ import yaml
 
 from neuroarm.arms import PRESETS
 from neuroarm.errors import UserError
-from neuroarm.evaluate import episode_metrics, rollout
+from neuroarm.evaluate import episode_metrics, rollout, rollout_trace
 from neuroarm.experiments.claim import RunDir
 from neuroarm.experiments.checkpoint import CorruptCheckpoint, atomic_write_bytes, load_checkpoint, save_checkpoint
 from neuroarm.experiments.config import UNBOUNDED_EVALS, EvolveConfig
@@ -194,24 +194,30 @@ def budget_fields(config: EvolveConfig, evals: int) -> dict:
 
 
 def final_rollouts(setup: Setup, controller, params):
-    """``(train, test)`` episodes of one controller (``params`` with a population axis of 1): the
-    summary's evaluation (also run once early under a time budget, to compile and time it)."""
+    """``(train, test, test_trace)`` episodes of one controller (``params`` with a population axis
+    of 1) and the test episodes' :class:`~neuroarm.evaluate.rollout.Trace`: the summary's evaluation
+    (also run once early under a time budget, to compile and time it). The test set is rolled out
+    once, traced: its paths are what ``neuroarm report`` draws, without simulating again."""
     params = jax.tree.map(jnp.asarray, params)
     train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
-    test = rollout(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32), **setup.split("test"))
-    return train, test
+    test, trace = rollout_trace(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32),
+                                **setup.split("test"))
+    return train, test, trace
 
 
 def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float,
                   wall: Callable[[], float], extra: dict) -> dict:
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
-    test sets; write ``evaluation.npz`` and ``summary.json`` (``extra``: fields after the seed)."""
-    train, test = final_rollouts(setup, controller, params)
+    test sets; write ``evaluation.npz`` and ``summary.json`` (``extra``: fields after the seed).
+    ``evaluation.npz`` also holds the test episodes' tool paths ``test_tools`` (T+1, E, 3) m and
+    joint paths ``test_qs`` (T+1, E, J) rad, float32, for the report."""
+    train, test, trace = final_rollouts(setup, controller, params)
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
              test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
              test_collided=np.asarray(test.collided[0]), train_final_distance=np.asarray(train.final_distance[0]),
+             test_tools=np.asarray(trace.tools[:, 0]), test_qs=np.asarray(trace.qs[:, 0]),
              **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}),
              **({"test_starts": setup.test_starts} if setup.test_starts is not None else {}))
     atomic_write_bytes(out / "evaluation.npz", buf.getvalue())

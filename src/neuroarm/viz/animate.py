@@ -1,5 +1,5 @@
 """Episode animations: the arm's links, the tool path so far, the target and the obstacle spheres,
-one frame per step, written as GIF (Pillow) or MP4 (ffmpeg) with matplotlib's animation writers.
+one frame per step, written as GIF (Pillow) or MP4 (ffmpeg) (:mod:`neuroarm.viz.frames`).
 
 The frames are drawn from the joint paths of :func:`neuroarm.evaluate.rollout_paths` (via
 :func:`neuroarm.experiments.evaluation.paths_for`) and the arm's own
@@ -18,7 +18,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib import animation  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from neuroarm.arms import Arm, chain_points  # noqa: E402
@@ -26,14 +25,17 @@ from neuroarm.arms.shell import check_in_shell  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
 from neuroarm.experiments.evaluation import controller_from_run, paths_for  # noqa: E402
 from neuroarm.experiments.protocols import get_protocol  # noqa: E402
+from neuroarm.viz.frames import FrameSink, movie_writer  # noqa: E402 (movie_writer: also for pick_place)
 
-FORMATS = (".gif", ".mp4")
+
+# jitted: one compilation per shape instead of one per primitive (eager mode cost ~3 s per new
+# shape); one wrapper for the process, so a report's calls of one shape share their compilation
+_chain_points = jax.jit(chain_points, static_argnums=0)
 
 
 def chains(arm: Arm, qs: np.ndarray) -> np.ndarray:
     """Arm polylines (T+1, E, n_points, 3) m for joint paths ``qs`` (T+1, E, J) rad."""
-    # jitted: one compilation instead of one per primitive (eager mode cost ~3 s per new shape)
-    return np.asarray(jax.jit(chain_points, static_argnums=0)(arm, jnp.asarray(qs, jnp.float32)))
+    return np.asarray(_chain_points(arm, jnp.asarray(qs, jnp.float32)))
 
 
 def scene_bounds(points: np.ndarray, obstacles: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -56,19 +58,31 @@ def sphere_mesh(centre, radius: float, n: int = 16) -> tuple[np.ndarray, np.ndar
             centre[2] + radius * np.cos(v))
 
 
-def movie_writer(path: Path, fps: int) -> animation.AbstractMovieWriter:
-    """matplotlib's writer for ``path``: Pillow for .gif, ffmpeg for .mp4 (a UserError if it is missing)."""
-    if path.suffix.lower() not in FORMATS:
-        raise UserError(f"{path}: unknown animation format {path.suffix!r}; use .gif or .mp4")
-    if path.suffix.lower() == ".gif":
-        return animation.PillowWriter(fps=fps)
-    if not animation.FFMpegWriter.isAvailable():
-        raise UserError(f"{path}: writing .mp4 needs ffmpeg on PATH (not found); write a .gif instead")
-    return animation.FFMpegWriter(fps=fps)
+def _spheres(ax, obstacles: np.ndarray, animated: bool = False) -> list:
+    return [ax.plot_surface(*sphere_mesh(o[:3], o[3]), color="tab:orange", alpha=0.35, linewidth=0, animated=animated)
+            for o in obstacles]
 
 
-def _spheres(ax, obstacles: np.ndarray) -> list:
-    return [ax.plot_surface(*sphere_mesh(o[:3], o[3]), color="tab:orange", alpha=0.35, linewidth=0) for o in obstacles]
+def _scene(arm: Arm, qs, tools, goals, obstacles, size, dpi):
+    """The figure of an animation: fixed axes, legend, and the artists a frame changes (animated:
+    left out of the background, drawn onto it per frame)."""
+    arms = chains(arm, qs)
+    lo, hi = scene_bounds(np.concatenate([arms.reshape(-1, 3), tools.reshape(-1, 3), goals.reshape(-1, 3)]),
+                          None if obstacles is None else obstacles.reshape((-1,) + obstacles.shape[-2:]))
+    fig = plt.figure(figsize=size, dpi=dpi)
+    ax = fig.add_subplot(projection="3d")
+    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    ax.set_box_aspect(hi - lo)  # equal scale on all axes: the arm keeps its shape
+    for axis, span in zip((ax.xaxis, ax.yaxis, ax.zaxis), (hi - lo) / (hi - lo).max()):
+        axis.set_major_locator(MaxNLocator(max(1, round(5 * span))))  # a flat axis gets few ticks, not a smear
+    (link,) = ax.plot([], [], [], "o-", color="0.25", lw=3, ms=4, label="arm", animated=True)
+    (trail,) = ax.plot([], [], [], "-", color="tab:blue", lw=1.5, label="tool path", animated=True)
+    (goal,) = ax.plot([], [], [], "x", color="tab:red", ms=9, mew=2, label="target", animated=True)
+    (goal_trail,) = ax.plot([], [], [], ":", color="tab:red", lw=1, animated=True)
+    ax.legend(loc="upper left", fontsize=7)
+    ax.title.set_animated(True)
+    ax.title.set_fontsize(9)
+    return fig, ax, arms, (link, trail, goal, goal_trail)
 
 
 def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.ndarray, path: str | Path,
@@ -80,49 +94,42 @@ def animate_episodes(arm: Arm, qs: np.ndarray, tools: np.ndarray, targets: np.nd
     or (T+1, E, 3) for moving targets (their path is drawn too), ``obstacles`` (E, K, 4) spheres,
     (T+1, E, K, 4) for moving ones, or ``None``, ``steps`` (E,) the steps each episode took (frames
     after it are dropped: a finished episode is frozen); each episode's last frame is held ``hold``
-    extra frames. ``path`` ends in .gif or .mp4 (needs ffmpeg)."""
-    path = Path(path)
-    writer = movie_writer(path, fps)
+    extra frames. ``path`` ends in .gif or .mp4 (needs ffmpeg).
+
+    The axes, ticks, legend and an episode's fixed spheres are drawn once per episode; a frame
+    restores that background and draws only the arm, the paths, the target and the title on it
+    (blitting: about 20x fewer pixels rendered than redrawing the figure per frame)."""
     n_steps, n_ep = qs.shape[0] - 1, qs.shape[1]
     steps = np.full(n_ep, n_steps) if steps is None else np.minimum(np.asarray(steps, int), n_steps)
-    arms = chains(arm, qs)
     goals = np.broadcast_to(targets, (n_steps + 1,) + targets.shape[-2:]) if targets.ndim == 2 else targets
     moving = obstacles is not None and obstacles.ndim == 4
-    lo, hi = scene_bounds(np.concatenate([arms.reshape(-1, 3), tools.reshape(-1, 3), goals.reshape(-1, 3)]),
-                          None if obstacles is None else obstacles.reshape((-1,) + obstacles.shape[-2:]))
-    fig = plt.figure(figsize=size)
-    ax = fig.add_subplot(projection="3d")
-    ax.set(xlim=(lo[0], hi[0]), ylim=(lo[1], hi[1]), zlim=(lo[2], hi[2]), xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
-    ax.set_box_aspect(hi - lo)  # equal scale on all axes: the arm keeps its shape
-    for axis, span in zip((ax.xaxis, ax.yaxis, ax.zaxis), (hi - lo) / (hi - lo).max()):
-        axis.set_major_locator(MaxNLocator(max(1, round(5 * span))))  # a flat axis gets few ticks, not a smear
-    (link,) = ax.plot([], [], [], "o-", color="0.25", lw=3, ms=4, label="arm")
-    (trail,) = ax.plot([], [], [], "-", color="tab:blue", lw=1.5, label="tool path")
-    (goal,) = ax.plot([], [], [], "x", color="tab:red", ms=9, mew=2, label="target")
-    (goal_trail,) = ax.plot([], [], [], ":", color="tab:red", lw=1)
-    ax.legend(loc="upper left", fontsize=7)
-    frames = 0
-    with writer.saving(fig, str(path), dpi):
+    with FrameSink(path, fps) as sink:  # checks the format before anything is drawn
+        fig, ax, arms, (link, trail, goal, goal_trail) = _scene(arm, qs, tools, goals, obstacles, size, dpi)
+        canvas = fig.canvas
         for e in range(n_ep):
-            spheres = [] if obstacles is None or moving else _spheres(ax, obstacles[e])
+            fixed = [] if obstacles is None or moving else _spheres(ax, obstacles[e])
+            canvas.draw()  # the background: everything not animated
+            background = canvas.copy_from_bbox(fig.bbox)
             for t in list(range(steps[e] + 1)) + [steps[e]] * hold:
+                canvas.restore_region(background)
+                spheres = _spheres(ax, obstacles[t, e], animated=True) if moving else []
+                for sph in spheres:
+                    sph.do_3d_projection()  # what Axes3D.draw does for its collections before drawing them
+                    ax.draw_artist(sph)
+                    sph.remove()
                 link.set_data_3d(*arms[t, e].T)
                 trail.set_data_3d(*tools[: t + 1, e].T)
                 goal.set_data_3d(*goals[t, e, :, None])
-                if targets.ndim == 3:
-                    goal_trail.set_data_3d(*goals[: t + 1, e].T)
-                if moving:
-                    for sph in spheres:
-                        sph.remove()
-                    spheres = _spheres(ax, obstacles[t, e])
+                goal_trail.set_data_3d(*(goals[: t + 1, e].T if targets.ndim == 3 else ([], [], [])))
                 d = np.linalg.norm(tools[t, e] - goals[t, e]) * 100
-                ax.set_title(f"episode {e + 1}/{n_ep}   step {t}/{n_steps}   distance {d:.1f} cm", fontsize=9)
-                writer.grab_frame()
-                frames += 1
-            for sph in spheres:
+                ax.title.set_text(f"episode {e + 1}/{n_ep}   step {t}/{n_steps}   distance {d:.1f} cm")
+                for artist in (link, trail, goal, goal_trail, ax.title):  # the order a full draw has
+                    ax.draw_artist(artist)
+                sink.add(np.asarray(canvas.buffer_rgba()).copy())
+            for sph in fixed:
                 sph.remove()
-    plt.close(fig)
-    return frames
+        plt.close(fig)
+    return sink.n
 
 
 def parse_numbers(text: str, names: str, option: str) -> np.ndarray:

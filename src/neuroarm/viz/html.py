@@ -1,5 +1,5 @@
 """Self-contained HTML run report (``report.html``): the summary numbers, every figure as a base64
-data URI, an interactive 3D plot of tool paths (plotly, its JavaScript inlined so the page works
+data URI, an interactive 3D plot of tool paths (plotly, its JavaScript inlined once so the page works
 offline) and an animation of a few episodes. One file, no network access needed to view it."""
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import plotly.graph_objects as go
+from plotly.offline import get_plotlyjs
 
 from neuroarm.arms import Arm
 from neuroarm.viz.animate import chains, scene_bounds, sphere_mesh
@@ -68,13 +69,21 @@ def table_html(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def plotly_divs(figures: list[tuple[str, go.Figure]]) -> list[str]:
+    """HTML of plotly ``figures`` ((div id, figure) pairs) for one page: plotly.js (4.8 MB) inline
+    once, before the first, so the page works offline and stays as light as one copy allows."""
+    js = f"<script>window.PlotlyConfig = {{MathJaxConfig: 'local'}};</script><script>{get_plotlyjs()}</script>"
+    return [js] * bool(figures) + [
+        fig.to_html(full_html=False, include_plotlyjs=False, div_id=div_id) for div_id, fig in figures]
+
+
 def write_html(out: Path, title: str, intro: str, table: tuple[list[str], list[list[str]]],
                figures: list[tuple[str, Path]], fig3d, animation: Path | None,
                config: tuple[list[str], list[list[str]]] | None = None) -> Path:
     """Write the page to ``out``: ``figures`` are (caption, PNG path) pairs, ``fig3d`` a plotly
     figure, ``animation`` a GIF (all embedded), ``config`` the run's configuration table."""
     parts = [f"<h1>{html.escape(title)}</h1>", f"<p>{html.escape(intro)}</p>", table_html(*table),
-             "<h2>Tool paths in 3D</h2>", fig3d.to_html(full_html=False, include_plotlyjs=True, div_id="paths3d")]
+             "<h2>Tool paths in 3D</h2>", *plotly_divs([("paths3d", fig3d)])]
     if animation is not None:
         parts += ["<h2>Episodes</h2>", f'<figure><img id="episodes" alt="episode animation" src="{data_uri(animation)}">'
                   "<figcaption>arm links, tool path, target (and obstacle), one frame per step</figcaption></figure>"]

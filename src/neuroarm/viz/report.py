@@ -5,18 +5,17 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import jax.numpy as jnp
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from neuroarm.arms import chain_points  # noqa: E402
 from neuroarm.errors import UserError  # noqa: E402
+from neuroarm.experiments.controller_io import arm_from_meta, load_controller  # noqa: E402
 from neuroarm.experiments.evaluation import paths_for  # noqa: E402
 from neuroarm.experiments.protocols import PROTOCOLS  # noqa: E402
-from neuroarm.viz.animate import animate_episodes  # noqa: E402
+from neuroarm.viz.animate import animate_episodes, chains  # noqa: E402
 from neuroarm.viz.compare import config_rows  # noqa: E402
 from neuroarm.viz.html import paths_figure, write_html  # noqa: E402
 
@@ -64,17 +63,17 @@ def plot_histogram(distances_m: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path: Path) -> None:
-    """Tool paths (T+1, E, 3) with the arm at its start and final poses."""
+def plot_paths(arm, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path: Path) -> None:
+    """Tool paths (T+1, E, 3) m with the arm at its start and final poses (joint paths ``qs`` (T+1, E, J) rad)."""
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    start = np.asarray(chain_points(task.arm, jnp.asarray(qs[0, 0])))
+    poses = chains(arm, qs[[0, -1]])  # (2, E, points, 3): one jitted call for every episode's start and end
+    start = poses[0, 0]
     ax.plot(*start.T, "o-", color="0.5", lw=3, label="arm at start")
     for e in range(tools.shape[1]):
         (line,) = ax.plot(*tools[:, e].T, lw=1.5)
         ax.scatter(*targets[e], color=line.get_color(), marker="x", s=40)
-        final = np.asarray(chain_points(task.arm, jnp.asarray(qs[-1, e])))
-        ax.plot(*final.T, "-", color=line.get_color(), alpha=0.35, lw=2)
+        ax.plot(*poses[1, e].T, "-", color=line.get_color(), alpha=0.35, lw=2)
     pts = np.concatenate([start, tools.reshape(-1, 3), targets])
     lo, hi = pts.min(0), pts.max(0)
     ax.set_box_aspect(np.maximum(hi - lo, 1e-3))  # equal scale on all axes: the arm keeps its shape
@@ -86,6 +85,20 @@ def plot_paths(task, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, pat
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def recorded_episodes(run_dir: Path, ev, pick: np.ndarray, obstacles: np.ndarray | None):
+    """Arm, tool paths (T+1, n, 3) m, joint paths (T+1, n, J) rad and steps (n,) of the test
+    episodes ``pick``: the paths the run recorded in ``evaluation.npz`` (``test_tools``,
+    ``test_qs``), so the report draws the very episodes its histogram counts without simulating
+    again; a run without them (an older neuroarm's) is rolled out again (:func:`paths_for`)."""
+    if {"test_tools", "test_qs"} <= set(ev.files):
+        meta, _ = load_controller(run_dir)
+        arm, tools, qs = arm_from_meta(meta["arm"]), ev["test_tools"], ev["test_qs"]
+        if tools.shape[1] == qs.shape[1] == len(ev["test_targets"]) and qs.shape[-1] == arm.n_joints:
+            return arm, tools[:, pick], qs[:, pick], ev["test_steps"][pick]
+    task, ep, tools, qs = paths_for(run_dir, ev["test_targets"][pick], obstacles)
+    return task.arm, tools, qs, np.asarray(ep.steps)[0]
 
 
 def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
@@ -114,17 +127,17 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
     with np.load(run_dir / "evaluation.npz") as ev:
         test_d, test_targets = ev["test_final_distance"], ev["test_targets"]
         test_obstacles = ev["test_obstacles"] if "test_obstacles" in ev.files else None
+        pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
+        # a changing world's spheres are drawn again with their motion for the plotted targets
+        obstacles = None if test_obstacles is None or (proto and proto.world) else test_obstacles[pick]
+        phase("paths")
+        arm, tools, qs, steps = recorded_episodes(run_dir, ev, pick, obstacles)
     plot_histogram(test_d, figs / "distance_hist.png")
-    pick = np.linspace(0, len(test_targets) - 1, min(n_paths, len(test_targets))).astype(int)
-    # a changing world's spheres are drawn again with their motion for the plotted targets
-    obstacles = None if test_obstacles is None or (proto and proto.world) else test_obstacles[pick]
-    phase("paths")
-    task, ep, tools, qs = paths_for(run_dir, test_targets[pick], obstacles)
-    plot_paths(task, tools, qs, test_targets[pick], figs / "paths3d.png")
+    plot_paths(arm, tools, qs, test_targets[pick], figs / "paths3d.png")
     k = min(n_animated, len(pick))
     phase("animation")
-    animate_episodes(task.arm, qs[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
-                     None if obstacles is None else obstacles[:k], np.asarray(ep.steps)[0, :k])
+    animate_episodes(arm, qs[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
+                     None if obstacles is None else obstacles[:k], steps[:k])
     title = f"Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}"
     intro = (f"{summary['evals']} evaluations ({summary['generations']} generations of {summary['popsize']}) in "
              f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
@@ -143,7 +156,7 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
     write_html(run_dir / "report.html", title, intro, (header, rows),
                [("convergence", figs / "convergence.png"), ("final tool-target distances", figs / "distance_hist.png"),
                 ("tool paths", figs / "paths3d.png")],
-               paths_figure(task.arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif",
+               paths_figure(arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif",
                (["key", "value"], config) if config else None)
     out = run_dir / "report.md"
     out.write_text("\n".join(lines))
