@@ -12,9 +12,10 @@ pose's tool point to that target. A draw is admitted when
    whose links all have non-negative signed distance to every primitive (the one nearest the
    start pose is kept as ``ik_pose_rad``).
 
-A rejected scenario is drawn again, up to ``max_tries`` times. Every draw comes from one
-``numpy.random.Generator(seed)`` in a fixed order, and the IK's float32 solve is deterministic,
-so the same scene, arm, n and seed give the same scenarios (byte-identical files).
+A rejected scenario is drawn again, up to ``max_tries`` times. Scenario i draws from its own
+``numpy.random.default_rng([seed, i])`` (so its target and obstacles do not depend on n or on
+the other scenarios' rejections), the IK's random restarts from ``seed``, and the float32 solve
+is deterministic: the same scene, arm, n and seed give the same scenarios (byte-identical files).
 """
 
 from __future__ import annotations
@@ -139,7 +140,7 @@ def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[
     how many draws that took (``n`` where none was rejected)."""
     chunk = min(CHUNK, n)
     check_static(scene, arm, chunk)
-    rng = np.random.default_rng(seed)
+    rngs = [np.random.default_rng([seed, i]) for i in range(n)]  # scenario i's draws: its own stream
     static = [canonical(p) for p in scene.static]
     tool0 = np.asarray(tool_position(arm, jnp.asarray(arm.start_pose, jnp.float32)), np.float64)
     found: list[Scenario | None] = [None] * n
@@ -148,9 +149,9 @@ def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[
         still, draws = [], draws + len(todo)
         for lo in range(0, len(todo), chunk):
             idx = todo[lo:lo + chunk]
-            targets = np.array([draw_target(rng, scene) for _ in idx])
-            extra = [draw_obstacles(rng, scene, tool0, t) for t in targets]
-            ok, poses = admit(scene, arm, targets, [static + x for x in extra], int(rng.integers(2**31)), chunk)
+            targets = np.array([draw_target(rngs[i], scene) for i in idx])
+            extra = [draw_obstacles(rngs[i], scene, tool0, t) for i, t in zip(idx, targets)]
+            ok, poses = admit(scene, arm, targets, [static + x for x in extra], seed, chunk)
             for j, i in enumerate(idx):
                 if ok[j]:
                     found[i] = Scenario.model_validate({"target": [float(x) for x in targets[j]],
