@@ -18,7 +18,9 @@ import math
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.spec import Arm, rpy_matrix
+from neuroarm.arms import dh_chain
+from neuroarm.arms.dh_chain import tool_point
+from neuroarm.arms.spec import Arm
 
 Scalar = float | jax.Array
 
@@ -54,63 +56,12 @@ def sincos(x: jax.Array) -> tuple[jax.Array, jax.Array]:
     return jnp.where((quadrant & 2) == 2, -sin, sin), jnp.where(((quadrant + 1) & 2) == 2, -cos, cos)
 
 
-def _const(v: float) -> float:
-    """Snap cos/sin of right angles to exact 0/1 so the terms drop out."""
-    for exact in (0.0, 1.0, -1.0):
-        if abs(v - exact) < 1e-12:
-            return exact
-    return v
-
-
-def _mul(x: Scalar, y: Scalar) -> Scalar:
-    if isinstance(x, float) and isinstance(y, float):
-        return x * y
-    for u, v in ((x, y), (y, x)):
-        if isinstance(u, float):
-            return 0.0 if u == 0.0 else v if u == 1.0 else -v if u == -1.0 else u * v
-    return x * y
-
-
-def _add(*terms: Scalar) -> Scalar:
-    out: Scalar = 0.0
-    for t in terms:
-        if isinstance(t, float) and t == 0.0:
-            continue
-        out = t if (isinstance(out, float) and out == 0.0) else out + t
-    return out
-
-
-def _base_rotation(arm: Arm) -> list[list[Scalar]]:
-    """Rotation of DH frame 0 as Python constants (the literal identity for the presets)."""
-    if not any(arm.base_rpy):
-        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-    return [[_const(float(v)) for v in row] for row in rpy_matrix(arm.base_rpy)]
-
-
 def chain_frames(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:
     """Frame origins 0..upto (each a 3-tuple) and the rotation of frame ``upto`` (3x3 nested list).
 
     ``qs`` is indexable by joint: ``qs[i]`` is the batch of angles of joint i (any shape).
     """
-    r = _base_rotation(arm)
-    p: tuple[Scalar, Scalar, Scalar] = tuple(float(v) for v in arm.base_xyz)  # type: ignore[assignment]
-    origins = [p]
-    for i in range(upto):
-        theta = qs[i] + arm.theta_offset[i]
-        s, c = sincos(theta)
-        ca, sa = _const(math.cos(arm.alpha[i])), _const(math.sin(arm.alpha[i]))
-        ac, as_ = _mul(arm.a[i], c), _mul(arm.a[i], s)
-        p = tuple(_add(p[k], _mul(r[k][0], ac), _mul(r[k][1], as_), _mul(r[k][2], float(arm.d[i]))) for k in range(3))
-        new = []
-        for row in r:
-            x0 = _add(_mul(row[0], c), _mul(row[1], s))
-            perp = _add(_mul(row[1], c), _mul(-1.0, _mul(row[0], s)))  # (R Rz)[:, 1]
-            x1 = _add(_mul(perp, ca), _mul(row[2], sa))
-            x2 = _add(_mul(perp, -sa), _mul(row[2], ca))
-            new.append([x0, x1, x2])
-        r = new
-        origins.append(p)
-    return origins, r
+    return dh_chain.chain_frames(arm, qs, upto, sincos)
 
 
 class _joints_last:
@@ -154,11 +105,6 @@ def frames(arm: Arm, q: jax.Array, upto: int | None = None) -> jax.Array:
     origins, _ = chain_frames(arm, _joints_last(q), arm.n_joints if upto is None else upto)
     like = q[..., 0]
     return jnp.stack([_stack3(p, like) for p in origins], axis=-2)
-
-
-def tool_point(arm: Arm, origins, r) -> tuple[Scalar, Scalar, Scalar]:
-    o = arm.tool_offset
-    return tuple(_add(origins[-1][k], *(_mul(r[k][j], float(o[j])) for j in range(3))) for k in range(3))
 
 
 def tool_position(arm: Arm, q: jax.Array) -> jax.Array:

@@ -109,9 +109,12 @@ def targets(
     import numpy as np
 
     from neuroarm.arms import get_arm
-    from neuroarm.experiments.protocols import ARM_TARGET_FAMILIES, PROTOCOLS, TARGET_FAMILIES, THESIS_SECTOR
-    from neuroarm.tasks import write_scenarios_csv, write_targets_csv
+    from neuroarm.experiments.protocol_table import PROTOCOL_SPECS as PROTOCOLS
+    from neuroarm.experiments.target_families import (ARM_TARGET_FAMILIES, TARGET_FAMILIES, THESIS_SECTOR, draw_targets,
+                                                      protocol_obstacles)
+    from neuroarm.tasks.targets import write_scenarios_csv, write_targets_csv
 
+    # NumPy only (the target families' FK and sphere check equal the simulator's to the bit): no JAX
     protocol = protocol or ("arm-reach" if arm is not None else "thesis")
     proto = PROTOCOLS.get(protocol)
     family = protocol if protocol in TARGET_FAMILIES else (proto.targets if proto else protocol.split("-")[0])
@@ -126,7 +129,7 @@ def targets(
             raise UserError("--stratified: only for --protocol thesis with --n 50 (5 rings x 10 sectors)")
         points = THESIS_SECTOR.stratified(rng)
     elif family in ARM_TARGET_FAMILIES:  # the reach space around the start pose of the protocol's (or --arm's) arm
-        points = proto.draw_targets(rng, n, get_arm(arm) if arm else None)
+        points = draw_targets(proto, rng, n, get_arm(arm) if arm else None)
     else:
         points = TARGET_FAMILIES[family](rng, n)
     if out.is_dir() or (out.exists() and not overwrite):
@@ -140,7 +143,7 @@ def targets(
                    f"its {obstacle_proto.world} world for them)")
         return
     if obstacle_proto is not None and obstacle_proto.n_obstacles:
-        write_scenarios_csv(out, points, obstacle_proto.obstacles_for(points))
+        write_scenarios_csv(out, points, protocol_obstacles(obstacle_proto, points))
     else:
         write_targets_csv(out, points)
     typer.echo(f"wrote {len(points)} targets to {out}")
