@@ -11,12 +11,12 @@ from dh_reference import dh_frame_origins, dh_tool_point
 from neuroarm.arms import get_arm
 from neuroarm.errors import UserError
 from neuroarm.geometry import dense
-from neuroarm.scenes.generate import admit, generate_scenarios, quat_matrix
+from neuroarm.scenes.generate import admit, chunk_size, generate_scenarios, quat_matrix
 from neuroarm.scenes.scenarios import write_scenarios
 from neuroarm.scenes.schema import parse_scene, read_scene
 
 EXAMPLES = Path(__file__).parents[2] / "examples" / "scenes"
-N = 6  # every test here uses N scenarios of table-boxes on ur5: one compiled shape
+N = 6  # every test here uses at most N scenarios of table-boxes on ur5: one compiled shape (chunk_size 8)
 
 
 @pytest.fixture(scope="module")
@@ -74,6 +74,12 @@ def test_same_seed_same_bytes_other_seed_other_scenarios(table, tmp_path):
     assert [s.target for s in other] != [s.target for s in scenarios]
 
 
+def test_scenario_i_does_not_depend_on_n(table):
+    scene, arm, scenarios, _ = table
+    fewer, _ = generate_scenarios(scene, arm, 3, 0)
+    assert fewer == scenarios[:3]
+
+
 def test_scenarios_follow_the_scene(table):
     scene, _, scenarios, draws = table
     assert len(scenarios) == N and draws >= N
@@ -123,7 +129,7 @@ def test_admit_rejects_each_rule(table):
         (np.array([-0.6, 0.0, 0.02]), static, False),  # on the table: the tool's link would enter it
     ]
     targets = np.array([c[0] for c in cases] + [good])
-    ok, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, N)
+    ok, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, chunk_size(N))
     assert ok.tolist() == [c[2] for c in cases] + [True]
     assert np.linalg.norm(dh_tool_point(arm, poses[0]) - good) < 2e-4
 

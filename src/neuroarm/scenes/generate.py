@@ -36,6 +36,12 @@ from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 CHUNK = 256  # scenarios per IK batch: one compiled shape for every round
 
 
+def chunk_size(n: int) -> int:
+    """Candidates per IK batch for ``n`` scenarios: a power of two from 8 to CHUNK, so that runs of
+    similar size share compiled programs."""
+    return min(CHUNK, max(8, 1 << max(n - 1, 0).bit_length()))
+
+
 def quat_matrix(q) -> np.ndarray:
     """Rotation matrix (3, 3) of the unit quaternion (w, x, y, z)."""
     w, x, y, z = q
@@ -138,7 +144,7 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
 def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[Scenario], int]:
     """``n`` admitted scenarios of ``scene`` for ``arm`` from ``seed`` (module docstring), and
     how many draws that took (``n`` where none was rejected)."""
-    chunk = min(CHUNK, n)
+    chunk = chunk_size(n)
     check_static(scene, arm, chunk)
     rngs = [np.random.default_rng([seed, i]) for i in range(n)]  # scenario i's draws: its own stream
     static = [canonical(p) for p in scene.static]
