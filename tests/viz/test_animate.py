@@ -111,3 +111,25 @@ def test_blitted_frames_equal_a_full_redraw(tmp_path, monkeypatch):
                          tmp_path / "a.gif", obstacles, hold=1)
     assert len(worst) == n == 2 * (t + 2)
     assert max(worst) < 1e-3  # measured 3e-4: a few pixels where the arm crosses a sphere's edge
+
+
+def test_mp4_frames_are_piped_to_ffmpeg_as_raw_rgba(tmp_path, monkeypatch):
+    """No ffmpeg on the CI box: a stand-in on PATH records what it is given; the frames arrive whole
+    (bytes = frames x width x height x 4) at the size the arguments name, at the asked rate."""
+    import json
+    import os
+    import sys
+
+    fake = tmp_path / "bin" / "ffmpeg"
+    fake.parent.mkdir()
+    fake.write_text(f"#!{sys.executable}\nimport json, sys\nn = len(sys.stdin.buffer.read())\n"
+                    "open(sys.argv[-1], 'w').write(json.dumps({'args': sys.argv[1:], 'bytes': n}))\n")
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}{os.pathsep}{os.environ['PATH']}")
+    arm, qs = get_arm("planar2"), np.linspace([0.0, 1.5], [0.8, 0.4], 4)[:, None]
+    n = animate_episodes(arm, qs, chains(arm, qs)[:, :, -1], np.array([[0.6, 0.3, 0.0]]), tmp_path / "a.mp4",
+                         fps=5, hold=1, size=(5.0, 4.2), dpi=80)
+    got = json.loads((tmp_path / "a.mp4").read_text())
+    args = got["args"]
+    assert args[args.index("-s") + 1] == "400x336" and args[args.index("-framerate") + 1] == "5"
+    assert got["bytes"] == n * 400 * 336 * 4 and n == 4 + 1

@@ -4,7 +4,7 @@
 and what its protocol resolved to), ``metrics.jsonl`` (one line per generation), ``checkpoint.npz``
 (generation, wall time, config and the search's carry; :mod:`neuroarm.experiments.checkpoint`),
 ``controller.npz`` + ``controller.json`` (written by the search), ``evaluation.npz`` (per-target
-test results) and ``summary.json``. A resumed run checks that its config and protocol still
+test results and the test episodes' paths) and ``summary.json``. A resumed run checks that its config and protocol still
 resolve as they did, and drops the metric lines written after its checkpoint. A directory of an
 older neuroarm (``checkpoint.pkl``, a pickle) is recognised as a run but its checkpoint is never
 loaded.

@@ -144,20 +144,26 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
              f"network with {summary['n_params']} parameters.")
     header, rows = summary_table(summary)
     phase("html")
-    lines = [f"# {title}", "", intro, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
-              "![tool paths](figures/paths3d.png)", "", "![episodes](figures/episodes.gif)", "",
-              "Interactive version: [report.html](report.html).", ""]
     config = config_rows(run_dir)  # what the run was asked to do (config.yaml), and what that resolved to
-    if config:
-        lines += ["## Configuration", "", "| key | value |", "|---|---|"]
-        lines += [f"| {k} | {v} |" for k, v in config] + [""]
     write_html(run_dir / "report.html", title, intro, (header, rows),
                [("convergence", figs / "convergence.png"), ("final tool-target distances", figs / "distance_hist.png"),
                 ("tool paths", figs / "paths3d.png")],
                paths_figure(arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif",
                (["key", "value"], config) if config else None)
     out = run_dir / "report.md"
-    out.write_text("\n".join(lines))
+    out.write_text(markdown(title, intro, (header, rows), config))
     return out
+
+
+def markdown(title: str, intro: str, table: tuple[list[str], list[list[str]]], config: list) -> str:
+    """``report.md``: the summary table, the figures (files under ``figures/``) and the configuration."""
+    header, rows = table
+    lines = [f"# {title}", "", intro, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += ["", "![convergence](figures/convergence.png)", "", "![final distances](figures/distance_hist.png)", "",
+              "![tool paths](figures/paths3d.png)", "", "![episodes](figures/episodes.gif)", "",
+              "Interactive version: [report.html](report.html).", ""]
+    if config:
+        lines += ["## Configuration", "", "| key | value |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in config] + [""]
+    return "\n".join(lines)
