@@ -115,22 +115,22 @@ def test_start_pose_is_clear(table):
 
 
 def test_admit_rejects_each_rule(table):
-    """Candidates built by hand, one per rule, beside one that passes (same compiled shape)."""
+    """Candidates built by hand, one per rule (the code of the first rule failed), beside one that passes."""
     scene, arm, scenarios, _ = table
     static = [o.model_dump() for o in scenarios[0].obstacles[:len(scene.static)]]
     good = np.asarray(scenarios[0].target)
     tool0 = _chain(arm, np.asarray(arm.start_pose))[-1]
     box = lambda c, h: {"kind": "box", "centre": list(c), "half_extents": [h] * 3, "quat_wxyz": [1, 0, 0, 0]}  # noqa: E731
     cases = [
-        (good, static + [o.model_dump() for o in scenarios[0].obstacles[len(scene.static):]], True),
-        (good, static + [box(good, 0.03)], False),  # the target inside a box
-        (good, static + [box(tool0, 0.05)], False),  # a box swallowing the start pose's tool
-        (np.array([-2.0, 0.0, 0.2]), static, False),  # out of reach: no IK pose
-        (np.array([-0.6, 0.0, 0.02]), static, False),  # on the table: the tool's link would enter it
+        (good, static + [o.model_dump() for o in scenarios[0].obstacles[len(scene.static):]], 0),
+        (good, static + [box(good, 0.03)], 2),  # the target inside a box
+        (good, static + [box(tool0, 0.05)], 1),  # a box swallowing the start pose's tool
+        (np.array([-2.0, 0.0, 0.2]), static, 3),  # out of reach: no IK pose
+        (np.array([-0.6, 0.0, 0.02]), static, 3),  # on the table: the tool's link would enter it
     ]
     targets = np.array([c[0] for c in cases] + [good])
-    ok, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, chunk_size(N))
-    assert ok.tolist() == [c[2] for c in cases] + [True]
+    why, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, chunk_size(N))
+    assert why.tolist() == [c[2] for c in cases] + [0]
     assert np.linalg.norm(dh_tool_point(arm, poses[0]) - good) < 2e-4
 
 
@@ -140,3 +140,11 @@ def test_a_static_primitive_swallowing_the_start_pose_is_refused():
     data["static"].append({"kind": "sphere", "centre": [-0.49, -0.11, 0.43], "radius": 0.05})
     with pytest.raises(UserError, match=r"static\[2\] \(sphere\) is -0\.\d+ m from the start pose of arm 'ur5'.*swallows"):
         generate_scenarios(parse_scene(data, "x.yaml"), get_arm("ur5"), N, 0)
+
+
+def test_giving_up_says_which_rule_rejected_the_draws():
+    data = read_scene(EXAMPLES / "table-boxes.yaml").model_dump(exclude_none=True)
+    data.update(max_tries=2, target={"regions": [{"centre": [-0.6, 0.0, -0.4], "size": [0.1, 0.1, 0.1]}]})  # in the table
+    with pytest.raises(UserError, match=r"2 of 2 scenarios found no kept draw for arm 'ur5' in max_tries = 2; of 4 "
+                                        r"rejected draws 0 hit the start pose, 4 had the target inside a primitive"):
+        generate_scenarios(parse_scene(data, "x.yaml"), get_arm("ur5"), 2, 0)

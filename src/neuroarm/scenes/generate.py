@@ -121,7 +121,8 @@ def check_static(scene: Scene, arm: Arm, chunk: int = 1) -> None:
 
 def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict]], ik_seed: int, chunk: int = CHUNK):
     """Rules 1-3 of the module docstring for up to ``chunk`` candidates, padded to ``chunk`` (one
-    compiled shape): (admitted (E,) bool, IK poses (E, J) rad)."""
+    compiled shape): (why (E,) int: 0 admitted, else the first rule it fails (1, 2, 3), IK poses
+    (E, J) rad)."""
     e, size, r = len(targets), slots(scene), scene.ik_restarts
     pad = chunk - e
     targets = np.concatenate([targets, np.repeat(targets[:1], pad, 0)])
@@ -137,8 +138,8 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
     free = (pe < POS_TOL) & (clear >= 0.0)
     near = np.where(free, np.linalg.norm(qs - start, axis=-1), np.inf)
     pick = np.argmin(near, axis=1)
-    ok = start_ok & target_ok & free.any(axis=1)
-    return ok[:e], qs[np.arange(chunk), pick][:e]
+    why = np.select([~start_ok, ~target_ok, ~free.any(axis=1)], [1, 2, 3], 0)
+    return why[:e], qs[np.arange(chunk), pick][:e]
 
 
 def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[Scenario], int]:
@@ -150,16 +151,17 @@ def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[
     static = [canonical(p) for p in scene.static]
     tool0 = np.asarray(tool_position(arm, jnp.asarray(arm.start_pose, jnp.float32)), np.float64)
     found: list[Scenario | None] = [None] * n
-    todo, draws = list(range(n)), 0
+    todo, draws, failed = list(range(n)), 0, np.zeros(4, int)
     for _ in range(scene.max_tries):
         still, draws = [], draws + len(todo)
         for lo in range(0, len(todo), chunk):
             idx = todo[lo:lo + chunk]
             targets = np.array([draw_target(rngs[i], scene) for i in idx])
             extra = [draw_obstacles(rngs[i], scene, tool0, t) for i, t in zip(idx, targets)]
-            ok, poses = admit(scene, arm, targets, [static + x for x in extra], seed, chunk)
+            why, poses = admit(scene, arm, targets, [static + x for x in extra], seed, chunk)
+            failed += np.bincount(why, minlength=4)
             for j, i in enumerate(idx):
-                if ok[j]:
+                if why[j] == 0:
                     found[i] = Scenario.model_validate({"target": [float(x) for x in targets[j]],
                                                         "obstacles": static + extra[j],
                                                         "ik_pose_rad": [float(x) for x in poses[j]]})
@@ -168,7 +170,8 @@ def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[
         todo = still
         if not todo:
             return found, draws  # type: ignore[return-value]
-    raise UserError(f"{scene.name}: {len(todo)} of {n} scenarios found no admitted draw in max_tries = {scene.max_tries} "
-                    f"(start pose clear, target outside every primitive, a collision-free IK pose); widen the "
-                    f"target regions or shrink the random obstacles")
+    raise UserError(f"{scene.name}: {len(todo)} of {n} scenarios found no kept draw for arm {arm.name!r} in max_tries = "
+                    f"{scene.max_tries}; of {failed[1:].sum()} rejected draws {failed[1]} hit the start pose, {failed[2]} had "
+                    f"the target inside a primitive, {failed[3]} had no collision-free IK pose (out of reach or blocked); "
+                    f"move the target regions or shrink the random obstacles")
 
