@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dh_reference import dh_frame_origins, dh_tool_point
+from dh_reference import dh_tool_point
 from neuroarm.arms import get_arm
 from neuroarm.errors import UserError
-from neuroarm.geometry import dense
-from neuroarm.scenes.generate import admit, chunk_size, generate_scenarios, quat_matrix
+from neuroarm.scenes.generate import admit, chunk_size, generate_scenarios
 from neuroarm.scenes.scenarios import write_scenarios
 from neuroarm.scenes.schema import parse_scene, read_scene
+from scene_reference import chain as _chain, link_clearance as _link_clearance, sdf as _sdf
 
 EXAMPLES = Path(__file__).parents[2] / "examples" / "scenes"
 N = 6  # every test here uses at most N scenarios of table-boxes on ur5: one compiled shape (chunk_size 8)
@@ -24,43 +24,6 @@ def table():
     scene, arm = read_scene(EXAMPLES / "table-boxes.yaml"), get_arm("ur5")
     scenarios, draws = generate_scenarios(scene, arm, N, 0)
     return scene, arm, scenarios, draws
-
-
-def _chain(arm, q) -> np.ndarray:
-    """Chain points (frame origins 0..tool_frame, then the tool point), NumPy float64."""
-    return np.vstack([dh_frame_origins(arm, q)[:arm.tool_frame + 1], dh_tool_point(arm, q)])
-
-
-def _ref(o: dict) -> tuple[str, dict]:
-    """An obstacle in neuroarm.geometry.dense's batch-first form (one pair)."""
-    a = lambda v: np.asarray(v, float)[None]  # noqa: E731
-    if o["kind"] == "halfspace":
-        n = a(o["normal"]) / np.linalg.norm(o["normal"])
-        return "halfspace", {"point": a(o["point"]), "normal": n}
-    if o["kind"] == "sphere":
-        return "sphere", {"centre": a(o["centre"]), "radius_b": a(o["radius"])}
-    if o["kind"] == "capsule":
-        return "capsule", {"q0": a(o["p0"]), "q1": a(o["p1"]), "radius_b": a(o["radius"])}
-    if o["kind"] == "box":
-        q = np.asarray(o["quat_wxyz"], float)
-        return "box", {"centre": a(o["centre"]), "rotation": quat_matrix(q / np.linalg.norm(q))[None],
-                       "half": a(o["half_extents"])}
-    return "cylinder", {"centre": a(o["centre"]), "axis": a(o["axis"]), "radius_b": a(o["radius"]),
-                        "half": a(o["half_length"])}
-
-
-def _sdf(o: dict, points: np.ndarray) -> np.ndarray:
-    kind, b = _ref(o)
-    return dense.sdf(kind, b, points[None])[0]
-
-
-def _link_clearance(arm, q, obstacles, link_radius, k: int = 257) -> float:
-    """Smallest sampled signed distance between the links of pose q and the obstacles (an upper
-    bound of the true one, exact to the sampling)."""
-    pts = _chain(arm, q)
-    t = np.linspace(0.0, 1.0, k)[:, None]
-    samples = np.concatenate([p0 + t * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])])
-    return min(_sdf(o, samples).min() for o in obstacles) - link_radius
 
 
 def test_same_seed_same_bytes_other_seed_other_scenarios(table, tmp_path):
