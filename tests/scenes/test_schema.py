@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from neuroarm.errors import UserError
 from neuroarm.scenes.generate import quat_matrix
@@ -154,3 +156,19 @@ def test_byte_order_mark_and_default_name(tmp_path):
 def test_examples_parse(name):
     scene = read_scene(EXAMPLES / f"{name}.yaml")
     assert scene.name == name and scene.static
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.one_of(st.binary(max_size=300),
+                 st.sampled_from(sorted(EXAMPLES.glob("*.yaml"))).flatmap(
+                     lambda p: st.tuples(st.just(p.read_bytes()), st.integers(0, 2000), st.integers(0, 255)))))
+def test_random_or_damaged_bytes_give_a_user_error_or_a_scene(tmp_path, data):
+    """Random bytes, or an example scene with one byte changed: a one-line UserError or a Scene."""
+    if isinstance(data, tuple):
+        raw, i, b = data
+        data = raw[:i % len(raw)] + bytes([b]) + raw[i % len(raw) + 1:]
+    (tmp_path / "r.yaml").write_bytes(data)
+    try:
+        read_scene(tmp_path / "r.yaml")
+    except UserError as exc:
+        assert "\n" not in str(exc) and "r.yaml" in str(exc)

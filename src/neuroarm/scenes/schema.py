@@ -39,6 +39,7 @@ def _range(value):
 Positive = Annotated[Number, Field(gt=0.0)]
 NonNegative = Annotated[Number, Field(ge=0.0)]
 Span = Annotated[tuple[Number, Number], BeforeValidator(_range)]
+Count = Annotated[int, Field(ge=0, le=8, strict=True)]  # obstacles of one rule per scenario
 
 
 class _Strict(BaseModel):
@@ -157,8 +158,7 @@ class _Placed(_Strict):
     """Where a random obstacle goes: at a fraction ``along`` of the segment from the start pose's
     tool point to the target, offset up to ``lateral`` metres perpendicular to it."""
 
-    count: Annotated[tuple[Annotated[int, Field(ge=0, le=8, strict=True)], Annotated[int, Field(ge=0, le=8, strict=True)]],
-                     BeforeValidator(_range)]
+    count: Annotated[tuple[Count, Count], BeforeValidator(_range)]
     along: Span = (0.3, 0.7)
     lateral: NonNegative = 0.05
 
