@@ -90,7 +90,8 @@ def targets(
                                       "arm-reach's family arm-poses: the tool points of poses drawn uniformly within "
                                       "+-60 deg of the arm's start pose on every active joint, clipped to its limits "
                                       "(default protocol with --arm: arm-reach)"),
-    out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres)"),
+    out: Path = typer.Option(..., help="CSV file to write (header x,y,z or x,y,z,ox,oy,oz,radius; metres); with "
+                                  "--scene the scenario file (JSON lines, docs/scenes.md)"),
     overwrite: bool = typer.Option(False, help="replace --out if it exists"),
     scene: Optional[Path] = typer.Option(None, help="scene file (docs/scenes.md): write --n scenarios for --arm "
                                          "(target and obstacles each, JSON lines) instead of a CSV"),
