@@ -17,7 +17,7 @@ static:
   - {kind: box, centre: [-0.70, 0.40, 0.33], size: [0.30, 0.02, 0.66]}  # left side
   - {kind: box, centre: [-0.70, 0.0, 0.33], size: [0.30, 0.02, 0.66]}   # divider at y = 0
 target:
-  regions:                           # inside the compartments, 6 cm from every board, front 0.15 m
+  regions:                           # in the compartments: 6-7 cm from every board, 0.05-0.18 m behind the front
     - {centre: [-0.665, -0.20, 0.17], size: [0.13, 0.24, 0.18]}
     - {centre: [-0.665, 0.20, 0.17], size: [0.13, 0.24, 0.18]}
     - {centre: [-0.665, -0.20, 0.49], size: [0.13, 0.24, 0.18]}
