@@ -48,11 +48,12 @@ from neuroarm.experiments.target_families import (ARM_SWEEP, ARM_TARGET_FAMILIES
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
 
-__all__ = ["ARM_SWEEP", "ARM_TARGET_FAMILIES", "DEG", "MIN_OBSTACLE_START_DISTANCE", "OBSTACLE_RADIUS", "PROTOCOLS",
-           "REPORT_OBSTACLES_SHORT_BAND", "REPORT_SHORT_BAND", "REPORT_START", "START_FAMILIES", "TARGET_FAMILIES",
-           "TEST_SEED", "THESIS_SECTOR", "THESIS_START", "TRAIN_SEED", "WORLDS", "Protocol", "arm_pose_targets",
-           "floor_pose_starts", "get_protocol", "midpoint_obstacles", "report_band_targets", "report_obstacle_targets",
-           "report_targets", "thesis_targets", "toy_targets"]
+__all__ = ["ARM_SWEEP", "ARM_TARGET_FAMILIES", "DEG", "FAILURE_INTACT_SHARE", "MIN_OBSTACLE_START_DISTANCE",
+           "OBSTACLE_RADIUS", "PROTOCOLS", "REPORT_OBSTACLES_SHORT_BAND", "REPORT_SHORT_BAND", "REPORT_START",
+           "START_FAMILIES", "START_JITTER", "START_POSE_SHARE", "TARGET_FAMILIES", "TEST_SEED", "THESIS_SECTOR",
+           "THESIS_START", "TRACKING_SPEED", "TRAIN_SEED", "WORLDS", "Protocol", "arm_pose_targets", "floor_pose_starts",
+           "get_protocol", "midpoint_obstacles", "report_band_targets", "report_obstacle_targets", "report_targets",
+           "thesis_targets", "toy_targets"]
 
 START_JITTER = 15 * DEG  # floor-pose starts: uniform +-15 deg on every joint around the IK pose
 START_POSE_SHARE = 0.25  # floor-pose starts: this share of episodes starts at the protocol's start pose
@@ -70,6 +71,8 @@ def floor_pose_starts(rng: np.random.Generator, n: int, arm: Arm, start) -> np.n
 
 
 START_FAMILIES = {"floor-poses": floor_pose_starts}
+
+
 @dataclasses.dataclass(frozen=True)
 class Protocol(ProtocolSpec):
     """Everything a run needs besides the optimizer: the fields of
