@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 from neuroarm.arms import get_arm
 from neuroarm.cli import app
+from neuroarm.viz.animate import chains
 from neuroarm.viz.html import paths_figure
 
 CHROMIUM = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
@@ -103,7 +104,8 @@ def test_paths_figure_draws_one_sphere_per_obstacle_and_equal_axes():
     tools[..., 0] = np.linspace(0, 0.6, t + 1)[:, None]
     targets = np.array([[0.5, 0.2, 0.0], [0.4, -0.3, 0.0]])
     obstacles = np.array([[[0.3, 0.1, 0.0, 0.05]], [[0.2, -0.2, 0.0, 0.1]]])
-    fig = paths_figure(arm, tools, qs, targets, obstacles)
+    arms = chains(arm, qs[[0, -1]])
+    fig = paths_figure(arms, tools, targets, obstacles)
     assert [tr.type for tr in fig.data].count("surface") == 2
     spheres = [tr for tr in fig.data if tr.type == "surface"]
     np.testing.assert_allclose(np.ptp(np.asarray(spheres[1].z)), 0.2, atol=1e-9)  # diameter of the 10 cm sphere
@@ -111,7 +113,7 @@ def test_paths_figure_draws_one_sphere_per_obstacle_and_equal_axes():
     ranges = [fig.layout.scene[f"{k}axis"].range for k in "xyz"]
     spans = [hi - lo for lo, hi in ranges]
     assert ratio.x / ratio.y == pytest.approx(spans[0] / spans[1])  # 1 m is as long on every axis
-    assert len(paths_figure(arm, tools, qs, targets).data) == len(fig.data) - 2
+    assert len(paths_figure(arms, tools, targets).data) == len(fig.data) - 2
 
 
 def test_report_html_holds_plotly_js_once(report):

@@ -72,10 +72,12 @@ COMMANDS = {  # in the order of `neuroarm --help`
 }
 # commands that list what there is; they must not import JAX (tests/cli/test_startup.py)
 LISTINGS = ("arms", "protocols", "targets", "algos")
+# commands that set JAX up themselves only where they need it: report draws a run's recorded episodes
+ON_DEMAND = ("report",)
 for _name, _command in COMMANDS.items():
     # the first paragraph whole: click would cut it at 45 characters in the command list
     _summary = " ".join((_command.__doc__ or "").split("\n\n")[0].split())
-    app.command(_name, short_help=_summary)(handles_errors(_command, computes=_name not in LISTINGS))
+    app.command(_name, short_help=_summary)(handles_errors(_command, computes=_name not in LISTINGS + ON_DEMAND))
 
 
 # click's exception classes, reached through the one typer exports (typer ships click as a private module)

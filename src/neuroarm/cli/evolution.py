@@ -95,11 +95,12 @@ def _report(where: Path, protocol: str, progress: bool) -> None:
     ``--minutes`` reserve (:class:`neuroarm.experiments.pacing.Timings`)."""
     from neuroarm.experiments.pacing import Timings
     from neuroarm.experiments.progress import Phases
+    from neuroarm.viz.animate import simulated_paths
     from neuroarm.viz.report import write_report
 
     t = time.perf_counter()
     with Phases("report", enabled=progress) as phase:
-        write_report(where, phase=phase)
+        write_report(where, phase=phase, simulate=simulated_paths)
     Timings.default().put("report_s", protocol, time.perf_counter() - t)
 
 

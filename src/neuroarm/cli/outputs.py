@@ -56,7 +56,14 @@ def report(run_dir: Path = typer.Argument(..., help="run directory")) -> None:
     3D tool paths (interactive in the HTML) and an animation of a few test episodes."""
     from neuroarm.viz.report import write_report
 
-    md = write_report(run_dir)
+    def simulate(*args):  # a run without recorded paths (an older neuroarm's): JAX, only then
+        from neuroarm._platform import enable_compilation_cache
+        from neuroarm.viz.animate import simulated_paths
+
+        enable_compilation_cache()
+        return simulated_paths(*args)
+
+    md = write_report(run_dir, simulate=simulate)
     typer.echo(f"wrote {md} and {md.with_suffix('.html')}")
 
 

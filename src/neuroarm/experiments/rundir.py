@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from neuroarm.arms import PRESETS
+from neuroarm.arms import PRESETS, chain_points
 from neuroarm.errors import UserError
 from neuroarm.evaluate import episode_metrics, rollout, rollout_trace
 from neuroarm.experiments.claim import RunDir
@@ -36,6 +36,8 @@ from neuroarm.readers import read_yaml
 CHECKPOINT = "checkpoint.npz"
 LEGACY_CHECKPOINT = "checkpoint.pkl"  # format 1, a pickle: recognised, never loaded
 METRICS = "metrics.jsonl"
+REPORT_EPISODES = 6  # test episodes whose arm polylines evaluation.npz keeps: those `neuroarm report` draws
+_chain_points = jax.jit(chain_points, static_argnums=0)  # one compilation, not one per primitive
 LEGACY_FILES = (LEGACY_CHECKPOINT,)  # what marks a run of an older neuroarm (config.yaml alone is too common)
 
 
@@ -193,16 +195,23 @@ def budget_fields(config: EvolveConfig, evals: int) -> dict:
     return {"minutes": config.minutes, "stopped_by": "evals" if evals >= config.evals else "minutes"}
 
 
+def report_index(n_test: int) -> np.ndarray:
+    """The test episodes whose arm polylines a run records: the ones ``neuroarm report`` draws."""
+    return np.linspace(0, n_test - 1, min(REPORT_EPISODES, n_test)).astype(int)
+
+
 def final_rollouts(setup: Setup, controller, params):
-    """``(train, test, test_trace)`` episodes of one controller (``params`` with a population axis
-    of 1) and the test episodes' :class:`~neuroarm.evaluate.rollout.Trace`: the summary's evaluation
-    (also run once early under a time budget, to compile and time it). The test set is rolled out
-    once, traced: its paths are what ``neuroarm report`` draws, without simulating again."""
+    """``(train, test, test_trace, chains)``: episodes of one controller (``params`` with a
+    population axis of 1), the test episodes' :class:`~neuroarm.evaluate.rollout.Trace` and the
+    arm's polylines (T+1, n, points, 3) m of the test episodes :func:`report_index`: the summary's
+    evaluation (also run once early under a time budget, to compile and time it). The test set is
+    rolled out once, traced: its paths are what ``neuroarm report`` draws, without simulating again."""
     params = jax.tree.map(jnp.asarray, params)
     train = rollout(setup.task, controller, params, jnp.asarray(setup.train_targets, jnp.float32), **setup.split("train"))
     test, trace = rollout_trace(setup.task, controller, params, jnp.asarray(setup.test_targets, jnp.float32),
                                 **setup.split("test"))
-    return train, test, trace
+    chains = _chain_points(setup.task.arm, trace.qs[:, 0, report_index(len(setup.test_targets))])
+    return train, test, trace, chains
 
 
 def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, params, best_cost: float,
@@ -210,14 +219,17 @@ def write_summary(setup: Setup, config: EvolveConfig, out: Path, controller, par
     """Roll the best controller (``params`` with a population axis of 1) out on the training and
     test sets; write ``evaluation.npz`` and ``summary.json`` (``extra``: fields after the seed).
     ``evaluation.npz`` also holds the test episodes' tool paths ``test_tools`` (T+1, E, 3) m and
-    joint paths ``test_qs`` (T+1, E, J) rad, float32, for the report."""
-    train, test, trace = final_rollouts(setup, controller, params)
+    joint paths ``test_qs`` (T+1, E, J) rad, and the arm's polylines ``test_chains`` (T+1, n, points,
+    3) m of the n = 6 episodes ``test_chain_index`` (:func:`report_index`), all float32: what the
+    report draws, without simulating again or loading the simulator."""
+    train, test, trace, chains = final_rollouts(setup, controller, params)
     test_d = np.asarray(test.final_distance[0])
     buf = io.BytesIO()
     np.savez(buf, test_targets=setup.test_targets, test_final_distance=test_d,
              test_path_length=np.asarray(test.path_length[0]), test_steps=np.asarray(test.steps[0]),
              test_collided=np.asarray(test.collided[0]), train_final_distance=np.asarray(train.final_distance[0]),
-             test_tools=np.asarray(trace.tools[:, 0]), test_qs=np.asarray(trace.qs[:, 0]),
+             test_tools=np.asarray(trace.tools[:, 0]), test_qs=np.asarray(trace.qs[:, 0]), test_chain_index=report_index(len(test_d)),
+             test_chains=np.asarray(chains),
              **({"test_obstacles": setup.test_obstacles} if setup.test_obstacles is not None else {}),
              **({"test_starts": setup.test_starts} if setup.test_starts is not None else {}))
     atomic_write_bytes(out / "evaluation.npz", buf.getvalue())

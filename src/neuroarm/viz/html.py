@@ -12,8 +12,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.offline import get_plotlyjs
 
-from neuroarm.arms import Arm
-from neuroarm.viz.animate import chains, scene_bounds, sphere_mesh
+from neuroarm.viz.episodes import scene_bounds, sphere_mesh
 
 MIME = {".png": "image/png", ".gif": "image/gif"}
 COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
@@ -28,11 +27,10 @@ def data_uri(path: Path) -> str:
     return f"data:{MIME[path.suffix.lower()]};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
 
 
-def paths_figure(arm: Arm, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray,
-                 obstacles: np.ndarray | None = None):
+def paths_figure(arms: np.ndarray, tools: np.ndarray, targets: np.ndarray, obstacles: np.ndarray | None = None):
     """Plotly figure: tool paths (T+1, E, 3) m, targets (E, 3), the arm at its start and final poses
-    (joint paths ``qs`` (T+1, E, J) rad) and obstacle spheres (E, K, 4), equal scale on all axes."""
-    arms = chains(arm, qs[[0, -1]])
+    (``arms`` (2, E, n_points, 3) m: :func:`neuroarm.viz.animate.chains` of the first and last joint
+    positions) and obstacle spheres (E, K, 4), equal scale on all axes."""
     fig = go.Figure()
     fig.add_trace(go.Scatter3d(**_xyz(arms[0, 0]), mode="lines+markers", name="arm at start",
                                line=dict(color="gray", width=8), marker=dict(size=3, color="gray")))

@@ -1,4 +1,9 @@
-"""Run report: ``report.md`` with a convergence curve, a final-distance histogram and 3D tool paths."""
+"""Run report: ``report.md`` with a convergence curve, a final-distance histogram and 3D tool paths.
+
+Drawn from what the run recorded (``metrics.jsonl``, ``evaluation.npz``'s test episodes and arm
+polylines), so this module imports no JAX and simulates nothing: ``neuroarm report`` of a
+finished run takes a few seconds. Only a run without recorded paths (an older neuroarm's) needs
+its episodes rolled out again, by the ``simulate`` its caller passes."""
 
 from __future__ import annotations
 
@@ -12,10 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from neuroarm.errors import UserError  # noqa: E402
-from neuroarm.experiments.controller_io import arm_from_meta, load_controller  # noqa: E402
-from neuroarm.experiments.evaluation import paths_for  # noqa: E402
-from neuroarm.experiments.protocols import PROTOCOLS  # noqa: E402
-from neuroarm.viz.animate import animate_episodes, chains  # noqa: E402
+from neuroarm.experiments.protocol_table import PROTOCOL_SPECS  # noqa: E402
+from neuroarm.viz.episodes import draw_episodes  # noqa: E402
 from neuroarm.viz.compare import config_rows  # noqa: E402
 from neuroarm.viz.html import paths_figure, write_html  # noqa: E402
 
@@ -63,17 +66,16 @@ def plot_histogram(distances_m: np.ndarray, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_paths(arm, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path: Path) -> None:
-    """Tool paths (T+1, E, 3) m with the arm at its start and final poses (joint paths ``qs`` (T+1, E, J) rad)."""
+def plot_paths(arms: np.ndarray, tools: np.ndarray, targets: np.ndarray, path: Path) -> None:
+    """Tool paths (T+1, E, 3) m with the arm at its start and final poses (``arms`` (2, E, points, 3) m)."""
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
-    poses = chains(arm, qs[[0, -1]])  # (2, E, points, 3): one jitted call for every episode's start and end
-    start = poses[0, 0]
+    start = arms[0, 0]
     ax.plot(*start.T, "o-", color="0.5", lw=3, label="arm at start")
     for e in range(tools.shape[1]):
         (line,) = ax.plot(*tools[:, e].T, lw=1.5)
         ax.scatter(*targets[e], color=line.get_color(), marker="x", s=40)
-        ax.plot(*poses[1, e].T, "-", color=line.get_color(), alpha=0.35, lw=2)
+        ax.plot(*arms[1, e].T, "-", color=line.get_color(), alpha=0.35, lw=2)
     pts = np.concatenate([start, tools.reshape(-1, 3), targets])
     lo, hi = pts.min(0), pts.max(0)
     ax.set_box_aspect(np.maximum(hi - lo, 1e-3))  # equal scale on all axes: the arm keeps its shape
@@ -87,18 +89,18 @@ def plot_paths(arm, tools: np.ndarray, qs: np.ndarray, targets: np.ndarray, path
     plt.close(fig)
 
 
-def recorded_episodes(run_dir: Path, ev, pick: np.ndarray, obstacles: np.ndarray | None):
-    """Arm, tool paths (T+1, n, 3) m, joint paths (T+1, n, J) rad and steps (n,) of the test
-    episodes ``pick``: the paths the run recorded in ``evaluation.npz`` (``test_tools``,
-    ``test_qs``), so the report draws the very episodes its histogram counts without simulating
-    again; a run without them (an older neuroarm's) is rolled out again (:func:`paths_for`)."""
-    if {"test_tools", "test_qs"} <= set(ev.files):
-        meta, _ = load_controller(run_dir)
-        arm, tools, qs = arm_from_meta(meta["arm"]), ev["test_tools"], ev["test_qs"]
-        if tools.shape[1] == qs.shape[1] == len(ev["test_targets"]) and qs.shape[-1] == arm.n_joints:
-            return arm, tools[:, pick], qs[:, pick], ev["test_steps"][pick]
-    task, ep, tools, qs = paths_for(run_dir, ev["test_targets"][pick], obstacles)
-    return task.arm, tools, qs, np.asarray(ep.steps)[0]
+def recorded_episodes(ev, pick: np.ndarray):
+    """Tool paths (T+1, n, 3) m, arm polylines (T+1, n, points, 3) m and steps (n,) of the test
+    episodes ``pick`` as the run recorded them in ``evaluation.npz`` (``test_tools``,
+    ``test_chains`` of the episodes ``test_chain_index``): the very episodes the histogram counts.
+    ``None`` where it holds no such record (an older neuroarm's run, or other episodes asked for)."""
+    if not {"test_tools", "test_chains", "test_chain_index"} <= set(ev.files):
+        return None
+    tools, arms = ev["test_tools"], ev["test_chains"]
+    if not np.array_equal(ev["test_chain_index"], pick) or tools.shape[1] != len(ev["test_targets"]) \
+            or arms.shape[:2] != (tools.shape[0], len(pick)):
+        return None
+    return tools[:, pick], arms, ev["test_steps"][pick]
 
 
 def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
@@ -110,10 +112,14 @@ def summary_table(summary: dict) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, phase=lambda name: None) -> Path:
+def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, phase=lambda name: None,
+                 simulate=None) -> Path:
     """Write ``report.md``, ``report.html`` (self-contained) and ``figures/*`` (PNG, and a GIF of
     ``n_animated`` of the ``n_paths`` plotted test episodes) for a finished run; returns report.md's path.
-    ``phase(name)`` is told each step as it starts ("paths", "animation", "html"; progress display)."""
+    ``phase(name)`` is told each step as it starts ("paths", "animation", "html"; progress display).
+    ``simulate(run_dir, targets (n, 3), obstacles (n, K, 4) or None) -> (tools, arms, steps)`` rolls
+    the plotted episodes out where the run recorded none (:func:`neuroarm.viz.animate.simulated_paths`);
+    without it such a run is a UserError."""
     run_dir = Path(run_dir)
     summary_path = run_dir / "summary.json"
     if not summary_path.is_file():
@@ -121,7 +127,7 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
     summary = json.loads(summary_path.read_text())
     figs = run_dir / "figures"
     figs.mkdir(exist_ok=True)
-    proto = PROTOCOLS.get(summary["protocol"])
+    proto = PROTOCOL_SPECS.get(summary["protocol"])
     plot_convergence(_read_metrics(run_dir / "metrics.jsonl"), figs / "convergence.png",
                      proto.objective if proto else "distance")
     with np.load(run_dir / "evaluation.npz") as ev:
@@ -131,13 +137,17 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
         # a changing world's spheres are drawn again with their motion for the plotted targets
         obstacles = None if test_obstacles is None or (proto and proto.world) else test_obstacles[pick]
         phase("paths")
-        arm, tools, qs, steps = recorded_episodes(run_dir, ev, pick, obstacles)
+        recorded = recorded_episodes(ev, pick)
+    if recorded is None and simulate is None:
+        raise UserError(f"{run_dir / 'evaluation.npz'}: no recorded test paths (a run of an older neuroarm); "
+                        "pass simulate=neuroarm.viz.animate.simulated_paths to roll them out again")
+    tools, arms, steps = recorded if recorded is not None else simulate(run_dir, test_targets[pick], obstacles)
     plot_histogram(test_d, figs / "distance_hist.png")
-    plot_paths(arm, tools, qs, test_targets[pick], figs / "paths3d.png")
+    plot_paths(arms[[0, -1]], tools, test_targets[pick], figs / "paths3d.png")
     k = min(n_animated, len(pick))
     phase("animation")
-    animate_episodes(arm, qs[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
-                     None if obstacles is None else obstacles[:k], steps[:k])
+    draw_episodes(arms[:, :k], tools[:, :k], test_targets[pick][:k], figs / "episodes.gif",
+                  None if obstacles is None else obstacles[:k], steps[:k])
     title = f"Run report: {summary['protocol']}, {summary['algo']}, seed {summary['seed']}"
     intro = (f"{summary['evals']} evaluations ({summary['generations']} generations of {summary['popsize']}) in "
              f"{summary['wall_s']:.1f} s on {summary['n_devices']} {summary['device']} device(s); "
@@ -148,7 +158,7 @@ def write_report(run_dir: str | Path, n_paths: int = 6, n_animated: int = 3, pha
     write_html(run_dir / "report.html", title, intro, (header, rows),
                [("convergence", figs / "convergence.png"), ("final tool-target distances", figs / "distance_hist.png"),
                 ("tool paths", figs / "paths3d.png")],
-               paths_figure(arm, tools, qs, test_targets[pick], obstacles), figs / "episodes.gif",
+               paths_figure(arms[[0, -1]], tools, test_targets[pick], obstacles), figs / "episodes.gif",
                (["key", "value"], config) if config else None)
     out = run_dir / "report.md"
     out.write_text(markdown(title, intro, (header, rows), config))
