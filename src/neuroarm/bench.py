@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import neat
 import numpy as np
 
+from neuroarm.bench_generation import best_time as _best_time
 from neuroarm.bench_generation import generation_breakdown
 from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes
 from neuroarm.errors import UserError
@@ -117,16 +118,6 @@ def numpy_episodes(task, mlp, theta: np.ndarray, targets: np.ndarray, dtype=np.f
         tool = _numpy_dh_tool(arm, q)
         done |= stop
     return np.linalg.norm(tool - tgt, axis=1).reshape(P, E), steps.reshape(P, E)
-
-
-def _best_time(fn, repeats: int) -> float:
-    fn()  # warm-up / compile
-    best = math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 # Largest final-distance difference the bench accepts between our float32 rollout and its float32

@@ -45,7 +45,7 @@ PARTS = ("rollout alone", "rollout in a scan", "ask/tell", "device chunk", "host
          "checkpoint (each)", "checkpoint (spread)", "run loop")
 
 
-def _best(fn, repeats: int) -> float:
+def best_time(fn, repeats: int) -> float:
     """Best wall time of ``fn()`` over ``repeats`` calls, after one warm-up (compilation) call."""
     fn()
     best = math.inf
@@ -80,10 +80,10 @@ def _device_rows(setup, search: VectorSearch, repeats: int) -> dict[str, float]:
     scan_r, scan_o = _scan_rollout(objective, L), _scan_optimizer(setup, L)
     carry = search.carry
     return {
-        "rollout alone": _best(lambda: alone(x).block_until_ready(), 10 * repeats),
-        "rollout in a scan": _best(lambda: scan_r(x).block_until_ready(), repeats) / L,
-        "ask/tell": _best(lambda: jax.block_until_ready(scan_o(carry)), repeats) / L,
-        "device chunk": _best(lambda: jax.block_until_ready(search._chunk(carry, jnp.int32(0), L)), repeats) / L,
+        "rollout alone": best_time(lambda: alone(x).block_until_ready(), 10 * repeats),
+        "rollout in a scan": best_time(lambda: scan_r(x).block_until_ready(), repeats) / L,
+        "ask/tell": best_time(lambda: jax.block_until_ready(scan_o(carry)), repeats) / L,
+        "device chunk": best_time(lambda: jax.block_until_ready(search._chunk(carry, jnp.int32(0), L)), repeats) / L,
     }
 
 
@@ -97,7 +97,7 @@ def _host_rows(search: VectorSearch, config: EvolveConfig, chunk_s: float, repea
         search.carry = start
         return search.advance(0)
 
-    host = max(0.0, _best(advance, repeats) / L - chunk_s)
+    host = max(0.0, best_time(advance, repeats) / L - chunk_s)
     lines = advance()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp)
@@ -106,8 +106,8 @@ def _host_rows(search: VectorSearch, config: EvolveConfig, chunk_s: float, repea
                 for k, stats in enumerate(lines):
                     fh.write(json.dumps({"generation": k + 1, "evals": (k + 1) * lam, **stats, "wall_s": 0.0}) + "\n")
                 fh.flush()
-            metrics = _best(write_metrics, repeats) / L
-        ckpt = _best(lambda: write_checkpoint(path, L, search.snapshot(), 1.0, config), repeats)
+            metrics = best_time(write_metrics, repeats) / L
+        ckpt = best_time(lambda: write_checkpoint(path, L, search.snapshot(), 1.0, config), repeats)
     gens_between = L * max(1, math.ceil(config.checkpoint_every_s / (L * chunk_s)))
     return {"host transfer": host, "metrics file": metrics, "checkpoint (each)": ckpt,
             "checkpoint (spread)": ckpt / gens_between}

@@ -2,31 +2,16 @@
 polylines) instead of simulating them again, without importing JAX; those recordings are the
 run's own test episodes; a run without them (an older neuroarm's) is rolled out again."""
 
-import json
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
+from cli_probe import probe
 from neuroarm.errors import UserError
 from neuroarm.experiments.evaluation import controller_from_run, paths_for
 from neuroarm.viz.animate import chains, simulated_paths
 from neuroarm.viz.report import recorded_episodes, write_report
-
-PROBE = """
-import json, sys
-sys.argv = ["neuroarm", "report", sys.argv[1]]
-from neuroarm.cli import main
-try:
-    main()
-except SystemExit as exc:
-    code = exc.code
-else:
-    code = 0
-print("\\nPROBE " + json.dumps({"code": code, "jax": "jax" in sys.modules}))
-"""
 
 
 @pytest.fixture
@@ -88,10 +73,8 @@ def test_a_run_without_recorded_paths_is_simulated_again(run):
 
 
 def _report_in_a_fresh_interpreter(run) -> dict:
-    proc = subprocess.run([sys.executable, "-c", PROBE, str(run)], capture_output=True, text=True, timeout=300)
-    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("PROBE ")]
-    assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
-    return json.loads(line[-1][6:])
+    r = probe("report", str(run), timeout=300)
+    return {"code": r["code"], "jax": r["jax"]}
 
 
 def test_cli_report_of_a_recorded_run_does_not_import_jax(run, tmp_path):

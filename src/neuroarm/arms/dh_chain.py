@@ -15,6 +15,30 @@ from typing import Any
 from neuroarm.arms.spec import Arm, rpy_matrix
 
 
+# pi/2 in three parts for Cody-Waite range reduction (Cephes' split): the first two have few
+# significant bits, so k * part is exact in float32 for |k| < 2^12.
+PIO2 = (1.5703125, 4.837512969970703125e-4, 7.54978995489188216e-8)
+
+
+def float32_sincos(x: Any, xp: Any) -> tuple[Any, Any]:
+    """sin and cos of float32 ``x`` with the array module ``xp`` (``jax.numpy`` or ``numpy``).
+
+    One range reduction to [-pi/4, pi/4] around the nearest multiple k of pi/2, Cephes'
+    single-precision minimax polynomials for sin and cos there, and a quadrant swap by k mod 4;
+    the same float32 operations in the same order for both modules, so JAX and NumPy agree to the bit.
+    """
+    k = xp.round(x * (2 / math.pi))  # NumPy rounds half to even, as jnp.round
+    r = ((x - k * PIO2[0]) - k * PIO2[1]) - k * PIO2[2]
+    r2 = r * r
+    sin_r = r + r * r2 * (-1.6666654611e-1 + r2 * (8.3321608736e-3 + r2 * -1.9515295891e-4))
+    cos_r = 1 - 0.5 * r2 + r2 * r2 * (4.166664568298827e-2 + r2 * (-1.388731625493765e-3 + r2 * 2.443315711809948e-5))
+    quadrant = k.astype(xp.int32)
+    odd = (quadrant & 1) == 1
+    sin = xp.where(odd, cos_r, sin_r)
+    cos = xp.where(odd, sin_r, cos_r)
+    return xp.where((quadrant & 2) == 2, -sin, sin), xp.where(((quadrant + 1) & 2) == 2, -cos, cos)
+
+
 def _const(v: float) -> float:
     """Snap cos/sin of right angles to exact 0/1 so the terms drop out."""
     for exact in (0.0, 1.0, -1.0):

@@ -13,7 +13,6 @@ over a trailing (3, 3) axis.
 
 from __future__ import annotations
 
-import math
 
 import jax
 import jax.numpy as jnp
@@ -23,10 +22,6 @@ from neuroarm.arms.dh_chain import tool_point
 from neuroarm.arms.spec import Arm
 
 Scalar = float | jax.Array
-
-# pi/2 in three parts for Cody-Waite range reduction (Cephes' split): the first two have few
-# significant bits, so k * part is exact in float32 for |k| < 2^12.
-_PIO2 = (1.5703125, 4.837512969970703125e-4, 7.54978995489188216e-8)
 
 
 def sincos(x: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -44,16 +39,7 @@ def sincos(x: jax.Array) -> tuple[jax.Array, jax.Array]:
     x = jnp.asarray(x)
     if x.dtype == jnp.float64:  # the polynomials are single precision; float64 (x64) callers get float64
         return jnp.sin(x), jnp.cos(x)
-    k = jnp.round(x * (2 / math.pi))
-    r = ((x - k * _PIO2[0]) - k * _PIO2[1]) - k * _PIO2[2]
-    r2 = r * r
-    sin_r = r + r * r2 * (-1.6666654611e-1 + r2 * (8.3321608736e-3 + r2 * -1.9515295891e-4))
-    cos_r = 1 - 0.5 * r2 + r2 * r2 * (4.166664568298827e-2 + r2 * (-1.388731625493765e-3 + r2 * 2.443315711809948e-5))
-    quadrant = k.astype(jnp.int32)
-    odd = (quadrant & 1) == 1
-    sin = jnp.where(odd, cos_r, sin_r)
-    cos = jnp.where(odd, sin_r, cos_r)
-    return jnp.where((quadrant & 2) == 2, -sin, sin), jnp.where(((quadrant + 1) & 2) == 2, -cos, cos)
+    return dh_chain.float32_sincos(x, jnp)
 
 
 def chain_frames(arm: Arm, qs, upto: int) -> tuple[list[tuple[Scalar, Scalar, Scalar]], list[list[Scalar]]]:

@@ -13,11 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from neuroarm.arms.dh_chain import chain_frames as _chain_frames
-from neuroarm.arms.dh_chain import tool_point
+from neuroarm.arms.dh_chain import float32_sincos, tool_point
 from neuroarm.arms.spec import Arm
 
-_PIO2 = (1.5703125, 4.837512969970703125e-4, 7.54978995489188216e-8)  # pi/2 in three parts (kinematics._PIO2)
-_TWO_OVER_PI = 0.6366197723675814  # 2 / pi
 
 
 def sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -25,17 +23,7 @@ def sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x)
     if x.dtype == np.float64:
         return np.sin(x), np.cos(x)
-    x = x.astype(np.float32, copy=False)
-    k = np.round(x * _TWO_OVER_PI)  # NumPy rounds half to even, as jnp.round
-    r = ((x - k * _PIO2[0]) - k * _PIO2[1]) - k * _PIO2[2]
-    r2 = r * r
-    sin_r = r + r * r2 * (-1.6666654611e-1 + r2 * (8.3321608736e-3 + r2 * -1.9515295891e-4))
-    cos_r = 1 - 0.5 * r2 + r2 * r2 * (4.166664568298827e-2 + r2 * (-1.388731625493765e-3 + r2 * 2.443315711809948e-5))
-    quadrant = k.astype(np.int32)
-    odd = (quadrant & 1) == 1
-    sin = np.where(odd, cos_r, sin_r)
-    cos = np.where(odd, sin_r, cos_r)
-    return np.where((quadrant & 2) == 2, -sin, sin), np.where(((quadrant + 1) & 2) == 2, -cos, cos)
+    return float32_sincos(x.astype(np.float32, copy=False), np)
 
 
 def _float(q) -> np.ndarray:
