@@ -11,7 +11,7 @@ import numpy as np
 from rich.console import Console
 
 from neuroarm.experiments.config import EvolveConfig
-from neuroarm.experiments.pacing import Pacer, Timings, report_reserve
+from neuroarm.experiments.pacing import Pacer, Timings, record_report, report_reserve
 from neuroarm.experiments.progress import RunProgress
 from neuroarm.experiments.setup import build
 from neuroarm.experiments.vector_search import VectorSearch
@@ -104,8 +104,13 @@ def test_timings_round_trip_and_reserve(tmp_path):
     assert t.get("report_s", "toy-reach") is None
     assert report_reserve(t, "toy-reach", 2.0) == 11.0  # no record: three final evaluations + 5 s
     t.put("report_s", "toy-reach", 4.25)
-    assert t.get("report_s", "toy-reach") == 4.25 and report_reserve(t, "toy-reach", 2.0) == 4.25
+    assert t.get("report_s", "toy-reach") == 4.25
     assert json.loads((tmp_path / "cache" / "phase_timings.json").read_text()) == {"report_s": {"toy-reach": 4.25}}
+    # a report of 12 s after a final evaluation that compiled in 4 s: 3 final evaluations' worth, so a
+    # run on a machine twice as fast (2 s) keeps 6 s, not the 12 s measured while it was slow
+    t.put("final_eval_s", "toy-reach", 4.0)
+    record_report(t, "toy-reach", 12.0)
+    assert t.get("report_per_eval", "toy-reach") == 3.0 and report_reserve(t, "toy-reach", 2.0) == 6.0
     (tmp_path / "cache" / "phase_timings.json").write_text("not json")
     assert t.get("report_s", "toy-reach") is None  # unreadable: estimated as on a first run
     off = Timings(None)

@@ -93,7 +93,7 @@ def evolve(
 def _report(where: Path, protocol: str, progress: bool) -> None:
     """Write the run's report, its phases shown as they run; its time is kept for the next run's
     ``--minutes`` reserve (:class:`neuroarm.experiments.pacing.Timings`)."""
-    from neuroarm.experiments.pacing import Timings
+    from neuroarm.experiments.pacing import Timings, record_report
     from neuroarm.experiments.progress import Phases
     from neuroarm.viz.animate import simulated_paths
     from neuroarm.viz.report import write_report
@@ -101,7 +101,7 @@ def _report(where: Path, protocol: str, progress: bool) -> None:
     t = time.perf_counter()
     with Phases("report", enabled=progress) as phase:
         write_report(where, phase=phase, simulate=simulated_paths)
-    Timings.default().put("report_s", protocol, time.perf_counter() - t)
+    record_report(Timings.default(), protocol, time.perf_counter() - t)
 
 
 def _echo_pick_place(s: dict, out: Path) -> None:

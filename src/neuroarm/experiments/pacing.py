@@ -106,7 +106,16 @@ class Timings:
 
 
 def report_reserve(timings: Timings, protocol: str, final_eval_s: float) -> float:
-    """Seconds to keep for the report: its last measured time for ``protocol``, else (a first run)
-    three final evaluations' worth (it compiles and runs a traced rollout, then draws) plus 5 s."""
-    last = timings.get("report_s", protocol)
-    return last if last is not None else 3.0 * final_eval_s + 5.0
+    """Seconds to keep for the report. Its last measured time for ``protocol`` is kept as a multiple
+    of that run's compiling final evaluation (``report_per_eval``), so a record made while the machine
+    was slower or faster scales with ``final_eval_s`` measured now; a first run keeps three final
+    evaluations' worth (it compiles and runs a traced rollout, then draws) plus 5 s."""
+    ratio = timings.get("report_per_eval", protocol)
+    return ratio * final_eval_s if ratio is not None else 3.0 * final_eval_s + 5.0
+
+
+def record_report(timings: Timings, protocol: str, report_s: float) -> None:
+    """Keep ``report_s`` as a multiple of the final evaluation this run timed (``final_eval_s``)."""
+    eval_s = timings.get("final_eval_s", protocol)
+    if eval_s:
+        timings.put("report_per_eval", protocol, report_s / eval_s)

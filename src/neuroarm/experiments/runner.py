@@ -133,7 +133,10 @@ def _reserve(search: Search, pace: Pacer, report_after: bool) -> None:
     t = time.perf_counter()
     final_rollouts(search.setup, best.controller, best.params)[1].final_distance.block_until_ready()
     pace.reserve_eval = 1.5 * (time.perf_counter() - t) + 0.5  # + controller files, evaluation.npz, summary.json
-    report = report_reserve(Timings.default(), search.setup.protocol.name, compiled) if report_after else 0.0
+    timings = Timings.default()
+    report = report_reserve(timings, search.setup.protocol.name, compiled) if report_after else 0.0
+    if report_after:
+        timings.put("final_eval_s", search.setup.protocol.name, compiled)  # the report's time is kept relative to it
     pace.reserve = pace.reserve_eval + report
 
 
