@@ -106,14 +106,8 @@ def capsule_box(p0: jax.Array, p1: jax.Array, radius, centre: jax.Array, rotatio
     gap = jnp.sqrt(jnp.maximum(f2, v.TINY))
     n_out = v.unit_or(v.sub(s, q), v.perpendicular(d))
     depth, n_in = _least_overlap(a, b, h)
-    # penetrating: A's core point is its deepest along the normal (an endpoint, or where the
-    # segment runs across the normal, the point found above)
-    sa, sb = v.dot(a, n_in), v.dot(b, n_in)
-    deep = v.where(jnp.abs(sa - sb) <= 1e-7 * (jnp.abs(sa) + jnp.abs(sb) + 1e-6), s, v.where(sa < sb, a, b))
     inside = f2 <= 0.0
-    n = v.where(inside, n_in, n_out)
-    core = v.where(inside, deep, s)
-    core_b = v.where(inside, v.madd(deep, depth, n_in), q)
+    n, core, core_b = v.core_points(a, b, s, q, n_out, depth, n_in, inside)
     dist = jnp.where(inside, -depth, gap) - radius
     to_world = lambda x: v.add(c, v.rotate(rot, x))  # noqa: E731
     return make_contact(dist, to_world(v.madd(core, -radius, n)), to_world(core_b), v.rotate(rot, n))

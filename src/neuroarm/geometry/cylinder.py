@@ -148,10 +148,6 @@ def capsule_cylinder(p0: jax.Array, p1: jax.Array, radius, centre: jax.Array, ax
     s = v.madd(a, t, d)
     _, q, n_out = point_cylinder(s, c, w, cylinder_radius, half_length)
     depth, n_in = _depth(a, b, c, w, cylinder_radius, half_length)
-    sa, sb = v.dot(a, n_in), v.dot(b, n_in)
-    deep = v.where(jnp.abs(sa - sb) <= 1e-7 * (jnp.abs(sa) + jnp.abs(sb) + 1e-6), s, v.where(sa < sb, a, b))
     inside = f <= 0.0
-    n = v.where(inside, n_in, n_out)
-    core = v.where(inside, deep, s)
-    core_b = v.where(inside, v.madd(deep, depth, n_in), q)
+    n, core, core_b = v.core_points(a, b, s, q, n_out, depth, n_in, inside)
     return make_contact(jnp.where(inside, -depth, f) - radius, v.madd(core, -radius, n), core_b, n)

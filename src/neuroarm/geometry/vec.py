@@ -140,3 +140,13 @@ def quat_to_matrix(q: jax.Array) -> jax.Array:
             [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
             [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
     return jnp.stack([jnp.stack(r) for r in rows])
+
+
+def core_points(a: Vec, b: Vec, s: Vec, q: Vec, n_out: Vec, depth, n_in: Vec, inside):
+    """Normal and the two core points of a segment a-b against a convex solid: separated, the
+    segment's nearest point ``s`` and the solid's ``q`` along ``n_out``; penetrating (``inside``),
+    the segment's deepest point along ``n_in`` (an endpoint, or ``s`` where the segment runs across
+    the normal) and that point pushed out by ``depth``. Returns ``(n, core_a, core_b)``."""
+    sa, sb = dot(a, n_in), dot(b, n_in)
+    deep = where(jnp.abs(sa - sb) <= 1e-7 * (jnp.abs(sa) + jnp.abs(sb) + 1e-6), s, where(sa < sb, a, b))
+    return where(inside, n_in, n_out), where(inside, deep, s), where(inside, madd(deep, depth, n_in), q)
