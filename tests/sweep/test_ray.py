@@ -1,5 +1,6 @@
 """``neuroarm sweep --ray`` against a local Ray head (127.0.0.1, 2 CPUs) started by the test."""
 
+import json
 import os
 import secrets
 import shutil
@@ -70,6 +71,23 @@ def _one_run_sweep(tmp_path) -> Path:
     return path
 
 
+def test_ray_sweep_runs_what_the_local_sweep_runs(ray_head, tmp_path):
+    """A run dispatched to the cluster writes the summary the same run writes locally (the fast
+    check of the Ray path in make test; the kill-and-resume logic it shares with the local sweep is
+    checked by tests/sweep/test_run.py::test_local_sweep_resumes_after_a_kill)."""
+    path = _one_run_sweep(tmp_path)
+    ray = subprocess.run(sweep_cmd(path, "--out", tmp_path / "ray", "--ray", ray_head), capture_output=True,
+                         text=True, timeout=300)
+    assert ray.returncode == 0, ray.stderr[-2000:]
+    assert "1 run now" in ray.stdout and "[1/1]" in ray.stderr
+    local = subprocess.run(sweep_cmd(path, "--out", tmp_path / "local"), capture_output=True, text=True, timeout=300)
+    assert local.returncode == 0, local.stderr[-2000:]
+    ours, ref = (json.loads(next((tmp_path / d / "runs").glob("*/*/summary.json")).read_text()) for d in ("ray", "local"))
+    for key in ("best_train_cost", "train_mean_distance_m", "test_mean_distance_m", "evals"):
+        assert ours[key] == ref[key], key
+
+
+@pytest.mark.slow  # ~3 min on 2 cores: Ray starts its workers twice; see the test above for make test's check
 def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
     rerun = kill_and_resume(tmp_path, "--ray", ray_head)
     assert "[4/4]" in rerun.stderr
