@@ -23,7 +23,7 @@ NOT_EXPORTABLE = {name for name, p in PROTOCOLS.items()
                   or (getattr(p, "floor_z", None) is not None and p.n_obstacles)}
 NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-improved", "report-obstacles",
                     "report-obstacles-short",
-                    "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise"}
+                    "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise", "scene-reach"}
 
 
 @pytest.mark.parametrize("name", sorted(PROTOCOLS))

@@ -38,7 +38,8 @@ def sets(name: str) -> list[np.ndarray]:
     return out
 
 
-FAMILIES = {p.targets: name for name, p in reversed(PROTOCOLS.items())}  # one protocol per family
+# one protocol per family; a scene protocol's scenarios come from its scene (tests/experiments/test_scene_reach.py)
+FAMILIES = {p.targets: name for name, p in reversed(PROTOCOLS.items()) if p.targets != "scene"}
 
 
 @pytest.mark.parametrize("name", sorted(FAMILIES.values()))

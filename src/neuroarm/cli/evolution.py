@@ -27,8 +27,10 @@ def evolve(
                                                 "scale (de, pso, ...); NEAT has none and ignores it"),
     hidden: Optional[str] = typer.Option(None, help="hidden layer sizes, comma separated, e.g. 20 or 32,32"),
     arm: Optional[str] = typer.Option(None, help="arm preset or DH file (.yaml/.toml) replacing the protocol's"),
-    train_targets: Optional[Path] = typer.Option(None, help="training targets CSV (x,y,z)"),
-    test_targets: Optional[Path] = typer.Option(None, help="test targets CSV (x,y,z)"),
+    train_targets: Optional[Path] = typer.Option(None, help="training targets CSV (x,y,z); a scene protocol: a scenario file"),
+    test_targets: Optional[Path] = typer.Option(None, help="test targets CSV (x,y,z); a scene protocol: a scenario file"),
+    scene: Optional[Path] = typer.Option(None, help="scene file (docs/scenes.md) of a scene protocol (scene-reach); "
+                                                   "default: its shipped scene, examples/scenes/table-boxes.yaml"),
     config: Optional[Path] = typer.Option(None, help="YAML experiment file; options given here override it"),
     set_: list[str] = typer.Option([], "--set", help="optimizer parameter, e.g. --set de.crossover_rate=0.5 (repeatable)"),
     seed_from: Optional[Path] = typer.Option(None, help="run directory whose controller seeds this run (same network)"),
@@ -51,7 +53,7 @@ def evolve(
     check_seed(seed, "--seed")
 
     if protocol in PIPELINES:
-        others = dict(algo=algo, popsize=popsize, sigma0=sigma0, hidden=hidden, arm=arm, train_targets=train_targets,
+        others = dict(algo=algo, popsize=popsize, sigma0=sigma0, hidden=hidden, arm=arm, scene=scene, train_targets=train_targets,
                       test_targets=test_targets, config=config, seed_from=seed_from, minutes=minutes,
                       checkpoint_every=checkpoint_every)
         given = [k for k, v in others.items() if v is not None] + (["set"] if set_ else []) + \
@@ -73,7 +75,8 @@ def evolve(
                   disabled_joints=tuple(disable_joint) or None,
                   seed_from=str(seed_from) if seed_from else None,
                   train_targets=str(train_targets) if train_targets else None,
-                  test_targets=str(test_targets) if test_targets else None)
+                  test_targets=str(test_targets) if test_targets else None,
+                  scene=str(scene) if scene else None)
     cfg = config_from_yaml(config, **fields) if config else make_config({k: v for k, v in fields.items() if v is not None})
     if set_:
         cfg = make_config({**cfg.model_dump(), "algo_params": {**cfg.algo_params, **_parse_sets(set_, cfg.algo)}})

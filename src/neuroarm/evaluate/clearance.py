@@ -39,6 +39,7 @@ def trace_clearances(task, trace, world=None) -> dict[str, float]:
         return {}
     scene = {}
     if task.scene_slots:
-        scene = world.reset_args(trace.qs.shape[1])["scene"]
+        # slot-first (K, feature..., P, E) with the trace's step axis before the batch: (..., 1, P, E)
+        scene = jax.tree.map(lambda a: jnp.expand_dims(a, -3), world.reset_args(trace.qs.shape[1])["scene"])
     out = _per_kind(task, trace.qs, trace.obstacles, scene)
     return {k: float(v) for k, v in out.items()}

@@ -39,8 +39,12 @@ class EvolveConfig(BaseModel):
     sigma0: float = Field(0.1, gt=0, description="CMA-ES initial step size")
     hidden: tuple[int, ...] | None = Field(None, description="hidden layer sizes (default: the protocol's)")
     arm: str | None = Field(None, description="arm preset or DH file replacing the protocol's arm")
-    train_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's training targets")
-    test_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's test targets")
+    train_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's training targets "
+                                                        "(a scene protocol: a scenario file of neuroarm targets --scene)")
+    test_targets: str | None = Field(None, description="CSV (x,y,z) replacing the protocol's test targets "
+                                                       "(a scene protocol: a scenario file)")
+    scene: str | None = Field(None, description="scene file (docs/scenes.md) of a scene protocol (scene-reach), "
+                                                "replacing its shipped scene")
     algo_params: dict[str, bool | int | float] = Field(
         default_factory=dict, description="optimizer parameters by name (CLI: --set algo.name=value)")
     disabled_joints: tuple[int, ...] = Field(

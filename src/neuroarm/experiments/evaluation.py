@@ -15,8 +15,10 @@ from neuroarm.evaluate import episode_metrics, rollout_paths, rollout_trace
 from neuroarm.evaluate.clearance import trace_clearances
 from neuroarm.experiments.controller_io import arm_from_meta, load_controller, task_from_meta
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
+from neuroarm.experiments.scene_setup import file_split, run_split
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.tasks import ReachTask
+from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.inputs import BLOCKS
 
 
@@ -41,10 +43,18 @@ def controller_from_run(run_dir: str | Path, locked: tuple[int, ...] = ()):
     return meta, task, mlp, jnp.asarray(theta)[None]
 
 
-def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None):
+def run_scenarios(meta: dict, task: ReachTask, targets: str | Path | None, run_dir: str | Path | None = None):
     """Targets (E, 3), obstacles (E, K, 4) or None and the :class:`World` (or None): a file's
     targets and obstacles, else the protocol's test set; a changing-world protocol's spheres and
-    world are drawn for the targets as its test set's are."""
+    world are drawn for the targets as its test set's are. A scene run's (``task.scene_slots``):
+    a scenario file's, else the test scenarios kept in ``run_dir``
+    (:mod:`neuroarm.experiments.scene_setup`)."""
+    if task.scene_slots:
+        if targets is None and run_dir is None:
+            raise UserError(f"protocol {meta['protocol']!r}: a scene run's test set is in its run directory")
+        split = run_split(run_dir, "test", task.scene_slots) if targets is None else \
+            file_split(targets, task.arm, None)  # the file's own slots (evaluated() resizes the task)
+        return split.targets, None, split.world
     protocol = get_protocol(meta["protocol"])
     if targets is None:
         points, obstacles = protocol.test_targets(task.arm), None
@@ -73,8 +83,10 @@ def evaluated(run_dir: str | Path, targets: str | Path | None = None, locked: tu
     protocol's test set), traced: ``metrics`` are :func:`~neuroarm.evaluate.episode_metrics` with the
     smallest clearance over every pose (:func:`~neuroarm.evaluate.clearance.trace_clearances`)."""
     meta, task, controller, params = controller_from_run(run_dir, locked)
-    points, obstacles, world = run_scenarios(meta, task, targets)
+    points, obstacles, world = run_scenarios(meta, task, targets, run_dir)
     task = with_obstacles(task, obstacles, str(targets))
+    if world is not None and world.scene is not None:  # a scenario file of another scene: its own primitive slots
+        task = dataclasses.replace(task, scene_slots=scene_core.slots_of(world.scene))
     protocol = get_protocol(meta["protocol"])
     starts = protocol.starts_for(points, TEST_SEED + 1, task.arm)  # the run's own test starts
     ep, trace = rollout_trace(task, controller, params, jnp.asarray(points, jnp.float32), obstacles, starts, world,
@@ -93,6 +105,8 @@ def paths_for(run_dir: str | Path, points: np.ndarray, obstacles: np.ndarray | N
     (obstacles (E, K, 4): default, the protocol's rule for these targets; ``world``: a changing
     world's episodes, :class:`~neuroarm.evaluate.World`)."""
     meta, task, controller, params = controller_from_run(run_dir)
+    if task.scene_slots and world is None:
+        raise UserError(f"{run_dir}: a scene run's episodes need their scenarios (neuroarm evaluate --targets FILE)")
     protocol = get_protocol(meta["protocol"])
     if world is None and protocol.world:  # a changing world drawn for these targets
         world_obstacles, world = protocol.world_for(points, TEST_SEED + 2, task.arm, task.start_pose)

@@ -30,7 +30,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from neuroarm.errors import UserError
-from neuroarm.evaluate.rollout import initial_states
+from neuroarm.evaluate.rollout import World, initial_states
+from neuroarm.tasks.scene import empty_scene
 
 OPT_FACTOR = 3.5  # the optimizer's state, its copy in the carry, tell's temporaries, the checkpoint's host copy
 POP_COPIES = 3  # candidates, their transform, the sorted ones
@@ -69,7 +70,8 @@ def episode_state_bytes(task, n_obstacles_array: np.ndarray | None) -> int:
     """Bytes of one episode's :class:`ReachState` (abstract evaluation: nothing allocated)."""
     target = jax.ShapeDtypeStruct((1, 3), jnp.float32)
     obstacles = None if n_obstacles_array is None else jax.ShapeDtypeStruct((1,) + n_obstacles_array.shape[1:], jnp.float32)
-    return _nbytes(jax.eval_shape(lambda t, o: initial_states(task, t, 1, o), target, obstacles))
+    world = World(scene=empty_scene(task.scene_slots)) if task.scene_slots else None  # one episode's padded primitives
+    return _nbytes(jax.eval_shape(lambda t, o: initial_states(task, t, 1, o, world=world), target, obstacles))
 
 
 def estimate_bytes(task, mlp, pop: int, episodes: int, obstacles: np.ndarray | None = None,

@@ -53,13 +53,17 @@ class ProtocolSpec:
     actuation_noise: float = 0.0  # rad, training's executed-delta noise (ReachTask.actuation_noise)
     floor_z: float | None = None  # m, the floor no link may go below (ReachTask.floor_z); None: no floor
     floor_link_radius: float | None = None  # m, the links' radius against the floor (None: their capsules')
+    scene: str | None = None  # a scene protocol: its default scene (examples/scenes/NAME.yaml; --scene replaces it)
+    self_collision: bool = False  # the arm's links collide with each other (ReachTask.self_collision)
 
     def start_for(self, arm: Arm) -> tuple[float, ...]:
         return tuple(arm.start_pose) if self.start is None else self.start
 
     def shape(self, arm: Arm | None = None) -> TaskShape:
         """What fixes the task's observation and action sizes (``arm``: default the protocol's)."""
-        return TaskShape(arm or get_arm(self.arm), self.inputs, self.mode, self.n_obstacles)
+        # sizes depend on whether a task has primitives, not on their kinds (obstacle_relative: the nearest one)
+        return TaskShape(arm or get_arm(self.arm), self.inputs, self.mode, self.n_obstacles,
+                         scene_slots=(("any", 1),) if self.scene else (), floor_z=self.floor_z)
 
     def net_sizes(self, arm: Arm | None = None) -> tuple[int, ...]:
         """Layer sizes (inputs, hidden..., outputs) of the protocol's network, as ``make_mlp`` builds it."""
@@ -163,6 +167,16 @@ PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
              "deltas + stop out; 30 steps; improved cost", arm="ur5", n_steps=30,
              inputs=("joints", "target_xyz", "relative_scaled"), start=None, hidden=(20,), targets="arm-poses",
              n_train=256, n_test=1000, objective="report-improved", default_evals=150_000),
+    ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm; default ur5, its own collision capsules) in a "
+             "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
+             "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
+             "of the other links): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
+             "its distance) corrects a 10 cm straight step toward the target; 256 training scenarios, 1000 test "
+             "scenarios of the scene drawn with other seeds", arm="ur5", n_steps=30,
+             inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
+             n_train=256, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
+             residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=20_000,
+             scene="table-boxes", self_collision=True),
     ProtocolSpec("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),

@@ -15,6 +15,7 @@ default budgets (docs/protocols.md).
 ``thesis-multistep-anystart`` (beyond the thesis, pick-and-place §3.3): episodes start from
 random poses (the IK pose over a random floor point, jittered, or the thesis start pose), so the
 arm need not return to the start pose between sub-tasks; the tool position is an input.
+``scene-reach``: any arm in a scene file (--arm, --scene; :mod:`neuroarm.experiments.scene_setup`).
 ``toy-reach``: a two-link planar arm, tiny and fast, for tests.
 
 Beyond both studies (docs/protocols.md, "Beyond the studies"; worlds in :mod:`neuroarm.tasks.worlds`):
@@ -46,6 +47,8 @@ from neuroarm.experiments.target_families import (ARM_SWEEP, ARM_TARGET_FAMILIES
                                                   TARGET_FAMILIES, THESIS_SECTOR, arm_pose_targets, draw_targets,
                                                   midpoint_obstacles, protocol_obstacles, report_band_targets,
                                                   report_obstacle_targets, report_targets, thesis_targets, toy_targets)
+from neuroarm.experiments.scene_setup import load_scene, task_slots
+from neuroarm.scenes.schema import Scene
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
 
@@ -96,14 +99,20 @@ class Protocol(ProtocolSpec):
     """Everything a run needs besides the optimizer: the fields of
     :class:`~neuroarm.experiments.protocol_table.ProtocolSpec`, and what builds the run from them."""
 
-    def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = ()) -> ReachTask:
+    def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = (), scene: Scene | None = None) -> ReachTask:
+        """The protocol's task on ``arm`` (default the protocol's); a scene protocol's with the slots
+        and link radius of ``scene`` (default its shipped scene; :mod:`neuroarm.experiments.scene_setup`)."""
+        extra = {}
+        if self.scene is not None:
+            scene = scene or load_scene(self)
+            extra = dict(scene_slots=task_slots(scene), link_radius=scene.link_radius)
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
                          max_cartesian=self.max_cartesian, residual_base=self.residual_base,
                          safety_margin=self.safety_margin, residual_fade=self.residual_fade, run_full=self.run_full,
                          moving_obstacles=self.world == "moving-spheres", sensor_noise=self.sensor_noise,
                          actuation_noise=self.actuation_noise, floor_z=self.floor_z,
-                         floor_link_radius=self.floor_link_radius)
+                         floor_link_radius=self.floor_link_radius, self_collision=self.self_collision, **extra)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles

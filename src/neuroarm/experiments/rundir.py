@@ -116,9 +116,9 @@ def _sha256(path: Path) -> str:
 
 
 def input_files(config: EvolveConfig, config_file: str | Path | None = None) -> dict[str, dict]:
-    """``{role: {"path", "sha256"}}`` of every file a run reads: its targets or scenario files, an
+    """``{role: {"path", "sha256"}}`` of every file a run reads: its targets or scenario files, its scene file, an
     arm file, the controller of ``seed_from`` and the experiment file (``config_file``)."""
-    paths = {"train_targets": config.train_targets, "test_targets": config.test_targets,
+    paths = {"train_targets": config.train_targets, "test_targets": config.test_targets, "scene": config.scene,
              "arm": config.arm if config.arm and config.arm not in PRESETS else None,
              "config": config_file}
     if config.seed_from:

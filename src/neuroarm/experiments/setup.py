@@ -22,6 +22,7 @@ from neuroarm.experiments.config import EvolveConfig
 from neuroarm.experiments.controller_io import load_controller
 from neuroarm.experiments.memory import check_fits
 from neuroarm.experiments.protocols import TEST_SEED, TRAIN_SEED, Protocol, get_protocol
+from neuroarm.experiments.scene_setup import SceneRun, scene_run
 from neuroarm.optimizers import RANGES, Algorithm, get_optimizer
 from neuroarm.scenes.scenarios import is_scenario_file
 from neuroarm.tasks import ReachTask, read_scenarios_csv, read_targets_csv
@@ -42,8 +43,9 @@ class Setup:
     test_obstacles: np.ndarray | None = None
     train_starts: np.ndarray | None = None  # (E, J) start pose of each training episode (rad), or None
     test_starts: np.ndarray | None = None
-    train_world: World | None = None  # moving targets/spheres, locked joints of each training episode, or None
+    train_world: World | None = None  # moving targets/spheres, locked joints or scene of each training episode, or None
     test_world: World | None = None
+    scene: SceneRun | None = None  # a scene protocol's scene and scenario sets (neuroarm.experiments.scene_setup)
 
     def split(self, name: str) -> dict:
         """The rollout arguments after ``targets`` of the ``train`` or ``test`` set:
@@ -62,7 +64,7 @@ def refuse_scene_file(path: str | Path) -> None:
     """A scene's scenarios (several primitives each) are not a CSV of targets: one line saying so."""
     if is_scenario_file(path):
         raise UserError(f"{path}: a scene scenario file (neuroarm targets --scene); evaluating scenes needs a "
-                        f"scene-reach run (issue 17), this run's task has spheres only")
+                        f"scene-reach run (neuroarm evolve --protocol scene-reach), this run's task has spheres only")
 
 
 def load_targets(path: str | Path, arm: Arm) -> np.ndarray:
@@ -125,12 +127,21 @@ def build(config: EvolveConfig) -> Setup:
     if config.arm and arm.n_joints != get_arm(protocol.arm).n_joints and protocol.start is not None:
         protocol = dataclasses.replace(protocol, start=arm.start_pose)
     arm = disable_joints(arm, config.disabled_joints)
-    task = protocol.make_task(arm)
+    if protocol.scene is not None or config.scene is not None:  # a scene's scenarios (neuroarm.experiments.scene_setup)
+        scene = scene_run(protocol, arm, config.scene, config.train_targets, config.test_targets)
+        task = protocol.make_task(arm, scene=scene.scene)
+        train, train_obs, train_world = scene.train.targets, None, scene.train.world
+        test, test_obs, test_world = scene.test.targets, None, scene.test.world
+    else:
+        scene = None
+        task = protocol.make_task(arm)
+        train, train_obs, train_world = _scenarios(protocol, arm, config.train_targets,
+                                                   None if config.train_targets else protocol.train_targets(arm),
+                                                   TRAIN_SEED + 2)
+        test, test_obs, test_world = _scenarios(protocol, arm, config.test_targets,
+                                                None if config.test_targets else protocol.test_targets(arm),
+                                                TEST_SEED + 2)
     mlp = protocol.make_mlp(task, config.hidden)
-    train, train_obs, train_world = _scenarios(protocol, arm, config.train_targets,
-                                               None if config.train_targets else protocol.train_targets(arm), TRAIN_SEED + 2)
-    test, test_obs, test_world = _scenarios(protocol, arm, config.test_targets,
-                                            None if config.test_targets else protocol.test_targets(arm), TEST_SEED + 2)
     x0 = seed_parameters(config.seed_from, mlp, task.inputs) if config.seed_from else None
     starts = dict(train_starts=protocol.starts_for(train, TRAIN_SEED + 1, arm),
                   test_starts=protocol.starts_for(test, TEST_SEED + 1, arm), train_world=train_world, test_world=test_world)
@@ -150,7 +161,7 @@ def build(config: EvolveConfig) -> Setup:
         raise UserError(f"--set {config.algo}.restart_sigma={params.restart_sigma}: must be below sigma0 "
                         f"({config.sigma0}), or every generation would restart")
     check_fits(task, mlp, getattr(optimizer, "popsize", config.popsize or 1), episodes, train_obs, optimizer, params)
-    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts)
+    return Setup(protocol, arm, task, mlp, train, test, optimizer, params, x0, train_obs, test_obs, **starts, scene=scene)
 
 
 def make_optimizer(cls: type[Algorithm], task: ReachTask, mlp: MLP, popsize: int | None) -> Algorithm:

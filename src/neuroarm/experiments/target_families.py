@@ -20,6 +20,7 @@ import numpy as np
 
 from neuroarm.arms import Arm, get_arm
 from neuroarm.arms.numpy_fk import chain_points, frames, tool_position
+from neuroarm.errors import UserError
 from neuroarm.experiments.protocol_table import DEG, REPORT_START, ProtocolSpec
 from neuroarm.tasks.obstacles_numpy import collides
 from neuroarm.tasks.targets import FloorSector
@@ -126,6 +127,9 @@ TARGET_FAMILIES: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {
 def draw_targets(protocol: ProtocolSpec, rng: np.random.Generator, n: int, arm: Arm | None = None) -> np.ndarray:
     """``n`` targets (n, 3) m of ``protocol``'s family drawn with ``rng`` (``arm``: the arm-poses family's arm,
     default the protocol's); :meth:`neuroarm.experiments.protocols.Protocol.draw_targets`."""
+    if protocol.targets == "scene":
+        raise UserError(f"protocol {protocol.name!r} draws scenarios of a scene (targets with their obstacles): "
+                        f"neuroarm targets --scene FILE --arm ARM --n N --seed S --out F")
     if protocol.targets in ARM_TARGET_FAMILIES:  # the arm's own reach space (arm-reach --arm ...)
         arm = arm or get_arm(protocol.arm)
         return ARM_TARGET_FAMILIES[protocol.targets](rng, n, arm, protocol.start_for(arm))

@@ -1,9 +1,13 @@
 """Links against every primitive of a scenario: signed distances by :mod:`neuroarm.geometry`.
 
-A link is the capsule of ``link_radius`` around one segment between consecutive chain points
-(:func:`neuroarm.arms.kinematics.chain_points_jf`: frame origins, then the tool point). It
-collides with a primitive when their signed distance is negative (touching is not a collision,
-as :func:`neuroarm.geometry.collides`). A point (a target) is a capsule of zero length and radius.
+A link is the arm's own capsule (:func:`neuroarm.arms.links.link_capsules`: its radius,
+extensions and offset from the arm file) or, for an arm without collision capsules, the capsule of
+the scene's ``link_radius`` around the segment between consecutive chain points: the same link
+model as the task's collision check (:mod:`neuroarm.tasks.scene`), so a scenario admitted here is
+one the task can solve. A link collides with a primitive when their signed distance is negative
+(touching is not a collision, as :func:`neuroarm.geometry.collides`); a pose collides with itself
+when two of its checked link pairs interpenetrate (:func:`neuroarm.arms.links.self_clearance`). A
+point (a target) is a capsule of zero length and radius.
 
 Arrays go to the geometry feature-first: segments (3, L, E, 1) against obstacles (3, 1, E, K),
 so one call per kind covers every link, episode and slot; padding slots count as +inf.
@@ -19,7 +23,7 @@ import numpy as np
 
 from neuroarm import geometry
 from neuroarm.arms import Arm
-from neuroarm.arms.kinematics import chain_points_jf
+from neuroarm.arms.links import link_capsules, self_clearance
 from neuroarm.geometry.kinds import kind_distance
 from neuroarm.scenes.scenarios import ObstacleSet
 
@@ -56,24 +60,27 @@ def segment_clearances(p0: jax.Array, p1: jax.Array, radius, obstacles: dict) ->
 
 @partial(jax.jit, static_argnums=0)
 def _link_clearances(arm: Arm, q: jax.Array, link_radius, obstacles: dict) -> dict[str, jax.Array]:
-    pts = chain_points_jf(arm, q)  # (M, 3, E)
-    p0, p1 = jnp.moveaxis(pts[:-1], 1, 0), jnp.moveaxis(pts[1:], 1, 0)  # (3, L, E)
-    return segment_clearances(p0, p1, link_radius, obstacles)
+    p0, p1, radii = link_capsules(arm, q, link_radius)  # (3, L, E), (L,)
+    out = segment_clearances(p0, p1, radii[:, None, None], obstacles)
+    out["self"] = self_clearance(arm, q, link_radius)[None]  # (1, E)
+    return out
 
 
 def link_clearances(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> dict[str, np.ndarray]:
     """Per kind, each link's smallest signed distance (L, E) m to the obstacles of its episode,
-    for poses ``q`` (E, J) rad (L = chain points - 1); +inf where the kind has none."""
+    for poses ``q`` (E, J) rad (L = chain points - 1; +inf where the kind has none), and under
+    ``self`` the pose's self-clearance (1, E) m (+inf for an arm without checked pairs).
+    ``link_radius``: the links' radius where the arm has no capsules of its own."""
     q = jnp.asarray(np.asarray(q).T, jnp.float32)
     out = _link_clearances(arm, q, jnp.float32(link_radius), device_obstacles(obstacles))
     return {k: np.asarray(v, np.float64) for k, v in out.items()}
 
 
-def pose_clearance(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> np.ndarray:
+def pose_clearance(arm: Arm, q, obstacles: ObstacleSet, link_radius: float, with_self: bool = True) -> np.ndarray:
     """The smallest signed distance (E,) m between any link of pose ``q`` (E, J) and any
-    obstacle of its episode; negative: a collision."""
+    obstacle of its episode or (``with_self``) another link of the pose; negative: a collision."""
     per_kind = link_clearances(arm, q, obstacles, link_radius)
-    return np.min(np.stack([v.min(axis=0) for v in per_kind.values()]), axis=0)
+    return np.min(np.stack([v.min(axis=0) for k, v in per_kind.items() if with_self or k != "self"]), axis=0)
 
 
 @jax.jit

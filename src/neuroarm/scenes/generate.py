@@ -9,8 +9,11 @@ pose's tool point to that target. A draw is admitted when
 2. the target lies at least ``target_clearance`` outside every primitive;
 3. the numerical IK (:func:`neuroarm.baselines.ik.ik_restarts`, damped least squares from the
    start pose and ``ik_restarts - 1`` random poses) finds a pose within ``POS_TOL`` of the target
-   whose links all have non-negative signed distance to every primitive (the one nearest the
-   start pose is kept as ``ik_pose_rad``).
+   whose links all have non-negative signed distance to every primitive and to each other (the
+   one nearest the start pose is kept as ``ik_pose_rad``).
+
+Links are the arm's own collision capsules, or capsules of the scene's ``link_radius`` for an arm
+without them (:mod:`neuroarm.scenes.collision`): the task's link model.
 
 A rejected scenario is drawn again, up to ``max_tries`` times. Scenario i draws from its own
 ``numpy.random.default_rng([seed, i])`` (so its target and obstacles do not depend on n or on
@@ -29,7 +32,7 @@ from neuroarm.arms import Arm
 from neuroarm.arms.kinematics import tool_position
 from neuroarm.baselines.ik import POS_TOL, ik_restarts
 from neuroarm.errors import UserError
-from neuroarm.scenes.collision import point_clearance, pose_clearance
+from neuroarm.scenes.collision import link_clearances, point_clearance, pose_clearance
 from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
@@ -111,7 +114,8 @@ def check_static(scene: Scene, arm: Arm, chunk: int = 1) -> None:
     rows = [[canonical(p)] for p in scene.static]
     e = chunk * (scene.ik_restarts + 1)
     q = np.tile(np.asarray(arm.start_pose, np.float64), (max(e, len(rows)), 1))
-    gaps = pose_clearance(arm, q, obstacle_set(rows + [[]] * (len(q) - len(rows)), slots(scene)), scene.link_radius)
+    gaps = pose_clearance(arm, q, obstacle_set(rows + [[]] * (len(q) - len(rows)), slots(scene)), scene.link_radius,
+                          with_self=False)
     for i, p in enumerate(scene.static):
         if gaps[i] < scene.start_clearance:
             raise UserError(f"{scene.name}: static[{i}] ({p.kind}) is {gaps[i]:.4f} m from the start pose of arm "
@@ -133,8 +137,10 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
     # one clearance call: each candidate's start pose, then its r IK poses
     poses = np.concatenate([np.tile(start, (chunk, 1)), qs.reshape(-1, arm.n_joints)])
     reps = obstacle_set(obstacles + [o for o in obstacles for _ in range(r)], size)
-    gaps = pose_clearance(arm, poses, reps, scene.link_radius)
-    start_ok, clear = gaps[:chunk] >= scene.start_clearance, gaps[chunk:].reshape(chunk, r)
+    per_kind = link_clearances(arm, poses, reps, scene.link_radius)
+    gaps = np.min(np.stack([v.min(axis=0) for k, v in per_kind.items() if k != "self"]), axis=0)
+    start_ok = gaps[:chunk] >= scene.start_clearance  # rule 1 is about primitives
+    clear = np.minimum(gaps, per_kind["self"][0])[chunk:].reshape(chunk, r)
     free = (pe < POS_TOL) & (clear >= 0.0)
     near = np.where(free, np.linalg.norm(qs - start, axis=-1), np.inf)
     pick = np.argmin(near, axis=1)

@@ -221,7 +221,7 @@ RandomRule = Annotated[Union[RandomBoxes, RandomSpheres, RandomCylinders], Field
 class Scene(_Strict):
     name: Optional[str] = None  # default: the file name's stem
     description: str = ""
-    link_radius: Positive = 0.03  # m: every link is a capsule of this radius around its chain segment
+    link_radius: Positive = 0.03  # m: an arm without its own capsules: every link is one of this radius around its chain segment
     target_clearance: NonNegative = 0.01  # m: the target point at least this far outside every primitive
     start_clearance: NonNegative = 0.0  # m: the start pose's links at least this far from every primitive
     static: list[Primitive] = []

@@ -30,8 +30,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from neuroarm import geometry
-from neuroarm.geometry.kinds import kind_distance
 from neuroarm.arms.links import link_capsules, self_clearance
+from neuroarm.geometry.kinds import kind_distance
+from neuroarm.scenes.scenarios import KINDS, obstacle_set
 from neuroarm.tasks.obstacles import _point_coordinates
 
 KIND_CODES = {"obstacle": 1, "floor": 2, "self": 3}  # ReachState.hit_kind; 0: no collision
@@ -101,6 +102,13 @@ def from_obstacle_set(obstacles, slots=None) -> dict[str, dict[str, np.ndarray]]
         params = {n: _resize(a, k) for n, a in prim.params.items()}
         out[kind] = padded(kind, params, _resize(prim.mask, k) if have != k else prim.mask)
     return out
+
+
+def empty_scene(slots, n_episodes: int = 1) -> dict[str, dict[str, np.ndarray]]:
+    """The episode-first scene of ``n_episodes`` episodes with the ``scene_slots`` ``slots`` and
+    only padding slots (an episode without primitives; the shapes a run's scenes have)."""
+    want = dict(slots)
+    return from_obstacle_set(obstacle_set([[]] * n_episodes, {k: want.get(k, 0) for k in KINDS}), slots)
 
 
 def _resize(a: np.ndarray, k: int) -> np.ndarray:
