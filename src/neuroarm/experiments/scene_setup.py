@@ -15,6 +15,7 @@ directory keeps both sets (:data:`SCENARIO_FILES`), which ``neuroarm evaluate`` 
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +78,9 @@ def scene_split(scene: Scene, arm: Arm, n: int, seed: int, scene_slots, path: st
     """``n`` scenarios of ``scene`` for ``arm`` drawn with ``seed``, or those of the scenario file
     ``path``, as the task's episodes (each padded to ``scene_slots``)."""
     if path is None:
+        if sys.stderr.isatty():  # a minute or more before the run's own progress line starts
+            print(f"{scene.name}: drawing {n} scenarios for {arm.name} (seed {seed}; neuroarm targets --scene writes "
+                  f"them to a file once) ...", file=sys.stderr, flush=True)
         scenarios, _ = generate_scenarios(scene, arm, n, seed)
         return split_of(scenarios, scene_slots, scene.name, seed)
     return file_split(path, arm, scene_slots)
