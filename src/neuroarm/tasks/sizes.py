@@ -21,6 +21,12 @@ def _fixed(n: int) -> Callable:
     return lambda task: n
 
 
+def has_surfaces(task) -> bool:
+    """Whether ``task`` (a ReachTask or TaskShape) has scene primitives or a floor: what the sensors
+    and ``obstacle_relative`` see besides spheres."""
+    return bool(task.scene_slots) or task.floor_z is not None
+
+
 BLOCK_SIZES: dict[str, Callable] = {
     "joints": lambda task: task.arm.n_active,
     "tool_xyz": _fixed(3),
@@ -31,7 +37,7 @@ BLOCK_SIZES: dict[str, Callable] = {
     "relative_scaled": _fixed(3),
     "relative_cm": _fixed(3),
     # centre - tool, radius per sphere; with primitives or a floor, the nearest surface point - tool, distance
-    "obstacle_relative": lambda task: 4 * task.n_obstacles + 4 * (bool(task.scene_slots) or task.floor_z is not None),
+    "obstacle_relative": lambda task: 4 * task.n_obstacles + 4 * has_surfaces(task),
     "obstacle_sensors": lambda task: 3 * len(task.sensor_points),  # x, y, z reading per sensor point
     "obstacle_velocity": lambda task: 3 * task.n_obstacles,
     "target_velocity": _fixed(3),
