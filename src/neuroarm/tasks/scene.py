@@ -34,6 +34,7 @@ from neuroarm.arms.links import link_capsules, self_clearance
 from neuroarm.geometry.kinds import kind_distance
 from neuroarm.scenes.scenarios import KINDS, obstacle_set
 from neuroarm.tasks.obstacles import _point_coordinates
+from neuroarm.tasks.sizes import has_surfaces  # noqa: F401  (the task core's name for it)
 
 KIND_CODES = {"obstacle": 1, "floor": 2, "self": 3}  # ReachState.hit_kind; 0: no collision
 PRIMITIVE_KINDS = ("halfspace", "sphere", "capsule", "box", "cylinder")  # neuroarm.scenes.scenarios.KINDS
@@ -46,11 +47,6 @@ _PAD = {"point": (0.0, 0.0, -1e3), "normal": (0.0, 0.0, 1.0), "centre": (0.0, 0.
 def active(task) -> bool:
     """Whether ``task`` has anything beyond spheres to collide with (a trace-time switch)."""
     return bool(task.scene_slots) or task.floor_z is not None or task.self_collision
-
-
-def has_surfaces(task) -> bool:
-    """Whether ``task`` has primitives or a floor (what the sensors and ``obstacle_relative`` see)."""
-    return bool(task.scene_slots) or task.floor_z is not None
 
 
 def check_slots(slots) -> None:
