@@ -300,7 +300,7 @@ class ReachTask:
         tool = None
         if kind is not None:  # a scene: the colliding move is not taken
             move = move & ~hit
-            # the tool of q_new shares its kinematics with the check's last pose (XLA merges them)
+            # the tool of q_new: its own kinematics (the check's poses are the iterations of a loop, scene.move_hit)
             tool = jnp.where(move, tool_position_jf(self.arm, q_new), state.tool)
         return self._advance(state, jnp.where(move, q_new, state.q), stop, hit, held, kind, tool)
 

@@ -215,10 +215,16 @@ def move_hit(task, params, q_from: jax.Array, q_to: jax.Array, obs_from: jax.Arr
              scene: dict) -> tuple[jax.Array, jax.Array]:
     """``(hit, kind)`` (...) of the move from ``q_from`` to ``q_to`` (J, ...), checked at
     ``collision_substeps`` poses along it (the spheres moving from ``obs_from`` to ``obs_to``):
-    the kind of the first flagged pose (:func:`hit_kind`)."""
-    kind = jnp.zeros(q_to.shape[1:], jnp.int32)
-    for k in range(1, task.collision_substeps + 1):
-        s = k / task.collision_substeps
-        obstacles = obs_to if obs_to is obs_from or s == 1 else obs_from + (obs_to - obs_from) * s
-        kind = jnp.where(kind > 0, kind, hit_kind(task, params, q_from + (q_to - q_from) * s, obstacles, scene))
+    the kind of the first flagged pose (:func:`hit_kind`). The poses are the iterations of one loop:
+    unrolled, XLA on CPU copied the check (every pose's forward kinematics) into each of the step's
+    three consumers of the outcome (done, pose, tool) (measured: a thesis-multistep rollout 3-4x slower)."""
+    n = task.collision_substeps
+
+    def check(k, kind):
+        s = (k + 1).astype(q_to.dtype) / n  # k/n exactly as the Python float (both correctly rounded)
+        obstacles = obs_to if obs_to is obs_from else \
+            jnp.where(k == n - 1, obs_to, obs_from + (obs_to - obs_from) * s)
+        return jnp.where(kind > 0, kind, hit_kind(task, params, q_from + (q_to - q_from) * s, obstacles, scene))
+
+    kind = jax.lax.fori_loop(0, n, check, jnp.zeros(q_to.shape[1:], jnp.int32))
     return kind > 0, kind
