@@ -35,7 +35,11 @@ def solve_xor(seed, generations=100):
 
 
 def test_neat_solves_xor_for_most_seeds():
-    solved = [solve_xor(seed) for seed in range(5)]
+    solved = []  # at least 3 of seeds 0-4 solve; the seeds after the count is settled are not run
+    for seed in range(5):
+        solved.append(solve_xor(seed))
+        if sum(s is not None for s in solved) >= 3 or sum(s is None for s in solved) > 2:
+            break
     assert sum(s is not None for s in solved) >= 3, solved
 
 
