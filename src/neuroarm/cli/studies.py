@@ -36,7 +36,7 @@ def bench(
                        f"(median {sc['ompl_planning_s_median'] * 1e3:.4g}, success {sc['ompl_success_rate']:.0%})")
 
 
-STUDIES = ("thesis", "report", "pick-place", "beyond")
+STUDIES = ("thesis", "report", "pick-place", "beyond", "scenes")
 
 
 def reproduce(
@@ -45,19 +45,26 @@ def reproduce(
                                    "thesis, report and pick-place on 2 cores, docs/results.md; beyond not timed) or "
                                    "paper (the study's budgets)"),
     out: Path = typer.Option(..., help="directory for runs, results.md, results.json and figures/"),
-    runs: int = typer.Option(5, min=2, help="runs per setting (pick-place: one system per setting, as the thesis)"),
+    runs: Optional[int] = typer.Option(None, min=1, help="runs per setting (default 5, at least 2; scenes: default 1; "
+                                                         "pick-place: one system per setting, as the thesis)"),
     scale: float = typer.Option(1.0, min=1e-4, max=100.0, help="extra factor on every evaluation budget (smoke tests)"),
     progress: bool = typer.Option(True, help="show progress and the ETA of the whole reproduction"),
 ) -> None:
     """Run every experiment of a study (resumable: finished runs are kept) and write results beside the published numbers."""
     if study not in STUDIES:
         raise UserError(f"unknown study {study!r}; available: {', '.join(STUDIES)}")
+    if runs is None:
+        runs = 1 if study == "scenes" else 5
+    if runs < 2 and study != "scenes":
+        raise UserError(f"--runs {runs}: {study} needs at least 2 runs per setting (its tables are mean ± std over runs)")
     if study == "thesis":
         from neuroarm.reproduce.thesis import reproduce_thesis as run
     elif study == "report":
         from neuroarm.reproduce.report import reproduce_report as run
     elif study == "beyond":
         from neuroarm.reproduce.beyond import reproduce_beyond as run
+    elif study == "scenes":
+        from neuroarm.reproduce.scenes import reproduce_scenes as run
     else:
         from neuroarm.reproduce.pick_place import reproduce_pick_place as run
 

@@ -1,0 +1,52 @@
+"""``neuroarm reproduce scenes``: draw the scenario files (once), run (or resume) every run of the
+plan, then measure and write the results."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from neuroarm.arms import get_arm
+from neuroarm.experiments.scene_setup import shipped_scene
+from neuroarm.reproduce.runs import run_all, study_dir
+from neuroarm.reproduce.scenes.plan import TEST_SEED, TRAIN_SEED_BASE, get_budget, pairs, plan, scenario_file
+from neuroarm.reproduce.scenes.results import write_results
+from neuroarm.scenes.generate import generate_scenarios
+from neuroarm.scenes.scenarios import write_scenarios
+from neuroarm.scenes.schema import read_scene
+
+
+def generate(path: Path, scene_name: str, arm_name: str, n: int, seed: int) -> None:
+    """``n`` scenarios of the shipped scene for the arm, drawn with ``seed``, to ``path``, as
+    ``neuroarm targets --scene`` writes them; an existing file is kept (drawn once per reproduction)."""
+    if path.is_file():
+        return
+    if sys.stderr.isatty():
+        print(f"scenes: drawing {n} scenarios -> {path.name} ...", file=sys.stderr, flush=True)
+    scene, arm = read_scene(shipped_scene(scene_name)), get_arm(arm_name)
+    scenarios, _ = generate_scenarios(scene, arm, n, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_scenarios(path, {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius},
+                    scenarios)
+
+
+def generate_all(out: Path, budget: str, runs: int) -> None:
+    """Every scenario file of the plan: one test set per (arm, scene), one training set per run."""
+    b = get_budget(budget)
+    for arm, scene in pairs(budget):
+        generate(scenario_file(out, arm, scene, "test"), scene, arm, b.n_test, TEST_SEED)
+        for k in range(runs):
+            generate(scenario_file(out, arm, scene, "train", k), scene, arm, b.n_train, TRAIN_SEED_BASE + k)
+
+
+def reproduce_scenes(out: str | Path, budget: str = "quick", runs: int = 1, scale: float = 1.0,
+                     progress: bool = True) -> dict:
+    """Run (or resume) every experiment into ``out``; writes results.md/json, figures and animations."""
+    out = Path(out)
+    with study_dir(out, {"study": "scenes", "budget": budget, "runs": runs, "scale": scale}):
+        t0 = time.perf_counter()
+        generate_all(out, budget, runs)
+        specs = plan(out, budget, runs, scale)
+        run_all(specs, out, progress=progress, label="scenes")
+        return write_results(out, specs, runs, wall_s=time.perf_counter() - t0)
