@@ -56,14 +56,17 @@ def test_goals_read_the_figures_they_name():
     res = {"ur5-table-boxes": {**base, "scene": "table-boxes", "network": _row(0.995, 0.0015), "path_ratio_to_ompl": 1.3},
            "ur5-shelf": {**base, "scene": "shelf", "network": _row(0.94)}}
     res["ur5-table-boxes"]["ompl"] = _row(0.996)
+    res["ur5-table-boxes"]["network_success_on_ompl_subset"] = 0.99
     g = {row["goal"]: row for row in goals(res)}
     assert g["ur5-table-boxes: >= 99 % within 1 cm, no collision of any kind (network, %)"]["met"]
     assert g["ur5-table-boxes: median distance <= 2 mm (network, mm)"]["measured"] == pytest.approx(1.5)
-    vs = next(v for k, v in g.items() if k.startswith("ur5-table-boxes: success >= every baseline"))
-    assert vs["limit"] == pytest.approx(99.6) and not vs["met"]  # OMPL's success is the best baseline's
+    vs = next(v for k, v in g.items() if k.startswith("ur5-table-boxes: success >= every task-step baseline"))
+    assert vs["limit"] == pytest.approx(50.0) and vs["met"]
+    vs = next(v for k, v in g.items() if k.startswith("ur5-table-boxes: success >= OMPL's"))
+    assert vs["measured"] == pytest.approx(99.0) and vs["limit"] == pytest.approx(99.6) and not vs["met"]
     assert not next(v for k, v in g.items() if "1.2 x OMPL" in k)["met"]
     assert not g["ur5-shelf: >= 95 % within 1 cm, no collision of any kind (network, %)"]["met"]
-    assert len(g) == 5
+    assert len(g) == 6
 
 
 def _scenario(target, box_x):

@@ -111,12 +111,17 @@ def ompl_figures(arm: Arm, path: Path, n: int, time_limit: float, seed: int = 0)
     return {"n": len(rows), "success": s["success_rate"], "success_30_steps": s["success_rate_budget"],
             "median_distance_m": s["final_distance_m_median"], "collisions": s["collisions"], "collisions_by_kind": hit,
             "min_clearance_m": float(min(r["unlimited"]["min_clearance_m"] for r in rows)),
-            "mean_path_length_m": s["tool_path_m_mean"], "planning_s_mean": s["planning_s_mean"],
+            "mean_path_length_m": _finite(s["tool_path_m_mean"]), "planning_s_mean": s["planning_s_mean"],
             "planning_s_median": s["planning_s_median"], "check_share": s["check_share"], "solved": s["solved"],
             "steps_mean": s["steps_mean"], "time_limit_s": time_limit,
             "per_episode": {"success": [int(r["unlimited"]["success"]) for r in rows],
                             "solved": [int(r["solved"]) for r in rows],
                             "path_length_m": [round(r["unlimited"]["tool_path_m"], 6) for r in rows]}}
+
+
+def _finite(x: float) -> float | None:
+    """``x``, or None where it is not finite (no solved query: no path), as JSON can hold it."""
+    return float(x) if np.isfinite(x) else None
 
 
 def path_ratio(net: dict, ompl: dict) -> float | None:
@@ -148,6 +153,7 @@ def measure_pair(out: Path, budget: str, arm_name: str, scene: str, runs: int) -
            "potential_field": policy_figures(filtered_planner_task(task), PotentialField(), split)}
     res["ompl"] = ompl_figures(task.arm, test, min(b.ompl_n, len(split.targets)), b.ompl_time_limit_s)
     res["path_ratio_to_ompl"] = path_ratio(nets[0], res["ompl"])
+    res["network_success_on_ompl_subset"] = float(np.mean(nets[0]["per_episode"]["success"][:res["ompl"]["n"]]))
     return res
 
 

@@ -45,7 +45,7 @@ def pair_rows(r: dict) -> list[list[str]]:
             extra = (f"planning {x['planning_s_mean'] * 1e3:.0f} / {x['planning_s_median'] * 1e3:.0f} ms "
                      f"(mean / median), {x['solved']}/{x['n']} solved, within 30 steps {_pct(x['success_30_steps'])}")
         rows.append([name, str(x["n"]), _pct(x["success"]), _mm(x["median_distance_m"]), _kinds(x),
-                     _mm(x["min_clearance_m"]), f"{x['mean_path_length_m'] * 100:.1f}" if x["mean_path_length_m"] == x["mean_path_length_m"] else "—",
+                     _mm(x["min_clearance_m"]), "—" if x["mean_path_length_m"] is None else f"{x['mean_path_length_m'] * 100:.1f}",
                      extra])
     return rows
 
@@ -62,8 +62,12 @@ def goals(res: dict) -> list[dict]:
         if r["scene"] == "table-boxes":
             add(f"{key}: >= 99 % within 1 cm, no collision of any kind (network, %)", net, 99.0, "ge")
             add(f"{key}: median distance <= 2 mm (network, mm)", r["network"]["median_distance_m"] * 1000, 2.0, "le")
-            best = max(r[k]["success"] for k in ROWS if k != "network") * 100
-            add(f"{key}: success >= every baseline's (network, %; best baseline {best:.1f} %)", net, best, "ge")
+            best = max(r[k]["success"] for k in ROWS if k not in ("network", "ompl")) * 100
+            add(f"{key}: success >= every task-step baseline's, same {r['network']['n']} scenarios (network, %; "
+                f"best {best:.1f} %)", net, best, "ge")
+            sub = r["network_success_on_ompl_subset"] * 100
+            add(f"{key}: success >= OMPL's, on OMPL's {r['ompl']['n']} scenarios (network, %)", sub,
+                r["ompl"]["success"] * 100, "ge")
             ratio = r["path_ratio_to_ompl"]
             add(f"{key}: mean path <= 1.2 x OMPL's simplified path (both successful, ratio)", ratio, 1.2, "le")
         elif r["scene"] == "shelf":
@@ -96,6 +100,8 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
         o = r["network_over_runs"]
         md += ["", f"Networks over runs: success {o['success']['mean'] * 100:.1f} ± {o['success']['std'] * 100:.1f} %, "
                    f"median {o['median_distance_m']['mean'] * 1000:.1f} ± {o['median_distance_m']['std'] * 1000:.1f} mm. "
+                   f"Run 0's network on OMPL's {r['ompl']['n']} scenarios: success "
+                   f"{r['network_success_on_ompl_subset'] * 100:.1f} %. "
                    f"Path / OMPL's: the network's mean tool path over OMPL's executed simplified path, over the "
                    f"OMPL scenarios both ended successfully.", ""]
     md += ["## Goals", ""] + table(["goal", "measured", "limit", "met"],
