@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from neuroarm.evaluate import rollout_trace  # noqa: E402
 from neuroarm.experiments.scene_setup import split_of  # noqa: E402
 from neuroarm.reproduce.beyond.measure import load_net  # noqa: E402
-from neuroarm.reproduce.scenes.measure import ROWS, on_split  # noqa: E402
+from neuroarm.reproduce.scenes.measure import ROWS  # noqa: E402
 from neuroarm.reproduce.scenes.plan import pairs, run_name, scenario_file  # noqa: E402
 from neuroarm.reproduce.spec import run_dir  # noqa: E402
 from neuroarm.scenes.scenarios import read_scenario_file  # noqa: E402
@@ -37,8 +37,7 @@ def network_episodes(out: Path, arm: str, scene: str, n: int):
     tool paths (T+1, n, 3), steps (n,))."""
     task, controller, params = load_net(run_dir(out, run_name(arm, scene, 0)))
     header, scenarios = read_scenario_file(scenario_file(out, arm, scene, "test"))
-    split = split_of(scenarios[:n], None, "test", header.seed)
-    task = on_split(task, split)
+    split = split_of(scenarios[:n], task.scene_slots, "test", header.seed)
     ep, tr = rollout_trace(task, controller, params, jnp.asarray(split.targets, jnp.float32), None, None, split.world)
     return ([s.model_dump(exclude_none=True) for s in scenarios[:n]], chains(task.arm, np.asarray(tr.qs[:, 0])),
             np.asarray(tr.tools[:, 0]), np.asarray(ep.steps[0]))

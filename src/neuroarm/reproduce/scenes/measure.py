@@ -11,7 +11,6 @@ with the same arm's capsules against the same primitives, its simplified path ex
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -33,7 +32,6 @@ from neuroarm.reproduce.scenes.plan import get_budget, pairs, run_name, scenario
 from neuroarm.reproduce.spec import run_dir
 from neuroarm.reproduce.stats import mean_std
 from neuroarm.scenes.scenarios import as_arrays, read_scenario_file
-from neuroarm.tasks import scene as scene_core
 
 SUCCESS_M = 0.01  # within 1 cm of the target and no collision of any kind
 # the rows of every (arm, scene) table: key -> what does the work
@@ -57,14 +55,11 @@ def cached(out: Path, key: str, compute) -> dict:
     return res
 
 
-def test_split(path: Path, arm: Arm) -> SceneSplit:
-    """The test scenarios of ``path`` as episodes, padded to the file's own primitive slots."""
-    return file_split(path, arm, None)
-
-
-def on_split(task, split: SceneSplit):
-    """``task`` with the primitive slots of ``split``'s scenarios (as ``neuroarm evaluate --targets`` does)."""
-    return dataclasses.replace(task, scene_slots=scene_core.slots_of(split.world.scene))
+def test_split(path: Path, task) -> SceneSplit:
+    """The test scenarios of ``path`` as the episodes of the run's ``task``, padded to its primitive
+    slots (those of every scenario its scene can hold): the task the run was trained and tested with,
+    so its compiled rollout is reused."""
+    return file_split(path, task.arm, task.scene_slots)
 
 
 def figures(task, ep, trace, world) -> dict:
@@ -83,7 +78,6 @@ def figures(task, ep, trace, world) -> dict:
 
 def network_figures(run: Path, split: SceneSplit) -> dict:
     task, controller, params = load_net(run)
-    task = on_split(task, split)
     ep, tr = rollout_trace(task, controller, params, jnp.asarray(split.targets, jnp.float32), None, None, split.world)
     return figures(task, ep, tr, split.world)
 
@@ -142,8 +136,7 @@ def measure_pair(out: Path, budget: str, arm_name: str, scene: str, runs: int) -
     b = get_budget(budget)
     test = scenario_file(out, arm_name, scene, "test")
     task, _, _ = load_net(run_dir(out, run_name(arm_name, scene, 0)))
-    split = test_split(test, task.arm)
-    task = on_split(task, split)
+    split = test_split(test, task)
     nets = [network_figures(run_dir(out, run_name(arm_name, scene, k)), split) for k in range(runs)]
     res = {"names": dict(ROWS), "n_test": len(split.targets), "test_seed": split.seed, "arm": arm_name, "scene": scene,
            "network": nets[0], "network_over_runs": {k: mean_std([r[k] for r in nets]) for k in
