@@ -171,11 +171,11 @@ PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
              "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
              "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
              "of the other links): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
-             "its distance) corrects a 10 cm straight step toward the target; 256 training scenarios, 1000 test "
-             "scenarios of the scene drawn with other seeds", arm="ur5", n_steps=30,
+             "its distance) corrects a 10 cm straight step toward the target; 64 training scenarios, 1000 test "
+             "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
              inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
-             n_train=256, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
-             residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=20_000,
+             n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
+             residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
              scene="table-boxes", self_collision=True),
     ProtocolSpec("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
