@@ -56,7 +56,8 @@ def test_goals_read_the_figures_they_name():
     res = {"ur5-table-boxes": {**base, "scene": "table-boxes", "network": _row(0.995, 0.0015), "path_ratio_to_ompl": 1.3},
            "ur5-shelf": {**base, "scene": "shelf", "network": _row(0.94)}}
     res["ur5-table-boxes"]["ompl"] = _row(0.996)
-    res["ur5-table-boxes"]["network_success_on_ompl_subset"] = 0.99
+    res["ur5-table-boxes"]["network"]["per_episode"] = {"success": [1] * 99 + [0] + [0] * 50}
+    res["ur5-table-boxes"]["ompl"]["n"] = 100  # the network's success on OMPL's 100 scenarios: 99 %
     g = {row["goal"]: row for row in goals(res)}
     assert g["ur5-table-boxes: >= 99 % within 1 cm, no collision of any kind (network, %)"]["met"]
     assert g["ur5-table-boxes: median distance <= 2 mm (network, mm)"]["measured"] == pytest.approx(1.5)

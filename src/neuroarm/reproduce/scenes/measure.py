@@ -118,6 +118,11 @@ def _finite(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def success_on_ompl_scenarios(r: dict) -> float:
+    """Run 0's network's success on the scenarios OMPL planned (the first ``ompl.n`` test scenarios)."""
+    return float(np.mean(r["network"]["per_episode"]["success"][:r["ompl"]["n"]]))
+
+
 def path_ratio(net: dict, ompl: dict) -> float | None:
     """Mean tool path of the network over mean OMPL simplified path, over the OMPL scenarios both
     ended successfully (None where there is none)."""
@@ -146,7 +151,6 @@ def measure_pair(out: Path, budget: str, arm_name: str, scene: str, runs: int) -
            "potential_field": policy_figures(filtered_planner_task(task), PotentialField(), split)}
     res["ompl"] = ompl_figures(task.arm, test, min(b.ompl_n, len(split.targets)), b.ompl_time_limit_s)
     res["path_ratio_to_ompl"] = path_ratio(nets[0], res["ompl"])
-    res["network_success_on_ompl_subset"] = float(np.mean(nets[0]["per_episode"]["success"][:res["ompl"]["n"]]))
     return res
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from neuroarm.reproduce.markdown import table
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.scenes.figures import make_figures
-from neuroarm.reproduce.scenes.measure import ROWS, measure_all
+from neuroarm.reproduce.scenes.measure import ROWS, measure_all, success_on_ompl_scenarios
 from neuroarm.reproduce.scenes.plan import get_budget
 from neuroarm.reproduce.spec import load_summary
 
@@ -65,7 +65,7 @@ def goals(res: dict) -> list[dict]:
             best = max(r[k]["success"] for k in ROWS if k not in ("network", "ompl")) * 100
             add(f"{key}: success >= every task-step baseline's, same {r['network']['n']} scenarios (network, %; "
                 f"best {best:.1f} %)", net, best, "ge")
-            sub = r["network_success_on_ompl_subset"] * 100
+            sub = success_on_ompl_scenarios(r) * 100
             add(f"{key}: success >= OMPL's, on OMPL's {r['ompl']['n']} scenarios (network, %)", sub,
                 r["ompl"]["success"] * 100, "ge")
             ratio = r["path_ratio_to_ompl"]
@@ -101,7 +101,7 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
         md += ["", f"Networks over runs: success {o['success']['mean'] * 100:.1f} ± {o['success']['std'] * 100:.1f} %, "
                    f"median {o['median_distance_m']['mean'] * 1000:.1f} ± {o['median_distance_m']['std'] * 1000:.1f} mm. "
                    f"Run 0's network on OMPL's {r['ompl']['n']} scenarios: success "
-                   f"{r['network_success_on_ompl_subset'] * 100:.1f} %. "
+                   f"{success_on_ompl_scenarios(r) * 100:.1f} %. "
                    f"Path / OMPL's: the network's mean tool path over OMPL's executed simplified path, over the "
                    f"OMPL scenarios both ended successfully.", ""]
     md += ["## Goals", ""] + table(["goal", "measured", "limit", "met"],
