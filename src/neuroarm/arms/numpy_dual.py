@@ -110,6 +110,28 @@ def clip(x, lo, hi):
     return minimum(hi, maximum(lo, x))
 
 
+def absolute(x):
+    """``jnp.abs``: tangent ``sign(x) dx`` (0 at 0, JAX's rule)."""
+    if not isinstance(x, Dual):
+        return np.abs(x)
+    return Dual(np.abs(x.v), x.d * _e(np.sign(x.v)))
+
+
+def least(xs):
+    """The least of ``xs`` (values or Duals that broadcast together), as one ``jnp.min`` over their
+    stacked axis: ties share the tangent evenly (JAX's reduce-min rule)."""
+    vals = np.broadcast_arrays(*[np.asarray(value(x)) for x in xs])
+    m = np.min(np.stack(vals), axis=0)
+    duals = [x for x in xs if isinstance(x, Dual)]
+    if not duals:
+        return m
+    n = duals[0].d.shape[-1]
+    hit = [(v == m) for v in vals]
+    count = sum(h.astype(m.dtype) for h in hit)
+    d = sum(x.d * _e(h.astype(m.dtype)) for x, h in zip(xs, hit) if isinstance(x, Dual))
+    return Dual(m, np.broadcast_to(d, m.shape + (n,)) / _e(count))
+
+
 def sqrt(x):
     if not isinstance(x, Dual):
         return np.sqrt(x)
@@ -120,8 +142,9 @@ def sqrt(x):
 def where(c, x, y):
     if not isinstance(x, Dual) and not isinstance(y, Dual):
         return np.where(c, x, y)
-    tx = x.d if isinstance(x, Dual) else 0 * _e(x)
-    ty = y.d if isinstance(y, Dual) else 0 * _e(y)
+    # a constant's tangent is zero (also where it is inf or nan: 0 * inf would be nan)
+    tx = x.d if isinstance(x, Dual) else np.zeros(np.shape(x) + (1,), np.float32)
+    ty = y.d if isinstance(y, Dual) else np.zeros(np.shape(y) + (1,), np.float32)
     return Dual(np.where(c, value(x), value(y)), np.where(_e(np.asarray(c)), tx, ty))
 
 

@@ -9,8 +9,10 @@ gradient, JVPs in the simulator, are forward-mode Duals with JAX's tangent rules
 :class:`~neuroarm.tasks.ReachTask` fields. Layout: batch first, features last: ``q`` (..., J),
 points (..., 3), spheres (..., K, 4) x, y, z, radius m, sphere velocities (..., K, 3) m per step,
 a moving target's path (..., M, 3). No sensor or actuation noise: on a robot that is the world's.
-The floor (``floor_z``, :mod:`neuroarm.tasks.scene`) without spheres: a move that would take a link
-below it is a collision and is not taken.
+A scene (:mod:`neuroarm.tasks.scene`: primitives of ``scene_slots``, the floor ``floor_z``,
+self-collision; :mod:`neuroarm.tasks.scene_numpy`): every clearance, the barrier and the check
+cover it, a colliding move is not taken and ``hit_kind`` records what it hit; ``reset`` takes the
+episode's primitives (``scene``: a list of scenario-file rows, or :func:`~neuroarm.tasks.scene_numpy.scene_arrays`).
 NumPy only (copied into exports, beside the modules it imports).
 """
 
@@ -22,6 +24,10 @@ import numpy as np
 
 from neuroarm.arms.numpy_fk import chain_points, tool_position
 from neuroarm.arms.numpy_jacobian import chain_point_duals, tangents
+from neuroarm.tasks.scene_numpy import active as has_scene
+from neuroarm.tasks.scene_numpy import barrier as scene_barrier
+from neuroarm.tasks.scene_numpy import has_surfaces, hit_kind, move_hit, nearest_surface, scene_arrays
+from neuroarm.tasks.scene_numpy import sensor_readings as scene_sensor_readings
 from neuroarm.tasks.actions_numpy import deltas, f32, norm, scaled_to_limit
 from neuroarm.tasks.spheres_numpy import clearance, collides, sensor_readings
 
@@ -48,11 +54,14 @@ class State:
     clock: np.ndarray  # steps the world has taken
     track_sum: np.ndarray  # sum of distances over the second half
     track_n: np.ndarray
+    scene: dict = dataclasses.field(default_factory=dict)  # the padded primitives (scene_numpy.scene_arrays)
+    hit_kind: np.ndarray | None = None  # (B,) int32 what a collision hit (scene_numpy.KIND_CODES); None without a scene
 
 
-def reset(task, q0, target, spheres=None, velocity=None, path=None, free=None) -> State:
+def reset(task, q0, target, spheres=None, velocity=None, path=None, free=None, scene=None) -> State:
     """Episodes from pose ``q0`` (..., J) rad to ``target`` (..., 3) m (a ``path`` (..., M, 3):
-    the target at each step) among ``spheres`` (..., K, 4); a start inside a sphere is a collision."""
+    the target at each step) among ``spheres`` (..., K, 4) and the primitives ``scene`` (module
+    docstring); a start inside anything is a collision."""
     arm = task.arm
     target = f32(target) if path is None else f32(path)[..., 0, :]
     batch = target.shape[:-1]
@@ -63,11 +72,18 @@ def reset(task, q0, target, spheres=None, velocity=None, path=None, free=None) -
     path = np.zeros(batch + (0, 3), np.float32) if path is None else np.broadcast_to(f32(path), batch + np.shape(path)[-2:])
     unlocked = np.array([j not in task.locked for j in range(arm.n_joints)])
     free = np.broadcast_to(unlocked if free is None else unlocked & np.asarray(free, bool), q.shape).copy()
-    hit = hit_at(task, q, spheres) if k or _floored(task) else np.zeros(batch, bool)
+    kind = None
+    if has_scene(task):
+        scene = scene_arrays(task, [] if scene is None else scene) if not isinstance(scene, dict) else scene
+        kind = np.broadcast_to(hit_kind(task, q, spheres, scene), batch).copy()
+        hit = kind > 0
+    else:
+        scene = {}
+        hit = collides(chain_points(arm, q), spheres, task.link_radius) if k else np.zeros(batch, bool)
     zero, izero = np.zeros(batch, np.float32), np.zeros(batch, np.int32)
     return State(q, tool_position(arm, q), target, spheres, velocity, path, free, t=izero, done=hit.copy(),
                  stopped=np.zeros(batch, bool), collided=hit, held=izero, path_length=zero, clock=izero,
-                 track_sum=zero, track_n=izero)
+                 track_sum=zero, track_n=izero, scene=scene, hit_kind=kind)
 
 
 def _path_at(path: np.ndarray, t: np.ndarray, default: np.ndarray) -> np.ndarray:
@@ -93,12 +109,21 @@ SOURCES = {  # how an export's observe() reads each block source (io.json "obser
     "relative": lambda task, s: s.target - s.tool,
     "target_motion": lambda task, s: s.target - _path_at(s.path, s.t - 1, s.target),
     "health": lambda task, s: s.free[..., list(task.arm.active_indices)].astype(np.float32),
-    "obstacle_relative": lambda task, s: np.concatenate([s.spheres[..., :3] - s.tool[..., None, :], s.spheres[..., 3:]],
-                                                        -1).reshape(s.tool.shape[:-1] + (-1,)),
-    "obstacle_sensors": lambda task, s: sensor_readings(chain_points(task.arm, s.q), s.spheres, task.sensor_range,
-                                                        task.sensor_points),
+    "obstacle_relative": lambda task, s: _obstacle_relative(task, s),
+    "obstacle_sensors": lambda task, s: scene_sensor_readings(task, chain_points(task.arm, s.q), s.spheres, s.scene)
+    if has_surfaces(task) else sensor_readings(chain_points(task.arm, s.q), s.spheres, task.sensor_range,
+                                                           task.sensor_points),
     "obstacle_velocity": lambda task, s: s.velocity.reshape(s.tool.shape[:-1] + (-1,)),
 }
+
+
+def _obstacle_relative(task, s: State) -> np.ndarray:
+    """The spheres' centre - tool and radius, then with a scene its nearest surface point (inputs.py)."""
+    rows = np.concatenate([s.spheres[..., :3] - s.tool[..., None, :], s.spheres[..., 3:]], -1)
+    rows = rows.reshape(s.tool.shape[:-1] + (-1,))
+    if has_surfaces(task):
+        rows = np.concatenate([rows, nearest_surface(task, s.tool, s.scene)], -1)
+    return rows
 
 
 def observe(task, state: State, blocks: list[dict]) -> np.ndarray:
@@ -119,7 +144,11 @@ def expand(task, active: np.ndarray) -> np.ndarray:
 
 def barrier(task, state: State):
     """``(c, c', g)``: the clearance now, after the step, and g = dc'/dq (..., n_active) (safety.barrier)."""
-    points, after, idx = chain_points(task.arm, state.q), _after(task, state), list(task.arm.active_indices)
+    after, idx = _after(task, state), list(task.arm.active_indices)
+    if has_scene(task):  # every kind: spheres, primitives, floor, the arm's other links
+        c, c_after, g = scene_barrier(task, state.q, state.spheres, after, state.scene, task.moving_obstacles)
+        return c, c_after, g * state.free[..., idx]
+    points = chain_points(task.arm, state.q)
     c = clearance(points, state.spheres, task.link_radius)
     c_after = clearance(points, after, task.link_radius) if task.moving_obstacles else c
     # the simulator's jacobian_columns: a forward-mode pass seeded with each active joint
@@ -140,37 +169,15 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
     return delta
 
 
-def floor_gap(task, points: np.ndarray) -> np.ndarray:
-    """The floor clearance (...) m of chain ``points`` (..., M, 3) (``neuroarm.tasks.scene._floor``):
-    every link but the first (it stands on the floor), its lower end point's height above ``floor_z``
-    less its radius against the floor."""
-    arm, gap = task.arm, None
-    radii = getattr(arm, "link_radii", None)
-    for i in range(1, points.shape[-2] - 1):
-        r = task.floor_link_radius if task.floor_link_radius is not None else \
-            radii[i] if radii is not None else task.link_radius
-        g = np.minimum(points[..., i, 2], points[..., i + 1, 2]) - np.float32(task.floor_z) - np.float32(r)
-        gap = g if gap is None else np.minimum(gap, g)
-    return gap
-
-
-def _floored(task) -> bool:
-    return getattr(task, "floor_z", None) is not None
-
-
 def hit_at(task, q: np.ndarray, spheres: np.ndarray) -> np.ndarray:
-    """Whether pose ``q`` touches a sphere, or with a floor (and no spheres: the export refuses
-    both) whether a link is below it."""
-    if _floored(task):
-        return floor_gap(task, chain_points(task.arm, q)) < 0.0
+    """Whether pose ``q`` touches a sphere (a task without a scene)."""
     return collides(chain_points(task.arm, q), spheres, task.link_radius)
 
 
 def collides_move(task, q_from, q_to, obs_from, obs_to) -> np.ndarray:
-    """Whether the move touches a sphere (or the floor) at ``collision_substeps`` poses along it
-    (safety.collides_move, scene.move_hit)."""
+    """Whether the move touches a sphere at ``collision_substeps`` poses along it (safety.collides_move)."""
     hit = np.zeros(q_to.shape[:-1], bool)
-    if not task.n_obstacles and not _floored(task):
+    if not task.n_obstacles:
         return hit
     for k in range(1, task.collision_substeps + 1):
         s = k / task.collision_substeps
@@ -179,25 +186,44 @@ def collides_move(task, q_from, q_to, obs_from, obs_to) -> np.ndarray:
     return hit
 
 
+def _checker(task, state: State, after):
+    """``(q_from, q_to) -> (hit, kind)`` of a move from ``state`` (safety._checker): kind None without a scene."""
+    if has_scene(task):
+        return lambda a, b: move_hit(task, a, b, state.spheres, after, state.scene)
+    return lambda a, b: (collides_move(task, a, b, state.spheres, after), None)
+
+
+def _pick(c, a, b):
+    return None if a is None else np.where(c, a, b)
+
+
 def _filtered(task, state: State, q_new, move, bar, lower, upper):
-    """``(q_new, move, hit, held)`` of the move (safety.filtered): hit, or held / escaped by the filter."""
+    """``(q_new, move, hit, held, kind)`` of the move (safety.filtered): hit, or held / escaped by the filter."""
     after = _after(task, state)
-    flagged = move & collides_move(task, state.q, q_new, state.spheres, after)
+    check = _checker(task, state, after)
+    flagged, kind = check(state.q, q_new)
+    flagged = move & flagged
     if task.safety_margin:
         held = state.held + flagged
         if task.moving_obstacles:  # a step straight up the clearance gradient instead of holding
             g = bar[2]
             step = g * (np.float32(task.max_delta) / np.maximum(np.max(np.abs(g), axis=-1), np.float32(1e-12)))[..., None]
             q_esc = np.where(state.free, np.clip(state.q + expand(task, step), lower, upper), state.q)
-            esc_hit = collides_move(task, state.q, q_esc, state.spheres, after)
+            esc_hit, esc_kind = check(state.q, q_esc)
             q_new = np.where(flagged[..., None], q_esc, q_new)
+            kind = _pick(flagged, esc_kind, kind)
             flagged = flagged & esc_hit
         move, hit = move & ~flagged, np.zeros_like(flagged)
     else:
         held, hit = state.held, flagged
-    if task.moving_obstacles:  # a moving sphere can run into an arm that holds still
+    if task.moving_obstacles and kind is None:  # a moving sphere can run into an arm that holds still
         hit = hit | (~state.done & ~move & collides_move(task, state.q, state.q, state.spheres, after))
-    return q_new, move, hit, held
+    elif task.moving_obstacles:
+        still_hit, still_kind = check(state.q, state.q)
+        still_hit = ~state.done & ~move & still_hit
+        kind = _pick(hit, kind, still_kind)
+        hit = hit | still_hit
+    return q_new, move, hit, held, kind
 
 
 def step(task, state: State, action: np.ndarray) -> State:
@@ -214,9 +240,10 @@ def step(task, state: State, action: np.ndarray) -> State:
         bar = barrier(task, state) if task.safety_margin else None
         q_new = state.q + expand(task, command(task, state, action, bar))
     q_new = np.where(state.free, np.clip(q_new, lower, upper), state.q)
-    q_new, move, hit, held = _filtered(task, state, q_new, ~state.done & ~stop, bar, lower, upper)
-    if _floored(task):  # a task with a scene: the colliding move is not taken
+    q_new, move, hit, held, kind = _filtered(task, state, q_new, ~state.done & ~stop, bar, lower, upper)
+    if kind is not None:  # a task with a scene: the colliding move is not taken
         move = move & ~hit
+        kind = np.where(~state.collided & hit, kind, state.hit_kind)
     q = np.where(move[..., None], q_new, state.q)
     tool = tool_position(arm, q)
     t = state.t + np.where(state.done, 0, 1).astype(np.int32)
@@ -229,4 +256,5 @@ def step(task, state: State, action: np.ndarray) -> State:
         stopped=state.stopped | (~state.done & stop), collided=state.collided | hit, held=held,
         path_length=state.path_length + norm(tool - state.tool),
         spheres=np.where(state.done[..., None, None], state.spheres, _after(task, state)), clock=clock,
-        track_sum=state.track_sum + np.where(scored, d, np.float32(0.0)), track_n=state.track_n + scored)
+        track_sum=state.track_sum + np.where(scored, d, np.float32(0.0)), track_n=state.track_n + scored,
+        hit_kind=kind)
