@@ -43,6 +43,16 @@ def network_episodes(out: Path, arm: str, scene: str, n: int):
             np.asarray(tr.tools[:, 0]), np.asarray(ep.steps[0]))
 
 
+def kept_episodes(out: Path, arm: str, scene: str, net: dict, scenarios: list[dict], n: int):
+    """:func:`network_episodes` from the episodes the measurement kept (``net["episodes"]``), else rolled out."""
+    if "episodes" not in net:
+        return network_episodes(out, arm, scene, n)
+    kept = net["episodes"]
+    task, _, _ = load_net(run_dir(out, run_name(arm, scene, 0)))
+    qs = np.asarray(kept["qs"])
+    return scenarios[:qs.shape[1]], chains(task.arm, qs), np.asarray(kept["tools"]), np.asarray(kept["steps"])
+
+
 def _fixed(scenarios: list[dict]) -> list[dict]:
     """The primitives every one of ``scenarios`` holds (the scene's static ones)."""
     return [o for o in scenarios[0]["obstacles"] if all(o in s["obstacles"] for s in scenarios)]
@@ -100,7 +110,7 @@ def make_figures(out: Path, budget: str, res: dict, n_animate: int) -> list[str]
         rows = [s.model_dump(exclude_none=True) for s in scenarios]
         success_map(d / f"{key}-success-map.png", rows, res[key]["network"]["per_episode"]["success"],
                     f"{arm} on {scene}: network, {len(rows)} test targets")
-        sc, arms, tools, steps = network_episodes(out, arm, scene, n_animate)
+        sc, arms, tools, steps = kept_episodes(out, arm, scene, res[key]["network"], rows, n_animate)
         s = int(steps[0])
         lo, hi = _limits(np.vstack([arms[: s + 1, 0].reshape(-1, 3), [sc[0]["target"]]]))
         save_scenario_figure(d / f"{key}-scenario-0.png", sc[0], arms[: s + 1, 0][:: max(1, s // 6)], tools[: s + 1, 0],

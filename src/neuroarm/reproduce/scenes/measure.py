@@ -76,10 +76,18 @@ def figures(task, ep, trace, world) -> dict:
                             "path_length_m": np.round(np.asarray(ep.path_length[0], np.float64), 6).tolist()}}
 
 
-def network_figures(run: Path, split: SceneSplit) -> dict:
+def network_figures(run: Path, split: SceneSplit, keep: int = 0) -> dict:
+    """:func:`figures` of a run's network; with ``keep``, also its first ``keep`` episodes (joint
+    paths (T+1, keep, J) rad, tool paths (T+1, keep, 3) m, steps) for the figures and animations,
+    so drawing them needs no rollout of another shape."""
     task, controller, params = load_net(run)
     ep, tr = rollout_trace(task, controller, params, jnp.asarray(split.targets, jnp.float32), None, None, split.world)
-    return figures(task, ep, tr, split.world)
+    out = figures(task, ep, tr, split.world)
+    if keep:
+        r6 = lambda a: np.round(np.asarray(a, np.float64), 6).tolist()  # noqa: E731
+        out["episodes"] = {"qs": r6(tr.qs[:, 0, :keep]), "tools": r6(tr.tools[:, 0, :keep]),
+                           "steps": np.asarray(ep.steps[0, :keep]).astype(int).tolist()}
+    return out
 
 
 def policy_figures(task, policy, split: SceneSplit) -> dict:
@@ -142,7 +150,8 @@ def measure_pair(out: Path, budget: str, arm_name: str, scene: str, runs: int) -
     test = scenario_file(out, arm_name, scene, "test")
     task, _, _ = load_net(run_dir(out, run_name(arm_name, scene, 0)))
     split = test_split(test, task)
-    nets = [network_figures(run_dir(out, run_name(arm_name, scene, k)), split) for k in range(runs)]
+    nets = [network_figures(run_dir(out, run_name(arm_name, scene, k)), split, b.animate if k == 0 else 0)
+            for k in range(runs)]
     res = {"names": dict(ROWS), "n_test": len(split.targets), "test_seed": split.seed, "arm": arm_name, "scene": scene,
            "network": nets[0], "network_over_runs": {k: mean_std([r[k] for r in nets]) for k in
                                                      ("success", "median_distance_m", "mean_path_length_m")},
