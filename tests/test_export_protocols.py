@@ -35,8 +35,12 @@ def test_check_passes_for_every_protocol_family(tmp_path, name, fmt):
         assert replay.rounding_limited == 0
 
 
-def test_a_task_with_self_collision_is_refused_in_one_line(tmp_path):
-    """The extension point for scenes (neuroarm.export.kit): a task field without a NumPy twin is refused by name."""
+def test_a_task_field_without_a_twin_is_refused_in_one_line(tmp_path, monkeypatch):
+    """The extension point (neuroarm.export.kit): a task field without a NumPy twin is refused by name
+    (self_collision has one now; taken out of TWIN_FIELDS, it stands for a field without)."""
+    from neuroarm.export import layout
+
+    monkeypatch.setattr(layout, "TWIN_FIELDS", layout.TWIN_FIELDS - {"self_collision"})
     task = PROTOCOLS["thesis-multistep"].make_task()
     if not hasattr(task, "self_collision"):
         pytest.skip("this checkout's ReachTask has no self_collision field")

@@ -16,11 +16,9 @@ from neuroarm.export import export_run
 from random_runs import random_run_dir
 
 # what the rules give today; a change to them must change this table on purpose
-# every protocol exports (issue 18 part 1) but those with scene primitives or self-collision, or a floor
-# beside spheres, which the export's NumPy task step has no twin of yet (neuroarm.export.kit says where)
-NOT_EXPORTABLE = {name for name, p in PROTOCOLS.items()
-                  if getattr(p, "scene", None) or getattr(p, "self_collision", False)
-                  or (getattr(p, "floor_z", None) is not None and p.n_obstacles)}
+# every protocol exports (issue 18 part 1), scenes included (tasks/scene_numpy.py twins their primitives,
+# floor and self-collision); a task field without a NumPy twin would be refused (neuroarm.export.kit)
+NOT_EXPORTABLE: set[str] = set()
 NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-improved", "report-obstacles",
                     "report-obstacles-short",
                     "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise", "scene-reach"}

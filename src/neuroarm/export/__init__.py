@@ -4,12 +4,14 @@
 Every controller kind: MLP and NEAT (a compiled genome); joint deltas, single-step angles,
 Cartesian damped least squares and its residual (straight and cylindrical bases); sphere obstacles
 read as relative positions, range sensors or velocities; the safety filter; moving targets and
-spheres; locked joints; the floor. The export is a directory:
+spheres; locked joints; scenes (primitives of every kind, the floor, self-collision with the arm's own
+link capsules). The export is a directory:
 
 - ``controller.py``: ``load(dir)`` returns a controller with ``observe(q, target, obstacles)``,
   ``act(obs)``, ``step(q, action, target, obstacles)`` (adapter, clip, safety filter, joint limits,
-  as the simulator's task step) and ``episode(q0, target, obstacles)``; NumPy only (and
-  onnxruntime for ``--format onnx``);
+  as the simulator's task step) and ``episode(q0, target, obstacles)``, each with ``scene=`` (the
+  episode's primitives as a scenario file row's ``obstacles``) for a scene controller; NumPy only
+  (and onnxruntime for ``--format onnx``);
 - the network: ``weights.npz`` (never a pickle) or ``controller.onnx``;
 - ``neuroarm_kit/``: neuroarm's NumPy forward kinematics (bit-equal to the simulator's), the
   geometric Jacobian, the action adapters, the sphere checks and the clearance gradient, the task
@@ -21,8 +23,8 @@ Each export is checked against neuroarm's actions on 1000 random observations (m
 <= 1e-5) before it is moved into place; ``--check`` also replays the run's first 1000 test
 episodes through the exported files and through the simulator (:mod:`neuroarm.export.replay`:
 final distances within 1e-5 m, the same collision verdicts; exit 2 otherwise) and times a control
-step. A scene's primitives and self-collision (issue 17) are not exported yet (refused in one line):
-:mod:`neuroarm.export.kit` says where they go.
+step; a scene run's test episodes are the scenarios its directory keeps (``scenarios-test.jsonl``).
+A task field without a NumPy twin is refused in one line (:mod:`neuroarm.export.kit`).
 """
 
 from __future__ import annotations

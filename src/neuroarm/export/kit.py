@@ -11,9 +11,11 @@ relative imports, and refused if it imports anything but NumPy, the standard lib
 siblings. ``spec.py`` holds the arm and task classes that read ``io.json``
 (:mod:`neuroarm.export.kit_spec`) plus :func:`neuroarm.arms.spec.rpy_matrix`.
 
-Extension point: a scene's primitives (issue 17) need their NumPy geometry here; add the module
-to :data:`MODULES`, a source to ``reach_numpy.SOURCES`` for any block that reads it, and its
-verdict beside :func:`neuroarm.tasks.spheres_numpy.collides` in ``reach_numpy``.
+A scene (issue 17: primitives, the floor, self-collision) steps with the NumPy twins of the
+simulator's geometry and scene (:mod:`neuroarm.geometry.numpy_primitives`,
+:mod:`neuroarm.tasks.scene_numpy`). Extension point: a new task field needs its twin here; add the
+module to :data:`MODULES`, a source to ``reach_numpy.SOURCES`` for any block that reads it, and the
+field to :data:`neuroarm.export.layout.TWIN_FIELDS`.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from neuroarm.export import kit_spec
 
 PACKAGE = "neuroarm_kit"
 MODULES = ("neuroarm.arms.dh_chain", "neuroarm.arms.numpy_fk", "neuroarm.arms.numpy_dual", "neuroarm.arms.numpy_jacobian",
-           "neuroarm.tasks.spheres_numpy", "neuroarm.tasks.actions_numpy", "neuroarm.tasks.reach_numpy",
+           "neuroarm.tasks.spheres_numpy", "neuroarm.geometry.numpy_primitives", "neuroarm.tasks.scene_numpy",
+           "neuroarm.tasks.actions_numpy", "neuroarm.tasks.reach_numpy",
            "neuroarm.controllers.numpy_nets")
 _IMPORT = re.compile(r"^from neuroarm\.(?:\w+\.)*(\w+) import", re.MULTILINE)
 

@@ -20,20 +20,21 @@ from neuroarm.experiments.controller_io import arm_dict, controller_meta
 from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.actions_numpy import BASES
-from neuroarm.tasks.inputs import BLOCKS, export_layout, random_observations, unexportable
+from neuroarm.tasks.inputs import export_layout, random_observations, unexportable
 from neuroarm.tasks.safety import SAFETY_RATE
+from neuroarm.tasks.scene_numpy import PARAMETERS, active as has_scene
 from neuroarm.tasks.serialize import task_to_dict
 
 N_CHECK = 1000  # random observations each export is checked on
 TOLERANCE = 1e-5  # largest allowed |exported action - neuroarm action|, in the action's units
 KINDS = ("mlp", "neat")
-# the ReachTask fields the NumPy twin (tasks/reach_numpy.py) implements; a task that sets any other
-# field (a scene's primitives, self-collision: issue 17) is refused until its twin exists
+# the ReachTask fields the NumPy twin (tasks/reach_numpy.py, its scene tasks/scene_numpy.py) implements;
+# a task that sets any other field is refused until its twin exists
 TWIN_FIELDS = frozenset({
     "n_steps", "max_delta", "inputs", "start", "stop_threshold", "mode", "locked", "n_obstacles", "link_radius",
     "sensor_range", "sensor_points", "collision_substeps", "max_cartesian", "residual", "residual_base",
     "safety_margin", "residual_fade", "run_full", "moving_obstacles", "sensor_noise", "actuation_noise",
-    "floor_z", "floor_link_radius"})
+    "floor_z", "floor_link_radius", "scene_slots", "self_collision"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +46,7 @@ class RunController:
     task: ReachTask
     network: object
     params: object
+    run_dir: Path | None = None  # where the run lies (a scene run's test scenarios are there)
 
     @property
     def kind(self) -> str:
@@ -97,18 +99,11 @@ def load_run(run_dir: str | Path) -> RunController:
     if untwinned:
         raise UserError(f"{run_dir}: a task with {', '.join(untwinned)} set (protocol {meta.get('protocol')!r}) cannot be "
                         "exported yet: the export's task step has no NumPy twin of it (scenes: see neuroarm.export.kit)")
-    if getattr(task, "floor_z", None) is not None and (task.n_obstacles or task.safety_margin
-                                                       or task.arm.link_extensions is not None
-                                                       or getattr(task.arm, "link_offsets", None) is not None
-                                                       or any(BLOCKS[k].needs_obstacles for k in task.inputs)):
-        raise UserError(f"{run_dir}: a floor with spheres, a safety filter, link extensions or offsets or obstacle inputs "
-                        f"(protocol {meta.get('protocol')!r}) cannot be exported yet: the export's floor is the "
-                        "floor alone (scenes: see neuroarm.export.kit)")
     blocks = unexportable(task.inputs)
     if blocks:  # an input the standalone observe() cannot assemble (tasks.inputs: export = None)
         raise UserError(f"{run_dir}: a controller reading {', '.join(blocks)} (protocol {meta.get('protocol')!r}) "
                         "cannot be exported: the export has no source for that input")
-    return RunController(meta, task, network, params)
+    return RunController(meta, task, network, params, Path(run_dir))
 
 
 def write_file(path: Path, data: bytes) -> None:
@@ -166,6 +161,7 @@ def io_layout(rc: RunController) -> dict:
         "active_joints": [i + 1 for i in idx],
         "joint_lower_rad": [task.arm.lower[i] for i in idx], "joint_upper_rad": [task.arm.upper[i] for i in idx],
         "start_pose_rad": list(task.start_pose),
+        "scene": scene_layout(task),
         "obstacles": {"count": task.n_obstacles, "layout": "spheres (K, 4): x, y, z, radius, m, in the arm's base "
                       "frame" + ("; each moves by a velocity (K, 3) m per step" if task.moving_obstacles else ""),
                       "link_radius_m": task.link_radius},
@@ -177,6 +173,20 @@ def io_layout(rc: RunController) -> dict:
         "arm_model": arm_dict(task.arm),
         "task": task_to_dict(task),
     }
+
+
+def scene_layout(task: ReachTask) -> dict | None:
+    """io.json ``scene``: what a controller of a task with a scene takes besides the spheres (None: nothing)."""
+    if not has_scene(task):
+        return None
+    slots = dict(task.scene_slots)
+    return {"slots": slots, "floor_z_m": task.floor_z, "self_collision": bool(task.self_collision),
+            "format": "a list of primitives per episode, each {\"kind\": KIND, parameters}, as a scenario file row's "
+                      "\"obstacles\" (neuroarm targets --scene): metres in the arm's base frame; at most the slots' "
+                      "count of each kind",
+            "parameters": {k: list(PARAMETERS[k]) for k in slots},
+            "collision_kinds": {"1": "obstacle (a sphere or primitive)", "2": "floor", "3": "self (two links)"},
+            "links": "capsules: link_radii, link_extensions, link_offsets and self_exclude of arm_model, else link_radius"}
 
 
 def us_per_call(fn, *args, seconds: float = 0.2, repeats: int = 5) -> float:

@@ -3,6 +3,7 @@ example in the arm's own workspace (the run's first test episode, with the dista
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,7 @@ for _ in range(policy.n_steps):
     action = policy.act(policy.observe(q, target{obs_args}))
 {stop}    q = policy.step(q, action, target{step_args})  # adapter, clip, {filter}joint limits
 ```
-{moving}
+{moving}{scene}
 ## Inputs (`policy.observe`, {n_obs} numbers)
 
 | block | size | units | read as |
@@ -71,7 +72,30 @@ def _inputs(example: dict) -> tuple[str, str]:
         if example.get(key) is not None:
             lines.append(f"{key} = {_array(example[key][0])}  # {comment}")
             args += f", {key}={key}"
+    if example.get("scene_rows") is not None:  # the primitives, as a scenario file row's "obstacles"
+        lines.append(f"scene = {json.dumps(example['scene_rows'][0])}  # primitives, m (io.json \"scene\")")
+        args += ", scene=scene"
     return "\n".join(lines), args
+
+
+SCENE = """
+## The scene (io.json `scene`)
+
+Every method takes `scene=`: the episode's primitives, a list of dicts as a scenario file row's
+`obstacles` (`neuroarm targets --scene`), metres in the arm's base frame: {kinds}. At most
+{slots} of them. A collision (with a primitive{floor}{self}) ends the episode; `episode()` returns its
+`hit_kind` (1 obstacle, 2 floor, 3 self; 0 none).
+"""
+
+
+def _scene_text(layout: dict) -> str:
+    sc = layout.get("scene")
+    if not sc:
+        return ""
+    kinds = "; ".join(f"`{k}` ({', '.join(p)})" for k, p in sc["parameters"].items()) or "none"
+    slots = ", ".join(f"{n} {k}" for k, n in sc["slots"].items()) or "no primitives"
+    return SCENE.format(kinds=kinds, slots=slots, floor=f", the floor z = {sc['floor_z_m']} m" if sc["floor_z_m"] is not None
+                        else "", self=", the arm's other links" if sc["self_collision"] else "")
 
 
 def readme(layout: dict, directory: Path, policy, example: dict | None) -> str:
@@ -79,9 +103,11 @@ def readme(layout: dict, directory: Path, policy, example: dict | None) -> str:
     task = layout["task"]
     net = layout["network"]
     inputs, args = _inputs(example)
-    one = {k: None if v is None else v[0] for k, v in example.items()}
-    result = policy.episode(one["q0"], one["target"], one["obstacles"], one["velocity"], one["path"], one["free"])
+    one = {k: None if v is None or isinstance(v, dict) else v[0] for k, v in example.items()}
+    scene = {} if one.get("scene_rows") is None else {"scene": one["scene_rows"]}
+    result = policy.episode(one["q0"], one["target"], one["obstacles"], one["velocity"], one["path"], one["free"], **scene)
     has_obstacles = example.get("obstacles") is not None
+    extra = ", scene=scene" if scene else ""
     moving = example.get("velocity") is not None or example.get("path") is not None
     stop = "" if task["mode"] == "absolute" or task["run_full"] else \
         "    if action[-1] > policy.stop_threshold:  # the stop value: done\n        break\n"
@@ -94,8 +120,9 @@ def readme(layout: dict, directory: Path, policy, example: dict | None) -> str:
         safety=", safety filter" if layout["safety_filter"] else "", n_joints=len(layout["start_pose_rad"]),
         active=", ".join(map(str, layout["active_joints"])), directory=directory.as_posix(), inputs=inputs, args=args,
         distance=float(result["distance"]), steps=int(result["steps"]),
-        read=", the target and the spheres" if has_obstacles else " and the target",
-        obs_args=", obstacles" if has_obstacles else "", step_args=", obstacles" if has_obstacles else "",
+        read=", the target and the spheres" if has_obstacles else ", the target and the scene" if scene else " and the target",
+        obs_args=(", obstacles" if has_obstacles else "") + extra, step_args=(", obstacles" if has_obstacles else "") + extra,
+        scene=_scene_text(layout),
         stop=stop, filter="safety filter, " if layout["safety_filter"] else "",
         moving="\nIn a changing world (moving spheres, a moving target) the one-step loop needs the world's "
                "state: use `state = policy.reset(...)` and `state = policy.step_state(state, action)`.\n"

@@ -31,6 +31,7 @@ from neuroarm.evaluate import rollout
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.evaluation import run_scenarios, with_obstacles
 from neuroarm.experiments.protocols import TEST_SEED, get_protocol
+from neuroarm.experiments.scene_setup import run_split
 from neuroarm.export.layout import RunController, us_per_call
 
 N_EPISODES = 1000
@@ -56,9 +57,12 @@ class Replay:
 
 def replay_episodes(rc: RunController, n: int = N_EPISODES) -> dict:
     """The first ``n`` episodes of the run's test set: ``q0`` (E, J), ``target`` (E, 3), and where
-    the protocol has them ``obstacles`` (E, K, 4), ``velocity`` (E, K, 3), ``path`` (E, M, 3), ``free`` (E, J)."""
+    the protocol has them ``obstacles`` (E, K, 4), ``velocity`` (E, K, 3), ``path`` (E, M, 3), ``free`` (E, J),
+    and in a scene run the test scenarios the run directory keeps: ``scene`` (the simulator's padded
+    arrays) and ``scene_rows`` (each episode's primitives as the scenario file writes them, what the
+    exported controller takes)."""
     task, meta = rc.task, rc.meta
-    points, obstacles, world = run_scenarios(meta, task, None)
+    points, obstacles, world = run_scenarios(meta, task, None, rc.run_dir)
     protocol = get_protocol(meta["protocol"])
     starts = protocol.starts_for(points, TEST_SEED + 1, task.arm)
     n = min(n, len(points))
@@ -69,6 +73,11 @@ def replay_episodes(rc: RunController, n: int = N_EPISODES) -> dict:
     for key, field in (("velocity", "obstacle_vel"), ("path", "target_path"), ("free", "free")):
         value = None if world is None else getattr(world, field)
         out[key] = None if value is None else np.asarray(value)[:n]
+    out["scene"] = out["scene_rows"] = None
+    if task.scene_slots:
+        split = run_split(rc.run_dir, "test", task.scene_slots)
+        out["scene"] = {k: {name: a[:n] for name, a in v.items()} for k, v in split.world.scene.items()}
+        out["scene_rows"] = [[o.model_dump() for o in s.obstacles] for s in split.scenarios[:n]]
     return out
 
 
@@ -76,8 +85,9 @@ def simulate(rc: RunController, episodes: dict):
     """Final distances (E,) and collision verdicts (E,) of the simulator's rollout (noise off)."""
     task = with_obstacles(dataclasses.replace(rc.task, sensor_noise=0.0, actuation_noise=0.0), episodes["obstacles"], "")
     world = None
-    if any(episodes[k] is not None for k in ("velocity", "path", "free")):
-        world = World(target_path=episodes["path"], obstacle_vel=episodes["velocity"], free=episodes["free"])
+    if any(episodes[k] is not None for k in ("velocity", "path", "free", "scene")):
+        world = World(target_path=episodes["path"], obstacle_vel=episodes["velocity"], free=episodes["free"],
+                      scene=episodes["scene"])
     ep = rollout(task, rc.network, rc.params, jnp.asarray(episodes["target"]), episodes["obstacles"],
                  jnp.asarray(episodes["q0"]), world)
     return np.asarray(ep.final_distance[0]), np.asarray(ep.collided[0])
@@ -86,13 +96,18 @@ def simulate(rc: RunController, episodes: dict):
 def exported(policy, episodes: dict) -> dict:
     """The exported controller's episodes (its ``episode``, batched)."""
     return policy.episode(episodes["q0"], episodes["target"], episodes["obstacles"], episodes["velocity"],
-                          episodes["path"], episodes["free"])
+                          episodes["path"], episodes["free"], **_scene_arg(episodes))
+
+
+def _scene_arg(episodes: dict) -> dict:
+    return {} if episodes.get("scene_rows") is None else {"scene": episodes["scene_rows"]}
 
 
 def us_per_step(policy, episodes: dict) -> float:
     """Microseconds per control step of one episode: observe, act, step (:func:`~neuroarm.export.layout.us_per_call`)."""
-    one = {k: None if v is None else v[:1] for k, v in episodes.items()}
-    state = policy.reset(one["q0"], one["target"], one["obstacles"], one["velocity"], one["path"], one["free"])
+    one = {k: None if v is None or isinstance(v, dict) else v[:1] for k, v in episodes.items()}
+    state = policy.reset(one["q0"], one["target"], one["obstacles"], one["velocity"], one["path"], one["free"],
+                         **_scene_arg(one))
 
     def control_step():
         obs = policy.kit.reach_numpy.observe(policy.task, state, policy.layout["observation"])

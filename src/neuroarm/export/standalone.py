@@ -7,7 +7,10 @@ layers ``W0, b0, ...`` or a compiled NEAT genome ``W, bias, response, act, out_o
 action adapters, sphere checks, safety filter and task step, copied from the package.
 
 Units: metres and radians, in the arm's base frame. ``q`` is the full joint vector (J,); spheres
-are (K, 4) rows x, y, z, radius. Every method also takes a batch (leading axes).
+are (K, 4) rows x, y, z, radius. Every method also takes a batch (leading axes). A controller of a
+task with a scene (io.json ``scene``) also takes ``scene=``: the episode's primitives, a list of
+``{"kind": ..., parameters}`` dicts as a scenario file row's ``obstacles`` (a batch: a list of such
+lists), e.g. ``[{"kind": "box", "centre": [x, y, z], "half_extents": [hx, hy, hz], "quat_wxyz": [1, 0, 0, 0]}]``.
 
     import controller
     policy = controller.load("path/to/export")
@@ -88,22 +91,23 @@ class Controller:
             out = ((out * a) - b) * c + d
         return np.asarray(out, np.float32).reshape(x.shape[:-1] + (self.action_size,))
 
-    def reset(self, q0, target, obstacles=None, velocity=None, path=None, free=None):
+    def reset(self, q0, target, obstacles=None, velocity=None, path=None, free=None, scene=None):
         """Episodes at pose ``q0`` (..., J) (``None``: the start pose) for ``target`` (..., 3); moving
-        worlds: sphere ``velocity`` (..., K, 3) m per step, a target ``path`` (..., M, 3), joints ``free``."""
+        worlds: sphere ``velocity`` (..., K, 3) m per step, a target ``path`` (..., M, 3), joints ``free``;
+        ``scene``: the primitives (module docstring)."""
         q0 = self.start_pose if q0 is None else q0
-        return self.kit.reach_numpy.reset(self.task, q0, target, obstacles, velocity, path, free)
+        return self.kit.reach_numpy.reset(self.task, q0, target, obstacles, velocity, path, free, scene)
 
-    def observe(self, q, target, obstacles=None, velocity=None, target_motion=None, free=None) -> np.ndarray:
+    def observe(self, q, target, obstacles=None, velocity=None, target_motion=None, free=None, scene=None) -> np.ndarray:
         """The observation (..., observation_size) at pose ``q`` for ``target`` among ``obstacles``
         (``target_motion``: the target's displacement over the last step, m; default 0)."""
-        state = self.reset(q, target, obstacles, velocity, free=free)
+        state = self.reset(q, target, obstacles, velocity, free=free, scene=scene)
         if target_motion is not None:
             state.path = np.stack([state.target - np.asarray(target_motion, np.float32), state.target], axis=-2)
             state.t = state.t + 1
         return self.kit.reach_numpy.observe(self.task, state, self.layout["observation"])
 
-    def step(self, q, action, target=None, obstacles=None) -> np.ndarray:
+    def step(self, q, action, target=None, obstacles=None, scene=None) -> np.ndarray:
         """The pose after ``action`` from ``q``: the action adapter, the clip to +-max_delta, the
         safety filter, the joint limits and the collision check, as the simulator's task step
         (``target``: needed by a residual Cartesian action; a step that stops holds the pose)."""
@@ -111,23 +115,24 @@ class Controller:
             if self.task.mode == "cartesian" and self.task.residual:
                 raise ValueError("a residual Cartesian action needs the target: step(q, action, target, obstacles)")
             target = np.zeros(np.shape(q)[:-1] + (3,), np.float32)
-        return self.kit.reach_numpy.step(self.task, self.reset(q, target, obstacles), action).q
+        return self.kit.reach_numpy.step(self.task, self.reset(q, target, obstacles, scene=scene), action).q
 
     def step_state(self, state, action):
         """The episode state after ``action`` (moving targets and spheres, counters included)."""
         return self.kit.reach_numpy.step(self.task, state, action)
 
-    def episode(self, q0, target, obstacles=None, velocity=None, path=None, free=None) -> dict:
+    def episode(self, q0, target, obstacles=None, velocity=None, path=None, free=None, scene=None) -> dict:
         """One episode (or a batch) of ``n_steps`` from ``q0`` (``None``: the start pose): final
         ``q`` (..., J) rad, ``tool`` (..., 3) m, ``distance`` tool-target m, ``steps``, ``collided``,
-        ``stopped``, ``held`` (steps the safety filter held), ``path_length`` m."""
-        state = self.reset(q0, target, obstacles, velocity, path, free)
+        ``stopped``, ``held`` (steps the safety filter held), ``path_length`` m; with a scene ``hit_kind``
+        (io.json ``scene.collision_kinds``; 0: none)."""
+        state = self.reset(q0, target, obstacles, velocity, path, free, scene)
         for _ in range(self.n_steps):
             obs = self.kit.reach_numpy.observe(self.task, state, self.layout["observation"])
             state = self.step_state(state, self.act(obs))
         return {"q": state.q, "tool": state.tool, "distance": self.kit.reach_numpy.norm(state.tool - state.target),
                 "steps": state.t, "collided": state.collided, "stopped": state.stopped, "held": state.held,
-                "path_length": state.path_length}
+                "path_length": state.path_length, **({} if state.hit_kind is None else {"hit_kind": state.hit_kind})}
 
 
 def load(directory: str | Path = ".") -> Controller:

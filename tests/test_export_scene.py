@@ -1,0 +1,165 @@
+"""The export's NumPy scene (tasks/scene_numpy.py, geometry/numpy_primitives.py) against the simulator's
+JAX scene (tasks/scene.py, scene_sensing.py, safety.py): every primitive kind, self-collision, link
+extensions and offsets, the nearest surface point, the barrier, and whole task steps."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from neuroarm.arms import get_arm
+from neuroarm.scenes.scenarios import obstacle_set
+from neuroarm.tasks import ReachTask, safety
+from neuroarm.tasks import scene as scene_core
+from neuroarm.tasks import scene_numpy, scene_sensing
+from neuroarm.tasks import reach_numpy
+
+SLOTS = (("halfspace", 1), ("sphere", 1), ("capsule", 1), ("box", 2), ("cylinder", 1))
+E = 48
+
+
+def _scene(rng) -> list[dict]:
+    c = lambda: [float(x) for x in rng.uniform(-0.6, 0.6, 3)]  # noqa: E731
+    out = [{"kind": "halfspace", "point": [0.0, 0.0, float(rng.uniform(-0.4, -0.2))],
+            "normal": [0.0, float(rng.uniform(-0.2, 0.2)), 1.0]},
+           {"kind": "sphere", "centre": c(), "radius": float(rng.uniform(0.05, 0.2))},
+           {"kind": "capsule", "p0": c(), "p1": c(), "radius": float(rng.uniform(0.03, 0.1))},
+           {"kind": "box", "centre": c(), "half_extents": [float(x) for x in rng.uniform(0.03, 0.15, 3)],
+            "quat_wxyz": [float(x) for x in rng.normal(size=4)]},
+           {"kind": "cylinder", "centre": c(), "axis": [float(x) for x in rng.normal(size=3)],
+            "radius": float(rng.uniform(0.03, 0.15)), "half_length": float(rng.uniform(0.05, 0.2))}]
+    return out[:3] + out[4:] if rng.uniform() < 0.3 else out  # some episodes leave box slots empty
+
+
+def _setup(arm_name: str, seed: int = 0, slots=SLOTS, **task_fields):
+    rng = np.random.default_rng(seed)
+    arm = get_arm(arm_name)
+    kinds = dict(slots)
+    scenes = [[o for o in _scene(rng) if o["kind"] in kinds] for _ in range(E)]
+    task = ReachTask(arm=arm, scene_slots=slots, self_collision=True, link_radius=0.04, **task_fields)
+    padded = scene_core.from_obstacle_set(obstacle_set(scenes, {k: kinds.get(k, 0) for k in scene_core.PRIMITIVE_KINDS}),
+                                          slots)  # episode-first
+    jax_scene = {k: {n: jnp.moveaxis(jnp.asarray(a), 0, -1) for n, a in v.items()} for k, v in padded.items()}
+    q = np.stack([rng.uniform(arm.lower[j], arm.upper[j], E) for j in range(arm.n_joints)], -1).astype(np.float32)
+    return task, scenes, padded, jax_scene, q
+
+
+@pytest.fixture(scope="module", params=["thesis6", "ur5"])  # ur5: per-link radii, extensions and offsets
+def setup(request):
+    return _setup(request.param)
+
+
+def test_scene_arrays_pad_as_the_simulator(setup):
+    task, scenes, padded, _, _ = setup
+    ours = scene_numpy.scene_arrays(task, scenes)
+    assert set(ours) == set(padded)
+    for kind in padded:
+        for name in padded[kind]:
+            assert np.array_equal(ours[kind][name], padded[kind][name]), (kind, name)
+
+
+def test_clearances_hit_kinds_and_nearest_surface_equal_the_simulator(setup):
+    task, scenes, _, jax_scene, q = setup
+    spheres = jnp.zeros((0, 4, E))
+    ours_scene = scene_numpy.scene_arrays(task, scenes)
+    none = np.zeros((E, 0, 4), np.float32)
+    want = jax.jit(lambda x: scene_core.clearances(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
+    got = scene_numpy.clearances(task, scene_numpy.capsules_of(task, q), none, ours_scene)
+    assert set(got) == set(want) == {"obstacle", "self"}
+    for k in want:
+        np.testing.assert_allclose(got[k], np.asarray(want[k]), rtol=0, atol=1e-6)
+    kinds = jax.jit(lambda x: scene_core.hit_kind(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
+    ours = scene_numpy.hit_kind(task, q, none, ours_scene)
+    assert np.array_equal(ours, np.asarray(kinds))
+    assert {0, 1} <= set(ours.tolist())  # free poses and obstacle hits both occur
+    tool = np.random.default_rng(1).uniform(-0.7, 0.7, (E, 3)).astype(np.float32)
+    near = jax.jit(lambda t: scene_sensing.nearest_surface(task, t, jax_scene))(jnp.asarray(tool.T))
+    np.testing.assert_allclose(scene_numpy.nearest_surface(task, tool, ours_scene), np.asarray(near).T, rtol=0, atol=1e-6)
+
+
+def test_barrier_gradient_equals_the_simulator(setup):
+    task, scenes, _, jax_scene, q = setup
+    task = dataclasses.replace(task, safety_margin=0.01)
+    state = task.reset(None, jnp.zeros((3, E)), q0=jnp.asarray(q.T), scene=jax_scene)
+    c, _, g = jax.jit(lambda s: safety.barrier(task, task.params, s))(state)
+    none = np.zeros((E, 0, 4), np.float32)
+    ours = scene_numpy.scene_arrays(task, scenes)
+    c_np, _, g_np = scene_numpy.barrier(task, q, none, none, ours, False)
+    np.testing.assert_allclose(c_np, np.asarray(c), rtol=0, atol=1e-6)
+    # where the cylinder is nearest, its golden search ends where float rounding leaves it: along a
+    # segment parallel to its side the minimum is flat, any witness point is right and the gradient
+    # depends on which; elsewhere the gradients agree to float32 rounding
+    err = np.abs(g_np - np.asarray(g).T).max(-1)
+    cyl = np.asarray(jax.jit(lambda x: scene_core._kind_distance("cylinder", jax_scene["cylinder"],
+                                                                 *scene_core.link_capsules(task.arm, x, 0.04)))(
+        jnp.asarray(q.T))) <= np.asarray(c) + 1e-6
+    assert err[~cyl].max() <= 1e-5 and (~cyl).sum() >= E // 2
+    assert np.median(err[cyl]) <= 1e-3 if cyl.any() else True
+
+
+def _step_fn(task):
+    return jax.jit(lambda s, a: task.step(s, a))
+
+
+def test_task_steps_equal_the_simulator_step_by_step():
+    """A residual Cartesian controller behind the safety filter (as scene-reach), random actions, on
+    thesis6 in random scenes: pose, hit and hit kind after every step. No cylinder: its barrier
+    gradient is equal only where its witness point is unique (test_barrier_gradient_equals_the_simulator)."""
+    task, scenes, _, jax_scene, q = _setup("thesis6", seed=3, slots=SLOTS[:4], mode="cartesian", residual=True,
+                                           residual_base="straight", safety_margin=0.01, max_cartesian=0.1,
+                                           n_steps=8)
+    rng = np.random.default_rng(4)
+    q0 = np.broadcast_to(np.asarray(task.start_pose, np.float32), (E, task.arm.n_joints)).copy()
+    target = rng.uniform(-0.5, 0.5, (E, 3)).astype(np.float32)
+    state = task.reset(None, jnp.asarray(target.T), q0=jnp.asarray(q0.T), scene=jax_scene)
+    ours = reach_numpy.reset(task, q0, target, scene=scenes)
+    step = _step_fn(task)
+    hits = 0
+    for _ in range(task.n_steps):
+        action = rng.uniform(-1.0, 1.0, (E, task.action_size)).astype(np.float32)
+        action[:, -1] = 0.0  # no stop
+        action[:, :3] *= np.float32(task.max_cartesian)
+        state = step(state, jnp.asarray(action.T))
+        ours = reach_numpy.step(task, ours, action)
+        np.testing.assert_allclose(ours.q, np.asarray(state.q).T, rtol=0, atol=1e-6)
+        assert np.array_equal(ours.collided, np.asarray(state.collided))
+        assert np.array_equal(ours.hit_kind, np.asarray(state.hit_kind))
+        assert np.array_equal(ours.held, np.asarray(state.held))
+        hits += int(np.asarray(state.held).sum())
+    assert hits > 0  # the filter held some steps: the check was exercised
+
+
+@pytest.fixture(scope="module")
+def scene_run(tmp_path_factory):
+    """A random-network scene-reach run (UR5 in table-boxes) with 6 test scenarios in its directory."""
+    from random_runs import random_run_dir
+
+    from neuroarm.scenes.generate import generate_scenarios
+    from neuroarm.scenes.scenarios import write_scenarios
+    from neuroarm.scenes.schema import read_scene
+
+    run = tmp_path_factory.mktemp("scene-run")
+    task = random_run_dir(run, "scene-reach")
+    scene = read_scene("examples/scenes/table-boxes.yaml")
+    scenarios, _ = generate_scenarios(scene, task.arm, 6, 7)
+    write_scenarios(run / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 7,
+                                                   "link_radius": scene.link_radius}, scenarios)
+    return run
+
+
+@pytest.mark.slow  # the UR5 scene rollout compiles for minutes on a loaded machine
+@pytest.mark.parametrize("fmt", ["numpy", "onnx"])
+def test_check_passes_for_a_scene_reach_run(scene_run, tmp_path, fmt):
+    from neuroarm.export import export_run
+
+    result = export_run(scene_run, fmt, tmp_path / "out", check=True, n_check=6)
+    replay = result.replay
+    assert replay.n == 6 and replay.max_distance_error <= 1e-5 and replay.collision_mismatches == 0
+    layout = json.loads((tmp_path / "out" / "io.json").read_text())
+    assert layout["scene"]["slots"] == {"halfspace": 1, "box": 4} or set(layout["scene"]["slots"]) == {"halfspace", "box"}
+    assert "scene=scene" in (tmp_path / "out" / "README.md").read_text()
