@@ -24,9 +24,23 @@ NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-
                     "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise", "scene-reach"}
 
 
+def _scene_test_set(run, name, task, n: int = 2) -> None:
+    """A scene run keeps its test scenarios (the export's README example is the first): ``n`` of them."""
+    from neuroarm.experiments.scene_setup import load_scene
+    from neuroarm.scenes.generate import generate_scenarios
+    from neuroarm.scenes.scenarios import write_scenarios
+
+    scene = load_scene(PROTOCOLS[name])
+    scenarios, _ = generate_scenarios(scene, task.arm, n, 1)
+    write_scenarios(run / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 1,
+                                                   "link_radius": scene.link_radius}, scenarios)
+
+
 @pytest.mark.parametrize("name", sorted(PROTOCOLS))
 def test_export_works_or_refuses_in_one_line(tmp_path, name):
-    random_run_dir(tmp_path / "run", name)
+    task = random_run_dir(tmp_path / "run", name)
+    if getattr(PROTOCOLS[name], "scene", None):
+        _scene_test_set(tmp_path / "run", name, task)
     if name in NOT_EXPORTABLE:
         with pytest.raises(UserError) as err:
             export_run(tmp_path / "run", "numpy", tmp_path / "out")
