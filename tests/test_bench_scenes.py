@@ -4,7 +4,8 @@ import pytest
 
 from neuroarm.arms import get_arm
 from neuroarm.baselines.ompl_planner import uniform_links
-from neuroarm.bench_scenes import SCENES, scene_path, scene_task
+from neuroarm.bench_scenes import SCENES, scene_task
+from neuroarm.experiments.scene_setup import shipped_scene as scene_path
 from neuroarm.errors import UserError
 from neuroarm.scenes.scenarios import Scenario, as_arrays
 from neuroarm.tasks.scene import from_obstacle_set

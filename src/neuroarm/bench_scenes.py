@@ -29,7 +29,6 @@ shelf floor 4 cm below the base meets link 0 (radius 6 cm) in every start pose.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -39,8 +38,8 @@ from neuroarm.arms import get_arm
 from neuroarm.baselines.ompl_planner import SceneChecker, run_query, scenario_obstacles, summary, uniform_links
 from neuroarm.bench_generation import best_time
 from neuroarm.controllers.mlp import MLP
-from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World, rollout
+from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.scenes.generate import generate_scenarios
 from neuroarm.scenes.scenarios import as_arrays
 from neuroarm.scenes.schema import read_scene
@@ -53,17 +52,6 @@ N_SCENARIOS = 8
 SEED = 0
 N_STEPS = 30
 OMPL_TIME_LIMIT_S = 5.0
-
-
-def scene_path(name: str) -> Path:
-    """The shipped scene ``name``: ``examples/scenes/NAME.yaml`` under the working directory or the
-    source checkout this module lies in."""
-    for root in (Path.cwd(), Path(__file__).resolve().parents[2]):
-        p = root / "examples" / "scenes" / f"{name}.yaml"
-        if p.is_file():
-            return p
-    raise UserError(f"bench scenes: examples/scenes/{name}.yaml not found under {Path.cwd()} or the source "
-                    "checkout; run it from the repository root")
 
 
 def scene_task(arm, scene: dict, link_radius: float) -> ReachTask:
@@ -117,7 +105,7 @@ def bench_scenes(repeats: int = 3) -> dict:
     arm = uniform_links(get_arm(ARM))  # docstring: uniform capsules
     per_scene = {}
     for name in SCENES:
-        scene = read_scene(scene_path(name))
+        scene = read_scene(shipped_scene(name))
         scenarios, _ = generate_scenarios(scene, arm, N_SCENARIOS, SEED)
         ours = controller_times(scenarios, arm, repeats, scene.link_radius)
         base = ompl_times(scenarios, arm, scene.link_radius)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from neuroarm.reproduce.beyond.figures import make_animations, make_figures
 from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, cached
-from neuroarm.reproduce.markdown import table
+from neuroarm.reproduce.markdown import goals_and_figures, table
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.spec import load_summary
 
@@ -110,12 +110,7 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                  [[a, _cm(r["nets"]["mean_distance_m"]), _pct(r["nets"]["reached_no_collision"]), _cm(r["ik"]["mean_distance_m"]),
                    _pct(r["ik"]["reached_no_collision"]), r["source"]]
                   for a, r in arms.items()])
-    md += ["", "## Goals", ""] + table(["goal", "measured", "limit", "met"],
-                                        [[g["goal"], f"{g['measured']:.3g}", f"{g['limit']:.3g}",
-                                          "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
-                                         for g in info["goals"]])
-    md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures if f.endswith(".png")]
-    md += ["", "## Animations", ""] + [f"![{f}](animations/{f})" for f in figures if f.endswith(".gif")]
+    md += [""] + goals_and_figures(info["goals"], figures)
     return "\n".join(md) + "\n"
 
 

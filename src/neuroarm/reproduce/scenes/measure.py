@@ -21,7 +21,7 @@ import numpy as np
 from neuroarm.arms import Arm
 from neuroarm.atomic import atomic_write_bytes
 from neuroarm.baselines.controllers import PotentialField
-from neuroarm.baselines.ompl_planner import SceneChecker, run_query, scenario_obstacles, summary
+from neuroarm.baselines.ompl_planner import plan_scenarios
 from neuroarm.baselines.resolving_ik import ResolvingIK
 from neuroarm.evaluate import policy_trace, rollout_trace
 from neuroarm.evaluate.clearance import trace_clearances
@@ -31,7 +31,6 @@ from neuroarm.reproduce.beyond.measure import ZeroNetwork, filtered_planner_task
 from neuroarm.reproduce.scenes.plan import get_budget, pairs, run_name, scenario_file
 from neuroarm.reproduce.spec import run_dir
 from neuroarm.reproduce.stats import mean_std
-from neuroarm.scenes.scenarios import as_arrays, read_scenario_file
 
 SUCCESS_M = 0.01  # within 1 cm of the target and no collision of any kind
 # the rows of every (arm, scene) table: key -> what does the work
@@ -99,16 +98,7 @@ def ompl_figures(arm: Arm, path: Path, n: int, time_limit: float, seed: int = 0)
     """OMPL on the first ``n`` scenarios of ``path`` with ``arm``'s own capsules: :func:`summary` of
     its queries, success (within 1 cm, no collision, the whole executed path) per scenario and the
     executed tool path length per solved one."""
-    header, scenarios = read_scenario_file(path)
-    scenarios = scenarios[:n]
-    _, obstacles = as_arrays(scenarios)
-    rows = []
-    for i, sc in enumerate(scenarios):
-        checker = SceneChecker(arm, scenario_obstacles(obstacles, i), header.link_radius)
-        if i == 0:
-            checker.warm_up()
-        rows.append(run_query(arm, checker, sc, time_limit, seed + 1 + i))
-    s = summary(rows)
+    rows, s = plan_scenarios(path, arm, time_limit, seed, limit=n)
     hit = {"obstacle": None, "floor": None, "self": None}  # OMPL's check does not tell the kinds apart
     return {"n": len(rows), "success": s["success_rate"], "success_30_steps": s["success_rate_budget"],
             "median_distance_m": s["final_distance_m_median"], "collisions": s["collisions"], "collisions_by_kind": hit,

@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from neuroarm.reproduce.markdown import table
+from neuroarm.reproduce.markdown import goals_and_figures, table
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.scenes.figures import make_figures
 from neuroarm.reproduce.scenes.measure import ROWS, measure_all, success_on_ompl_scenarios
@@ -104,12 +104,7 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
                    f"{success_on_ompl_scenarios(r) * 100:.1f} %. "
                    f"Path / OMPL's: the network's mean tool path over OMPL's executed simplified path, over the "
                    f"OMPL scenarios both ended successfully.", ""]
-    md += ["## Goals", ""] + table(["goal", "measured", "limit", "met"],
-                                    [[g["goal"], "—" if g["measured"] is None else f"{g['measured']:.3g}",
-                                      f"{g['limit']:.3g}", "—" if g["met"] is None else ("yes" if g["met"] else "**no**")]
-                                     for g in info["goals"]])
-    md += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures if f.endswith(".png")]
-    md += ["", "## Animations", ""] + [f"![{f}](animations/{f})" for f in figures if f.endswith(".gif")]
+    md += goals_and_figures(info["goals"], figures)
     return "\n".join(md) + "\n"
 
 
