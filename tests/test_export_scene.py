@@ -173,3 +173,22 @@ def test_check_passes_for_a_scene_reach_run(scene_run, tmp_path, fmt):
     layout = json.loads((tmp_path / "out" / "io.json").read_text())
     assert layout["scene"]["slots"] == {"halfspace": 1, "box": 4} or set(layout["scene"]["slots"]) == {"halfspace", "box"}
     assert "scene=scene" in (tmp_path / "out" / "README.md").read_text()
+
+
+def test_a_safety_filter_among_cylinders_is_refused_in_one_line(tmp_path):
+    """The cylinder's barrier gradient has no exact twin (test_barrier_gradient_equals_the_simulator)."""
+    from types import SimpleNamespace
+
+    from neuroarm.errors import UserError
+    from neuroarm.experiments.controller_io import save_controller
+    from neuroarm.experiments.protocols import PROTOCOLS
+    from neuroarm.export import export_run
+
+    protocol = PROTOCOLS["scene-reach"]
+    task = dataclasses.replace(protocol.make_task(), scene_slots=(("halfspace", 1), ("cylinder", 2)))
+    mlp = protocol.make_mlp(task)
+    save_controller(tmp_path / "run", SimpleNamespace(mlp=mlp, task=task, protocol=protocol, arm=task.arm),
+                    np.zeros(mlp.n_params, np.float32))
+    with pytest.raises(UserError) as err:
+        export_run(tmp_path / "run", "numpy", tmp_path / "out")
+    assert "\n" not in str(err.value) and "cylinders" in str(err.value) and not (tmp_path / "out").exists()

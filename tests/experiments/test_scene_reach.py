@@ -67,6 +67,9 @@ def test_a_run_keeps_its_scene_and_scenarios_and_evaluate_reproduces_its_test_fi
     assert got["n_targets"] == N and np.isclose(got["mean_distance_m"], summary["test_mean_distance_m"], rtol=1e-6)
     assert set(got["collisions_by_kind"]) == {"obstacle", "floor", "self"} and got["collisions"] == 0  # the filter
     assert got["min_clearance_m"] >= 0.0
+    per_target = _run("evaluate", run, "--out", scene_run / "per-target.csv")  # training region from its kept scenarios
+    assert per_target.exit_code == 0, per_target.stderr
+    assert len((scene_run / "per-target.csv").read_text().strip().splitlines()) == N + 1
 
 
 @pytest.mark.slow  # another compile for the shelf's slots

@@ -23,6 +23,7 @@ from neuroarm.evaluate.metrics import COLLISION_KINDS as KIND_NAMES
 from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.evaluation import evaluated
 from neuroarm.experiments.protocols import get_protocol
+from neuroarm.experiments.scene_setup import run_split
 from neuroarm.experiments.setup import load_scenarios
 from neuroarm.readers import read_yaml
 
@@ -60,6 +61,8 @@ def outside_region(region: dict, points: np.ndarray, tol: float = REGION_TOLERAN
 
 def train_targets_of(run_dir: Path, meta: dict, arm) -> np.ndarray:
     """The targets (N, 3) m the run trained on: its config's ``train_targets`` file, else the protocol's set."""
+    if get_protocol(meta["protocol"]).scene is not None:  # a scene run keeps its training scenarios
+        return run_split(run_dir, "train", None).targets
     config_path = run_dir / "config.yaml"
     path = (read_yaml(config_path, "run config") or {}).get("train_targets") if config_path.is_file() else None
     if path:

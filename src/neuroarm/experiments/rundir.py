@@ -52,8 +52,11 @@ class RunInterrupted(KeyboardInterrupt):
 def resolved(setup: Setup, network: dict) -> dict:
     """What the protocol defaults resolved to (``network``: the search's own description), recorded
     beside the config for readers and checked on resume."""
-    return {"arm": setup.arm.name, **network, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
-            "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
+    out = {"arm": setup.arm.name, **network, "n_steps": setup.task.n_steps, "inputs": list(setup.task.inputs),
+           "n_train_targets": len(setup.train_targets), "n_test_targets": len(setup.test_targets)}
+    if setup.scene is not None:  # a scene run's episodes: drawn again on resume, so they must be the same
+        out.update(scene_slots=[list(k) for k in setup.task.scene_slots], scenarios_sha256=setup.scene.digest())
+    return out
 
 
 def prepare_dir(run: RunDir, config: EvolveConfig, now_resolved: dict, config_file: str | Path | None = None) -> dict | None:

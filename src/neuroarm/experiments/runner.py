@@ -46,8 +46,8 @@ def run_evolution(config: EvolveConfig, out: str | Path, resume: bool = False, o
     search = SEARCHES[setup.optimizer.family](setup, config)
     with claim(out, "evolve", resume=resume, overwrite=overwrite, legacy=LEGACY_FILES) as run:
         ckpt = prepare_dir(run, config, resolved(setup, search.network()), config_file)
-        if setup.scene is not None:  # the scene and its scenarios beside the run (neuroarm evaluate reads them)
-            setup.scene.write(run.path, setup.arm)
+        if setup.scene is not None and not ckpt:  # a new run: the scene and its scenarios beside it (evaluate
+            setup.scene.write(run.path, setup.arm)  # reads them); a resumed one has them (resolved: the same digest)
         generation, wall_before = 0, 0.0
         if ckpt:
             restore(search, ckpt, run.path / CHECKPOINT)

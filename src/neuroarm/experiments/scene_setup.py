@@ -15,6 +15,8 @@ directory keeps both sets (:data:`SCENARIO_FILES`), which ``neuroarm evaluate`` 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import sys
 from pathlib import Path
 
@@ -72,6 +74,7 @@ class SceneSplit:
     scenarios: list[Scenario]
     world: World
     seed: int
+    source: dict | None = None  # a scenario file's header (scene, link_radius): what a copy of it keeps
 
 
 def scene_split(scene: Scene, arm: Arm, n: int, seed: int, scene_slots, path: str | Path | None = None) -> SceneSplit:
@@ -95,7 +98,8 @@ def file_split(path: str | Path, arm: Arm, scene_slots) -> SceneSplit:
     if header.arm != arm.name:
         raise UserError(f"{path}: scenarios drawn for arm {header.arm!r} (its start pose, reach and links); "
                         f"this run's arm is {arm.name!r}: draw them for it with neuroarm targets --scene")
-    return split_of(scenarios, scene_slots, str(path), header.seed)
+    split = split_of(scenarios, scene_slots, str(path), header.seed)
+    return dataclasses.replace(split, source={"scene": header.scene, "link_radius": header.link_radius})
 
 
 def split_of(scenarios: list[Scenario], scene_slots, source: str, seed: int) -> SceneSplit:
@@ -119,14 +123,23 @@ class SceneRun:
     train: SceneSplit
     test: SceneSplit
 
+    def digest(self) -> str:
+        """sha256 of the scene file and both sets' scenarios: a resumed run must draw the very same
+        episodes (``resolved`` in config.yaml records it; :func:`neuroarm.experiments.rundir.check_resolved_unchanged`)."""
+        h = hashlib.sha256(self.path.read_bytes())
+        for name in SCENARIO_FILES:
+            for row in getattr(self, name).scenarios:
+                h.update(json.dumps(row.model_dump(exclude_none=True), sort_keys=True).encode())
+        return h.hexdigest()
+
     def write(self, run_path: Path, arm: Arm) -> None:
         """Both sets into the run directory (:data:`SCENARIO_FILES`), for ``neuroarm evaluate`` and
         readers, and a copy of the scene file (``scene.yaml``)."""
         atomic_write_bytes(run_path / "scene.yaml", self.path.read_bytes())
         for name in SCENARIO_FILES:
             split = getattr(self, name)
-            write_scenarios(run_path / SCENARIO_FILES[name], {"scene": self.scene.name, "arm": arm.name,
-                                                              "seed": split.seed, "link_radius": self.scene.link_radius},
+            header = {"scene": self.scene.name, "link_radius": self.scene.link_radius, **(split.source or {})}
+            write_scenarios(run_path / SCENARIO_FILES[name], {**header, "arm": arm.name, "seed": split.seed},
                             split.scenarios)
 
 

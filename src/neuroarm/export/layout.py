@@ -99,6 +99,10 @@ def load_run(run_dir: str | Path) -> RunController:
     if untwinned:
         raise UserError(f"{run_dir}: a task with {', '.join(untwinned)} set (protocol {meta.get('protocol')!r}) cannot be "
                         "exported yet: the export's task step has no NumPy twin of it (scenes: see neuroarm.export.kit)")
+    if task.safety_margin and "cylinder" in dict(task.scene_slots):
+        raise UserError(f"{run_dir}: a safety filter among cylinders (protocol {meta.get('protocol')!r}) cannot be "
+                        "exported yet: the cylinder's clearance ends a golden-section search whose flat minimum "
+                        "rounding moves, so the NumPy twin's barrier gradient is not the simulator's")
     blocks = unexportable(task.inputs)
     if blocks:  # an input the standalone observe() cannot assemble (tasks.inputs: export = None)
         raise UserError(f"{run_dir}: a controller reading {', '.join(blocks)} (protocol {meta.get('protocol')!r}) "

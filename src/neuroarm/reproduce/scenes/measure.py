@@ -37,7 +37,7 @@ SUCCESS_M = 0.01  # within 1 cm of the target and no collision of any kind
 ROWS = {"network": "network + straight base step + safety filter",
         "zeroed": "straight base step + safety filter (network zeroed)",
         "resolving_ik": "re-solving IK + safety filter",
-        "potential_field": "potential field + safety filter",
+        "potential_field": "attractive potential (Jacobian transpose, no repulsion) + safety filter",
         "ompl": "OMPL RRT-Connect (simplified path, ±5° steps)"}
 
 
