@@ -25,6 +25,7 @@ from neuroarm.arms.numpy_fk import chain_points
 from neuroarm.arms.numpy_fk import sincos as sincos_f32
 from neuroarm.arms.numpy_jacobian import chain_point_duals, tangents
 from neuroarm.geometry.numpy_primitives import capsule_capsule, capsule_sphere, kind_distance, surface_point
+from neuroarm.tasks.spheres_numpy import nearest, sphere_surfaces
 
 KIND_CODES = {"obstacle": 1, "floor": 2, "self": 3}  # neuroarm.tasks.scene.KIND_CODES
 PRIMITIVE_KINDS = ("halfspace", "sphere", "capsule", "box", "cylinder")
@@ -267,32 +268,11 @@ def _surfaces(task, x, scene: dict):
         yield x[2] - task.floor_z, [zero, zero, task.floor_z - x[2]]
 
 
-def _spheres(task, spheres: np.ndarray, p):
-    for k in range(task.n_obstacles):
-        v = [spheres[..., k, i] - p[i] for i in range(3)]
-        dist = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        surface = dist - spheres[..., k, 3]
-        scale = surface / np.maximum(dist, np.float32(1e-12))
-        yield surface, [vi * scale for vi in v]
-
-
-def _nearest(candidates):
-    best, best_v = None, None
-    for surface, off in candidates:
-        if best is None:
-            best, best_v = surface, off
-        else:
-            nearer = surface < best
-            best_v = [np.where(nearer, o, b) for o, b in zip(off, best_v)]
-            best = np.where(nearer, surface, best)
-    return best, best_v
-
-
 def nearest_surface(task, tool: np.ndarray, scene: dict) -> np.ndarray:
     """The extra ``obstacle_relative`` entry (..., 4) m: nearest primitive or floor point - tool, its
     signed distance; 0, 0, 0, FAR where there is none (scene_sensing.nearest_surface)."""
     x = tuple(tool[..., i] for i in range(3))
-    best, best_v = _nearest(_surfaces(task, x, scene))
+    best, best_v = nearest(_surfaces(task, x, scene))
     some = np.isfinite(best)
     return np.stack([np.where(some, o, 0.0) for o in best_v] + [np.where(some, best, FAR)], -1).astype(np.float32)
 
@@ -302,7 +282,7 @@ def sensor_readings(task, points: np.ndarray, spheres: np.ndarray, scene: dict) 
     rows = []
     for s in task.sensor_points:
         p = tuple(points[..., s, i] for i in range(3))
-        best, best_v = _nearest(list(_spheres(task, spheres, p)) + list(_surfaces(task, p, scene)))
+        best, best_v = nearest(list(sphere_surfaces(spheres, p, task.n_obstacles)) + list(_surfaces(task, p, scene)))
         inside = best <= task.sensor_range
         rows += [np.where(inside, 0.5 + 0.5 * o / np.float32(task.sensor_range), 1.0).astype(np.float32) for o in best_v]
     return np.stack(rows, axis=-1)

@@ -59,25 +59,37 @@ def clearance(points, spheres: np.ndarray, link_radius: float):
     return np.full(spheres.shape[:-2], np.inf, np.float32) if gap is None else gap
 
 
+def sphere_surfaces(spheres: np.ndarray, p, n: int):
+    """For each of the first ``n`` spheres (..., K, 4): (signed distance from point ``p`` (x, y, z)
+    to its surface, [surface point - p per axis])."""
+    for k in range(n):
+        v = [spheres[..., k, i] - p[i] for i in range(3)]
+        dist = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        surface = dist - spheres[..., k, 3]
+        scale = surface / np.maximum(dist, np.float32(1e-12))  # centre line -> surface point
+        yield surface, [vi * scale for vi in v]
+
+
+def nearest(candidates):
+    """(distance, offset) of the nearest of ``candidates`` ((distance, [offset per axis]) in order;
+    strictly nearer replaces); (None, None) for none."""
+    best, best_v = None, None
+    for surface, off in candidates:
+        if best is None:
+            best, best_v = surface, off
+        else:
+            nearer = surface < best
+            best_v = [np.where(nearer, o, b) for o, b in zip(off, best_v)]
+            best = np.where(nearer, surface, best)
+    return best, best_v
+
+
 def sensor_readings(points: np.ndarray, spheres: np.ndarray, sensor_range: float, sensor_points) -> np.ndarray:
     """Readings (..., 3 S) in 0..1 of the sensors at chain points ``sensor_points``: within
     ``sensor_range`` of the nearest sphere surface, 0.5 + 0.5 offset / range per axis, else 1."""
     pts, rows = point_tuples(points), []
     for s in sensor_points:
-        p = pts[s]
-        best_surface = best_v = None
-        for k in range(spheres.shape[-2]):
-            v = [spheres[..., k, i] - p[i] for i in range(3)]
-            dist = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-            surface = dist - spheres[..., k, 3]
-            scale = surface / np.maximum(dist, np.float32(1e-12))  # centre line -> surface point
-            off = [vi * scale for vi in v]
-            if best_surface is None:
-                best_surface, best_v = surface, off
-            else:
-                nearer = surface < best_surface
-                best_v = [np.where(nearer, o, b) for o, b in zip(off, best_v)]
-                best_surface = np.where(nearer, surface, best_surface)
+        best_surface, best_v = nearest(sphere_surfaces(spheres, pts[s], spheres.shape[-2]))
         inside = best_surface <= sensor_range
         rows += [np.where(inside, 0.5 + 0.5 * o / np.float32(sensor_range), 1.0).astype(np.float32) for o in best_v]
     return np.stack(rows, axis=-1)
