@@ -42,8 +42,7 @@ import numpy as np
 
 from neuroarm.arms import Arm, get_arm
 from neuroarm.arms.kinematics import chain_points_jf
-from neuroarm.arms.links import link_capsules, self_clearance
-from neuroarm.scenes.collision import device_obstacles, segment_clearances
+from neuroarm.scenes.collision import device_obstacles, link_clearance_arrays
 from neuroarm.scenes.scenarios import ObstacleSet, Primitives, Scenario, as_arrays, read_scenario_file
 
 MAX_DELTA = math.radians(5.0)  # rad per joint per step, the reach task's default
@@ -64,10 +63,8 @@ def _clearance(arm: Arm, q: jax.Array, radius, obstacles: dict) -> jax.Array:
     and extensions, else ``radius``) to any obstacle of one scenario (``obstacles``:
     ``device_obstacles`` of a one-episode set, broadcast over N) or to another link of the arm
     (self-collision, :func:`neuroarm.arms.links.self_clearance`)."""
-    p0, p1, r = link_capsules(arm, q, radius)  # (3, L, N), (L,)
-    per_kind = segment_clearances(p0, p1, r[:, None, None], obstacles)  # kind -> (L, N)
-    scene = jnp.min(jnp.stack([d.min(axis=0) for d in per_kind.values()]), axis=0)
-    return jnp.minimum(scene, self_clearance(arm, q, radius))
+    per_kind = link_clearance_arrays(arm, q, radius, obstacles)  # kind -> (L, N), self -> (1, N): the generator's check
+    return jnp.min(jnp.stack([d.min(axis=0) for d in per_kind.values()]), axis=0)
 
 
 def uniform_links(arm: Arm) -> Arm:

@@ -59,7 +59,8 @@ def segment_clearances(p0: jax.Array, p1: jax.Array, radius, obstacles: dict) ->
 
 
 @partial(jax.jit, static_argnums=0)
-def _link_clearances(arm: Arm, q: jax.Array, link_radius, obstacles: dict) -> dict[str, jax.Array]:
+def link_clearance_arrays(arm: Arm, q: jax.Array, link_radius, obstacles: dict) -> dict[str, jax.Array]:
+    """Jitted :func:`link_clearances` on joint-first poses ``q`` (J, E) and ``device_obstacles``."""
     p0, p1, radii = link_capsules(arm, q, link_radius)  # (3, L, E), (L,)
     out = segment_clearances(p0, p1, radii[:, None, None], obstacles)
     out["self"] = self_clearance(arm, q, link_radius)[None]  # (1, E)
@@ -72,7 +73,7 @@ def link_clearances(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> 
     ``self`` the pose's self-clearance (1, E) m (+inf for an arm without checked pairs).
     ``link_radius``: the links' radius where the arm has no capsules of its own."""
     q = jnp.asarray(np.asarray(q).T, jnp.float32)
-    out = _link_clearances(arm, q, jnp.float32(link_radius), device_obstacles(obstacles))
+    out = link_clearance_arrays(arm, q, jnp.float32(link_radius), device_obstacles(obstacles))
     return {k: np.asarray(v, np.float64) for k, v in out.items()}
 
 
