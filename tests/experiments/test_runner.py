@@ -99,7 +99,10 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     assert proc.returncode == 130, err
     assert "--resume" in err
     gen = load_checkpoint(tmp_path / "run" / "checkpoint.npz")["generation"]
-    assert 300 <= gen < 10000
+    # the handler stores the last generation boundary: a signal that lands after a chunk's lines
+    # are written but before the chunk is committed leaves the checkpoint one chunk behind them,
+    # and the resume truncates metrics.jsonl back to it (the line count below)
+    assert 0 < gen <= len(metrics.read_text().splitlines()) and gen < 10000
     subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 10000
     assert len(metrics.read_text().splitlines()) == 10000
