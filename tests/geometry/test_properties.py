@@ -84,6 +84,25 @@ def test_distance_and_witnesses_against_dense_sampling(kind):
     run()
 
 
+def test_a_point_capsule_on_another_capsule_s_axis_has_surface_witnesses():
+    """Hypothesis's find: a zero-length capsule (a link with coincident ends) centred on B's axis.
+    The cores meet, so the normal is the fallback; it must be perpendicular to B's axis, or point_b
+    runs along the axis, inside B. The NumPy twin (export) picks the same normal."""
+    from neuroarm.geometry import numpy_primitives as npp
+
+    a = {"p0": np.zeros((1, 3)), "p1": np.zeros((1, 3)), "radius": np.array([0.0625])}
+    b = {"q0": np.array([[-0.25, 0.0, 0.0]]), "q1": np.array([[0.25, 0.0, 0.0]]), "radius_b": np.array([0.0625])}
+    c = ours("capsule", a, b)
+    n, pb = c.normal[:, 0], c.point_b[:, 0]
+    assert c.distance[0] == pytest.approx(-0.125, abs=TOL) and abs(n[0]) < 1e-6
+    assert abs(dense.sdf("capsule", b, pb[None, None])[0, 0]) < TOL
+    unpack = lambda x: tuple(np.float32(c) for c in x)  # noqa: E731
+    dist, pb_np = npp.capsule_capsule(unpack(a["p0"][0]), unpack(a["p1"][0]), np.float32(0.0625),
+                                      unpack(b["q0"][0]), unpack(b["q1"][0]), np.float32(0.0625))
+    np.testing.assert_allclose(np.asarray(pb_np, np.float64).ravel(), pb, atol=1e-6)
+    assert float(np.asarray(dist)) == pytest.approx(-0.125, abs=1e-6)
+
+
 def test_capsule_sphere_is_the_simulators_check():
     """The reach task's capsule-sphere distance (tasks/obstacles.py) is capsule_sphere's."""
     rng = np.random.default_rng(0)

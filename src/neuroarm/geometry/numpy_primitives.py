@@ -147,7 +147,7 @@ def capsule_sphere(a, b, radius, c, sphere_radius):
 def capsule_capsule(a, b, radius, qa, qb, radius_b):
     d1, d2 = sub(b, a), sub(qb, qa)
     s, t = segment_segment(a, d1, qa, d2)
-    fallback = unit_or(cross(d1, d2), perpendicular(d1))
+    fallback = unit_or(cross(d1, d2), perpendicular(unit_or(d1, d2)))  # as geometry.simple.capsule_capsule
     return core_contact(madd(a, s, d1), madd(qa, t, d2), radius, radius_b, fallback)
 
 

@@ -91,7 +91,9 @@ def capsule_capsule(p0: jax.Array, p1: jax.Array, radius, q0: jax.Array, q1: jax
     a, b, qa, qb = v.unpack(p0), v.unpack(p1), v.unpack(q0), v.unpack(q1)
     d1, d2 = v.sub(b, a), v.sub(qb, qa)
     s, t = segment_segment(a, d1, qa, d2)
-    fallback = v.unit_or(v.cross(d1, d2), v.perpendicular(d1))
+    # crossing segments: perpendicular to both; parallel ones: to A's (so to B's); a point A (a
+    # zero-length link) on B's axis: to B's, or the witness points would run along B's axis
+    fallback = v.unit_or(v.cross(d1, d2), v.perpendicular(v.unit_or(d1, d2)))
     return core_contact(v.madd(a, s, d1), v.madd(qa, t, d2), radius, radius_b, fallback)
 
 
