@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean bench
+.PHONY: demo test test-slow install clean bench
 
 $(BIN)/python:
 	@command -v $(PY) >/dev/null 2>&1 || { echo "need $(PY) on PATH (or run: make PY=python3 ...)"; exit 2; }
@@ -21,7 +21,10 @@ demo: $(STAMP)
 	@echo "report: runs/demo/report.md"
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 src tests
+	$(BIN)/python -m pytest -q -n 2 --dist worksteal src tests
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 --dist worksteal -m slow tests
 
 bench: $(STAMP)
 	$(BIN)/neuroarm bench --workload report-reach --workload thesis-multistep-100k

@@ -63,6 +63,7 @@ def test_label_cost_is_the_mse_to_one_hot(data):
     assert float(label_cost(SUPERVISOR, train["x"], train["y"])(theta)[0]) == pytest.approx(0.1875, rel=1e-6)
 
 
+@pytest.mark.slow  # trains to a threshold (6000 evaluations, ~60 s); the pipeline test below runs every stage
 def test_cma_es_learns_the_supervisor_and_episodes_add_up(world, data):
     train, test = data
     res = minimize(label_cost(SUPERVISOR, train["x"], train["y"]), SUPERVISOR.n_params, 6000, seed=0, progress=False)

@@ -23,6 +23,7 @@ def test_paper_plan_uses_the_thesis_budgets():
         plan("slow")
 
 
+@pytest.mark.slow  # a reproduce command end to end (100-160 s on 2 cores): `pytest -m slow`
 def test_reproduce_pick_place_end_to_end(tmp_path):
     out = tmp_path / "pp"
     cmd = [sys.executable, "-m", "neuroarm.cli", "reproduce", "pick-place", "--budget", "quick", "--scale", "0.01",

@@ -35,6 +35,7 @@ def test_joint_distances_are_mean_rms_and_max_over_time_in_degrees():
     assert d["L1"][1] == d["Linf"][2] == 0.0
 
 
+@pytest.mark.slow  # a reproduce command end to end (50-120 s on 2 cores): `pytest -m slow`
 def test_reproduce_report_end_to_end(tmp_path):
     out = tmp_path / "report"
     proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", "reproduce", "report", "--budget", "quick",

@@ -49,6 +49,7 @@ def test_plan_has_every_experiment_five_times_and_seeds_first():
         plan("huge")
 
 
+@pytest.mark.slow  # a reproduce command end to end, 13 experiments x 2 runs (90-140 s): `pytest -m slow`
 def test_reproduce_thesis_end_to_end_and_resume(tmp_path):
     out = tmp_path / "thesis"
     proc = cli("reproduce", "thesis", "--budget", "quick", "--scale", "0.01", "--runs", "2", "--out", out, "--no-progress")
