@@ -192,3 +192,12 @@ def test_a_safety_filter_among_cylinders_is_refused_in_one_line(tmp_path):
     with pytest.raises(UserError) as err:
         export_run(tmp_path / "run", "numpy", tmp_path / "out")
     assert "\n" not in str(err.value) and "cylinders" in str(err.value) and not (tmp_path / "out").exists()
+
+
+def test_a_scene_given_to_a_task_without_scene_slots_is_refused_not_ignored():
+    task = ReachTask(arm=get_arm("thesis6"))
+    box = {"kind": "box", "centre": [0.4, 0.0, 0.2], "half_extents": [0.1, 0.1, 0.1], "quat_wxyz": [1, 0, 0, 0]}
+    with pytest.raises(ValueError, match="no scene slots"):
+        reach_numpy.reset(task, np.zeros(6), np.array([0.4, 0.0, 0.3]), scene=[box])
+    state = reach_numpy.reset(task, np.zeros(6), np.array([0.4, 0.0, 0.3]), scene=[])  # nothing to ignore
+    assert not state.collided

@@ -78,6 +78,9 @@ def reset(task, q0, target, spheres=None, velocity=None, path=None, free=None, s
         kind = np.broadcast_to(hit_kind(task, q, spheres, scene), batch).copy()
         hit = kind > 0
     else:
+        if scene is not None and len(scene):  # ignoring it would run the controller blind to the primitives
+            raise ValueError("scene=: this controller's task has no scene slots (it was trained without "
+                             "primitives); only spheres= reach its collision check and sensors")
         scene = {}
         hit = collides(chain_points(arm, q), spheres, task.link_radius) if k else np.zeros(batch, bool)
     zero, izero = np.zeros(batch, np.float32), np.zeros(batch, np.int32)
