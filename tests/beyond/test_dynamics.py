@@ -99,3 +99,16 @@ def test_replay_rejects_a_step_off_the_timestep_grid(report):
     task, targets = report
     with pytest.raises(ValueError, match="multiple of the timestep"):
         replay_policy(task, Hold(), targets, step_s=0.0503)
+
+
+def test_replay_of_a_scene_run_is_refused_in_one_line(tmp_path):
+    """The MuJoCo model holds spheres only: a scene run's controller is not replayed without its scene."""
+    from random_runs import random_run_dir
+
+    from neuroarm.beyond.dynamics import replay_run
+    from neuroarm.errors import UserError
+
+    random_run_dir(tmp_path / "run", "scene-reach")
+    with pytest.raises(UserError) as err:
+        replay_run(tmp_path / "run")
+    assert "MuJoCo replay models spheres only" in str(err.value) and "\n" not in str(err.value)

@@ -30,6 +30,7 @@ import numpy as np
 
 from neuroarm.arms.kinematics import tool_position_jf
 from neuroarm.arms.mjcf import Dynamics, arm_to_mjcf
+from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import (
     initial_states,
     outputs_to_action,
@@ -197,6 +198,9 @@ def replay_run(run_dir: str | Path, targets=None, obstacles=None, step_s: float 
     """:func:`replay_mujoco` of a saved run's controller; ``targets`` ``None``: the run's
     protocol test set and its obstacles (:func:`neuroarm.experiments.evaluation.run_scenarios`)."""
     meta, task, controller, params = controller_from_run(run_dir)
+    if task.scene_slots:  # replay_mujoco builds the arm among spheres only
+        raise UserError(f"{run_dir}: a scene run (protocol {meta['protocol']!r}); the MuJoCo replay models "
+                        "spheres only, not a scene's primitives, floor or self-collision")
     if targets is None:
         targets, obstacles, _ = run_scenarios(meta, task, None)
     return replay_mujoco(task, controller, params, targets, obstacles, step_s, dynamics)
