@@ -22,6 +22,9 @@ import dataclasses
 
 import numpy as np
 
+from neuroarm.tasks.actions_numpy import f32
+# the placement rules' distances: the NumPy twin of the task's, in its float32, with no JAX dispatch
+# (and XLA compile) for every redraw's new shape
 from neuroarm.tasks.obstacles_numpy import link_distances
 
 STEP_S = 0.1  # s per step: a 5-degree joint step in 0.1 s is 50 deg/s, within industrial arms' joint speeds
@@ -46,13 +49,6 @@ class Shell:
         r = np.linalg.norm(p - np.asarray(self.centre_of_reach), axis=-1)
         return (r >= self.r_min) & (r <= self.r_max) & (p[..., 2] >= self.z_min) & (p[..., 2] <= self.z_max) & \
             (p[..., 0] >= self.x_min)
-
-
-def _f32(x: np.ndarray) -> np.ndarray:
-    """The float32 the simulator computes in: the placement rules' distances are the NumPy twin of
-    the task's (tasks/obstacles_numpy.py), in the same precision, without a JAX dispatch (and an
-    XLA compile) for every redraw's new shape."""
-    return np.asarray(x, np.float32)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -149,7 +145,7 @@ def moving_spheres(rng: np.random.Generator, chain0: np.ndarray, tool0: np.ndarr
     todo = np.arange(e)
     for _ in range(200):
         c, r, v = _draw_spheres(rng, tool0, targets[todo], n_steps, k, counts[todo], moving[todo], rule)
-        gaps = link_distances(_f32(chain0[:, :, None]), _f32(np.concatenate([c, r[..., None]], -1).transpose(1, 2, 0)))
+        gaps = link_distances(f32(chain0[:, :, None]), f32(np.concatenate([c, r[..., None]], -1).transpose(1, 2, 0)))
         clear_start = (np.asarray(gaps) - link_radius - r.T[None] >= rule.start_clearance).all(axis=(0, 1))
         t = np.arange(n_steps + 1)[None, None, :, None]
         centres = c[:, :, None] + v[:, :, None] * t  # (E', k, T+1, 3)
@@ -172,7 +168,7 @@ def _clear_of_fixed_links(points: np.ndarray, centres: np.ndarray, radius: np.nd
         return np.ones(len(centres), bool)
     e, k, t, _ = centres.shape
     spheres = np.concatenate([centres.reshape(e, k * t, 3), np.repeat(radius, t, axis=1)[..., None]], -1)
-    gaps = link_distances(_f32(points[:, :, None]), _f32(spheres.transpose(1, 2, 0))) - spheres[..., 3].T[None]
+    gaps = link_distances(f32(points[:, :, None]), f32(spheres.transpose(1, 2, 0))) - spheres[..., 3].T[None]
     return (gaps > margin).all(axis=(0, 1))
 
 
