@@ -135,7 +135,13 @@ def test_cli_prints_bytes_latency_and_the_check(toy_run, tmp_path):
 def test_check_disagreement_exits_2_in_one_line_and_leaves_nothing(toy_run, tmp_path, monkeypatch):
     import neuroarm.export.replay as replay
 
-    monkeypatch.setattr(replay, "DISTANCE_TOLERANCE", -1.0)  # every episode now "differs"
+    exported = replay.exported
+
+    def off_by_a_millimetre(policy, episodes):  # an export that is wrong everywhere
+        out = exported(policy, episodes)
+        return {**out, "distance": out["distance"] + 1e-3}
+
+    monkeypatch.setattr(replay, "exported", off_by_a_millimetre)
     res = CliRunner().invoke(app, ["export", str(toy_run), "--format", "numpy", "--out", str(tmp_path / "np"), "--check"])
     assert res.exit_code == 2 and "disagrees with the simulator on 100 of 100" in res.stderr, res.output
     assert res.stderr.strip().count("\n") == 0 and not list(tmp_path.iterdir())

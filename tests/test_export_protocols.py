@@ -20,7 +20,7 @@ from random_runs import random_run_dir
 FAMILIES = [  # (protocol, format): thesis single/multi-step, report reach and obstacles faithful and improved, beyond
     ("thesis-singlestep", "numpy"), ("thesis-multistep", "numpy"), ("report-reach", "numpy"),
     ("report-reach-improved", "onnx"), ("report-obstacles", "numpy"), ("report-obstacles-improved", "onnx"),
-    ("beyond-tracking", "numpy"), ("beyond-failures", "numpy"),
+    ("beyond-tracking", "numpy"), ("beyond-failures", "numpy"), ("beyond-moving-obstacles", "numpy"),
 ]
 
 
@@ -30,7 +30,9 @@ def test_check_passes_for_every_protocol_family(tmp_path, name, fmt):
     result = export_run(tmp_path / "run", fmt, tmp_path / "out", check=True, n_check=100)
     replay = result.replay
     assert replay.n == 100 and replay.max_distance_error <= 1e-5 and replay.us_per_step > 0
-    assert replay.rounding_limited <= 50  # most episodes agree outright (replay.MAX_ROUNDING_SHARE)
+    # most episodes the simulator reproduces under a one-ulp nudge agree outright (replay.MAX_ROUNDING_SHARE);
+    # a random network over 40 steps among moving spheres is chaotic: the simulator's own response exceeds 1e-5 m
+    assert replay.rounding_limited <= 50 + replay.sensitive
     if task.mode != "cartesian":  # joint-delta and single-step episodes are well conditioned: all agree outright
         assert replay.rounding_limited == 0
 

@@ -175,6 +175,37 @@ def test_check_passes_for_a_scene_reach_run(scene_run, tmp_path, fmt):
     assert "scene=scene" in (tmp_path / "out" / "README.md").read_text()
 
 
+SMALL_SCENE = {  # thesis6 on a floor with one box between start and target: compiles in seconds, not minutes
+    "name": "small", "link_radius": 0.03, "target_clearance": 0.01,
+    "static": [{"kind": "halfspace", "point": [0.0, 0.0, -0.06], "normal": [0.0, 0.0, 1.0]}],
+    "target": {"regions": [{"centre": [0.35, 0.0, 0.25], "size": [0.2, 0.3, 0.2]}]},
+    "random": [{"kind": "box", "count": [1, 1], "size_min": [0.04, 0.04, 0.04], "size_max": [0.08, 0.08, 0.08],
+                "along": [0.4, 0.6], "lateral": 0.05}],
+}
+
+
+def test_check_passes_for_a_small_scene_reach_run(tmp_path):
+    """``export --check`` on a scene-reach run in make test (issue 18): thesis6 in a floor-and-box scene,
+    24 test scenarios, ONNX (the NumPy format shares the kit; its network is checked by the other
+    families). The UR5 in table-boxes, both formats, is the slow test above."""
+    from random_runs import random_run_dir
+
+    from neuroarm.export import export_run
+    from neuroarm.scenes.generate import generate_scenarios
+    from neuroarm.scenes.scenarios import write_scenarios
+    from neuroarm.scenes.schema import parse_scene
+
+    scene = parse_scene(SMALL_SCENE, "small scene")
+    task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("thesis6"), scene)
+    assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
+    scenarios, _ = generate_scenarios(scene, task.arm, 24, 5)
+    write_scenarios(tmp_path / "run" / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 5,
+                                                                "link_radius": scene.link_radius}, scenarios)
+    replay = export_run(tmp_path / "run", "onnx", tmp_path / "out", check=True, n_check=24).replay
+    assert replay.n == 24 and replay.max_distance_error <= 1e-5 and replay.collision_mismatches == 0
+    assert replay.rounding_limited <= 12 + replay.sensitive
+
+
 def test_a_safety_filter_among_cylinders_is_refused_in_one_line(tmp_path):
     """The cylinder's barrier gradient has no exact twin (test_barrier_gradient_equals_the_simulator)."""
     from types import SimpleNamespace

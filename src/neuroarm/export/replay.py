@@ -13,10 +13,17 @@ edge of a stop decision can amplify that last-bit difference past 1e-5 m. Such a
 one where the simulator itself moves by as much when its start pose moves by one float32 ulp: for
 episodes outside 1e-5 m, the check reruns the simulator from the start poses one ulp up and one
 ulp down and accepts a difference within ``ROUNDING_FACTOR`` times the simulator's own response
-(a collision verdict only if a nudged run flips it too), for at most ``MAX_ROUNDING_SHARE`` of
-the episodes (the others must agree within 1e-5 m outright); it reports how many it accepted so.
+(a collision verdict only if a nudged run flips it too); it reports how many it accepted so.
+The rule may carry at most ``MAX_ROUNDING_SHARE`` of the episodes that the simulator itself
+reproduces under the nudge (its response within 1e-5 m): most of those must agree outright, so an
+export that is wrong everywhere cannot hide behind it. Episodes where the simulator's own response
+exceeds 1e-5 m (a chaotic controller: a random network over 40 steps among moving spheres moves its
+final distance by a median 3e-5 m, up to 3.4 cm, for one ulp of the start pose) do not count
+against that share, and must still agree within ``ROUNDING_FACTOR`` times their response.
 Measured: 5 of 1000 test episodes of a 60-evaluation ``report-obstacles-improved`` run, 8 of 100
-for a random network on that protocol; none on the joint-delta protocols.
+for a random network on that protocol; none on the joint-delta protocols; for a random network on
+``beyond-moving-obstacles`` 52 of 100, all within 5.8x the simulator's response, 4 of them among
+the 39 episodes the simulator reproduces.
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ from neuroarm.export.layout import RunController, us_per_call
 N_EPISODES = 1000
 DISTANCE_TOLERANCE = 1e-5  # m
 ROUNDING_FACTOR = 10.0  # a rounding-limited episode may differ by this many times the simulator's 1-ulp response
-MAX_ROUNDING_SHARE = 0.5  # at most this share of the episodes may be rounding-limited: most must agree outright
+MAX_ROUNDING_SHARE = 0.5  # at most this share of the episodes the simulator reproduces may be rounding-limited
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,6 +60,7 @@ class Replay:
     noise_off: bool
     rounding_limited: int = 0  # episodes accepted by the one-ulp rule (module docstring)
     rounding_max_error: float = 0.0  # m, their largest difference
+    sensitive: int = 0  # episodes the simulator itself moves by more than the tolerance under a one-ulp nudge
 
 
 def replay_episodes(rc: RunController, n: int = N_EPISODES) -> dict:
@@ -134,10 +142,16 @@ def replay_check(rc: RunController, policy, n: int = N_EPISODES) -> Replay:
     err = np.abs(np.asarray(ours["distance"], np.float64) - d_sim)
     differ = np.asarray(ours["collided"]) != hit_sim
     out = np.flatnonzero((err > DISTANCE_TOLERANCE) | differ)
-    accepted = np.zeros(len(out), bool)
-    if 0 < len(out) <= MAX_ROUNDING_SHARE * len(err):
+    accepted, sensitive = np.zeros(len(out), bool), 0
+    if len(out):
         response, flips = _nudged(rc, episodes, d_sim, hit_sim)
         accepted = (err[out] <= ROUNDING_FACTOR * response[out]) & (~differ[out] | flips[out])
+        reproduced = response <= DISTANCE_TOLERANCE
+        sensitive = int((~reproduced).sum())
+        if (accepted & reproduced[out]).sum() > MAX_ROUNDING_SHARE * reproduced.sum():
+            raise UserError(f"--check: the export disagrees with the simulator beyond {DISTANCE_TOLERANCE:g} m on "
+                            f"{int(reproduced[out].sum())} of the {int(reproduced.sum())} test episodes the simulator "
+                            f"reproduces under a one-ulp nudge of the start pose (at most {MAX_ROUNDING_SHARE:.0%} may)")
     bad = out[~accepted]
     if len(bad):
         raise UserError(f"--check: the export disagrees with the simulator on {len(bad)} of {len(err)} test episodes "
@@ -146,7 +160,7 @@ def replay_check(rc: RunController, policy, n: int = N_EPISODES) -> Replay:
     within = np.delete(err, out)
     noise = bool(rc.task.sensor_noise or rc.task.actuation_noise)
     return Replay(len(err), float(within.max(initial=0.0)), int(differ.sum()), us_per_step(policy, episodes), noise,
-                  len(out), float(err[out].max(initial=0.0)))
+                  len(out), float(err[out].max(initial=0.0)), sensitive)
 
 
 def example_episode(rc: RunController) -> dict:
