@@ -3,9 +3,12 @@
 import math
 
 import numpy as np
+import pytest
 
 from neuroarm.arms import frame_positions, get_arm
 from neuroarm.baselines import expert_demonstrations, solve_ik
+from neuroarm.baselines.ik import POS_TOL, ik_restarts
+from neuroarm.arms.kinematics import tool_position
 from neuroarm.experiments.protocols import THESIS_START, get_protocol
 
 
@@ -26,6 +29,25 @@ def test_position_ik_reaches_forward_kinematics_of_random_poses():
     assert np.all(np.linalg.norm(tool - targets, axis=1) < 2e-4)
     assert np.all(err < 2e-4)
     assert np.all((q >= np.asarray(arm.lower) - 1e-6) & (q <= np.asarray(arm.upper) + 1e-6))
+
+
+def test_position_only_ik_solves_what_the_full_residual_solves():
+    """The scene generator's IK (position_only): on the Panda, each restart's solution places the tool
+    where its position error says, and about as many targets get a solution as with the full residual."""
+    import jax.numpy as jnp
+
+    arm = get_arm("panda")
+    rng = np.random.default_rng(5)
+    targets = np.asarray(tool_position(arm, jnp.asarray(rng.uniform(arm.lower, arm.upper, (48, 7)), jnp.float32)))
+    full = ik_restarts(arm, targets, restarts=4)
+    fast = ik_restarts(arm, targets, restarts=4, position_only=True)
+    tool = np.asarray(tool_position(arm, jnp.asarray(fast[0].reshape(-1, 7), jnp.float32))).reshape(48, 4, 3)
+    np.testing.assert_allclose(np.linalg.norm(tool - targets[:, None], axis=-1), fast[1], atol=2e-6)
+    assert not fast[2].any()
+    solved = [int((r[1] < POS_TOL).any(axis=1).sum()) for r in (full, fast)]
+    assert solved[1] >= 44 and abs(solved[0] - solved[1]) <= 2, solved
+    with pytest.raises(ValueError, match="no approach"):
+        ik_restarts(arm, targets, approach=np.tile([0.0, 0.0, -1.0], (48, 1)), position_only=True)
 
 
 def test_locked_joint_keeps_its_start_value():

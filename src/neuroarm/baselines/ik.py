@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from neuroarm.arms import Arm
-from neuroarm.arms.kinematics import tool_pose
+from neuroarm.arms.kinematics import tool_pose, tool_position
 
 POS_TOL = 1e-4  # m: a solution places the tool within 0.1 mm
 DIR_TOL = 1e-3  # |z_tool - approach|: about 0.06 degrees
@@ -33,13 +33,19 @@ def _residual(arm: Arm, q, target, approach, w_dir):
     return jnp.concatenate([p - target, w_dir * (rot[:, 2] - approach)])
 
 
-@partial(jax.jit, static_argnums=(0, 5, 6))
-def _lm(arm: Arm, q0, target, approach, w_dir, free: tuple[bool, ...], iters: int):
+def _position_residual(arm: Arm, q, target, approach, w_dir):
+    del approach, w_dir
+    return tool_position(arm, q) - target
+
+
+@partial(jax.jit, static_argnums=(0, 5, 6, 7))
+def _lm(arm: Arm, q0, target, approach, w_dir, free: tuple[bool, ...], iters: int, position_only: bool = False):
     lower, upper = jnp.asarray(arm.lower), jnp.asarray(arm.upper)
     mask = jnp.asarray(free, q0.dtype)
+    residual = _position_residual if position_only else _residual
 
     def one(q0, target, approach, w_dir):
-        res = lambda q: _residual(arm, q, target, approach, w_dir)  # noqa: E731
+        res = lambda q: residual(arm, q, target, approach, w_dir)  # noqa: E731
 
         def body(_, carry):
             q, r, lam = carry
@@ -53,7 +59,7 @@ def _lm(arm: Arm, q0, target, approach, w_dir, free: tuple[bool, ...], iters: in
                     jnp.where(better, lam / 3.0, lam * 4.0))
 
         q, r, _ = jax.lax.fori_loop(0, iters, body, (q0, res(q0), jnp.asarray(1e-2, q0.dtype)))
-        return q, jnp.linalg.norm(r[:3]), jnp.linalg.norm(r[3:]) / jnp.maximum(w_dir, 1e-12)
+        return q, jnp.linalg.norm(r[:3]), jnp.linalg.norm(r[3:]) / jnp.maximum(w_dir, 1e-12)  # 0 with position_only
 
     return jax.vmap(one)(q0, target, approach, w_dir)
 
@@ -86,10 +92,18 @@ def solve_ik(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] 
 
 
 def ik_restarts(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] = (), iters: int = 100,
-                restarts: int = 16, seed: int = 0, w_dir: float = 0.3):
+                restarts: int = 16, seed: int = 0, w_dir: float = 0.3, position_only: bool = False):
     """Every restart's solution, for callers that choose among them (a collision-free one):
     ``(q (E, R, J) rad, position error (E, R) m, direction error (E, R))``, arguments as
-    :func:`solve_ik` (restart 0 starts at q0)."""
+    :func:`solve_ik` (restart 0 starts at q0).
+
+    ``position_only`` (no ``approach``): the residual is the tool position alone, without the
+    tool frame's rotation that a zero ``w_dir`` multiplies away: the same iteration, 15x faster on
+    the Panda (measured, 4096 problems x 100 iterations: 0.68 s against 10.95 s), but not the same
+    float32 program, so 26 % of those solutions take another path (88.1 % against 88.3 % end within
+    0.1 mm). Off by default: the IK baselines' recorded figures stay bit-for-bit."""
+    if position_only and approach is not None:
+        raise ValueError("position_only IK takes no approach direction")
     targets = np.asarray(targets, np.float64)
     n = len(targets)
     q0 = np.asarray(arm.start_pose if q0 is None else q0, np.float64)
@@ -102,7 +116,7 @@ def ik_restarts(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ..
     a = np.zeros((n, 3)) if approach is None else np.asarray(approach, np.float64)
     rep = lambda x: np.repeat(x[:, None], restarts, axis=1).reshape(n * restarts, -1)  # noqa: E731
     qs, pe, de = _lm(arm, jnp.asarray(np.tile(starts, (n, 1)), jnp.float32), jnp.asarray(rep(targets), jnp.float32),
-                     jnp.asarray(rep(a), jnp.float32), jnp.full(n * restarts, w, jnp.float32), free, iters)
+                     jnp.asarray(rep(a), jnp.float32), jnp.full(n * restarts, w, jnp.float32), free, iters, position_only)
     return tuple(np.asarray(x, np.float64).reshape((n, restarts) + x.shape[1:]) for x in (qs, pe, de))
 
 

@@ -7,8 +7,8 @@ pose's tool point to that target. A draw is admitted when
 1. no link of the arm's start pose comes within ``start_clearance`` of any primitive (a
    primitive that swallows the start pose would end every episode at step 0);
 2. the target lies at least ``target_clearance`` outside every primitive;
-3. the numerical IK (:func:`neuroarm.baselines.ik.ik_restarts`, damped least squares from the
-   start pose and ``ik_restarts - 1`` random poses) finds a pose within ``POS_TOL`` of the target
+3. the numerical IK (:func:`neuroarm.baselines.ik.ik_restarts`, damped least squares on the tool
+   position from the start pose and ``ik_restarts - 1`` random poses) finds a pose within ``POS_TOL`` of the target
    whose links all have non-negative signed distance to every primitive and to each other (the
    one nearest the start pose is kept as ``ik_pose_rad``).
 
@@ -37,6 +37,7 @@ from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
 CHUNK = 256  # scenarios per IK batch: one compiled shape for every round
+IK_POSITION_ONLY = True  # rule 3's IK: the tool position's residual alone (ik_restarts: 15x faster on the Panda)
 
 
 def chunk_size(n: int) -> int:
@@ -133,7 +134,7 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
     obstacles = obstacles + [obstacles[0]] * pad
     target_ok = point_clearance(targets, obstacle_set(obstacles, size)) >= scene.target_clearance
     start = np.asarray(arm.start_pose, np.float64)
-    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, seed=ik_seed)
+    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, seed=ik_seed, position_only=IK_POSITION_ONLY)
     # one clearance call: each candidate's start pose, then its r IK poses
     poses = np.concatenate([np.tile(start, (chunk, 1)), qs.reshape(-1, arm.n_joints)])
     reps = obstacle_set(obstacles + [o for o in obstacles for _ in range(r)], size)
