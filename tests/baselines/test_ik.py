@@ -32,16 +32,16 @@ def test_position_ik_reaches_forward_kinematics_of_random_poses():
 
 
 def test_position_only_ik_solves_what_the_full_residual_solves():
-    """The scene generator's IK (position_only): on the Panda, each restart's solution places the tool
-    where its position error says, and about as many targets get a solution as with the full residual."""
+    """The scene generator's IK (position_only): each restart's solution places the tool where its
+    position error says, and about as many targets get a solution as with the full residual."""
     import jax.numpy as jnp
 
-    arm = get_arm("panda")
+    arm = get_arm("thesis6")
     rng = np.random.default_rng(5)
-    targets = np.asarray(tool_position(arm, jnp.asarray(rng.uniform(arm.lower, arm.upper, (48, 7)), jnp.float32)))
-    full = ik_restarts(arm, targets, restarts=4)
-    fast = ik_restarts(arm, targets, restarts=4, position_only=True)
-    tool = np.asarray(tool_position(arm, jnp.asarray(fast[0].reshape(-1, 7), jnp.float32))).reshape(48, 4, 3)
+    targets = np.asarray(tool_position(arm, jnp.asarray(rng.uniform(arm.lower, arm.upper, (48, 6)), jnp.float32)))
+    full = ik_restarts(arm, targets, q0=THESIS_START, restarts=4)
+    fast = ik_restarts(arm, targets, q0=THESIS_START, restarts=4, position_only=True)
+    tool = np.asarray(tool_position(arm, jnp.asarray(fast[0].reshape(-1, 6), jnp.float32))).reshape(48, 4, 3)
     np.testing.assert_allclose(np.linalg.norm(tool - targets[:, None], axis=-1), fast[1], atol=2e-6)
     assert not fast[2].any()
     solved = [int((r[1] < POS_TOL).any(axis=1).sum()) for r in (full, fast)]

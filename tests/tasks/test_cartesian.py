@@ -2,6 +2,7 @@
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -108,6 +109,25 @@ def test_ik_residual_base_with_zero_output_follows_the_ik_controller():
         r = ik_task.step(r, IKController()(ik_task, r))
     np.testing.assert_allclose(np.asarray(s.q), np.asarray(r.q), atol=2e-5)
     assert float(jnp.max(jnp.linalg.norm(s.tool - s.target, axis=0))) < 1e-3
+
+
+def test_resolving_ik_residual_base_with_zero_output_is_the_resolving_ik_controllers_step():
+    """The ``resolving-ik`` base alone (any arm: thesis6 here) moves as the re-solving IK baseline does."""
+    from neuroarm.baselines.resolving_ik import ResolvingIK
+
+    arm = get_arm("thesis6")
+    rng = np.random.default_rng(2)
+    targets = jnp.asarray(rng.uniform([0.25, -0.3, 0.05], [0.5, 0.3, 0.4], (16, 3)).T, jnp.float32)
+    task = ReachTask(arm, 30, math.radians(5), ("joints", "relative_scaled"), mode="cartesian", residual=True,
+                     max_cartesian=0.10, residual_base="resolving-ik")
+    ik_task = ReachTask(arm, 30, math.radians(5), ("joints", "relative_scaled"))
+    step = jax.jit(lambda s: task.step(s, jnp.zeros((4, 16), jnp.float32)))
+    ik_step = jax.jit(lambda r: ik_task.step(r, ResolvingIK(stop=False)(ik_task, r)))
+    s, r = task.reset(None, targets), ik_task.reset(None, targets)
+    for _ in range(30):
+        s, r = step(s), ik_step(r)
+    np.testing.assert_allclose(np.asarray(s.q), np.asarray(r.q), atol=2e-5)
+    assert float(jnp.median(jnp.linalg.norm(s.tool - s.target, axis=0))) < 1e-3
 
 
 def test_unknown_residual_base_is_refused():

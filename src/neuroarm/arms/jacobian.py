@@ -88,3 +88,26 @@ def scaled_to_limit(dq: jax.Array, max_delta) -> jax.Array:
     """
     biggest = jnp.max(jnp.abs(dq), axis=0)
     return dq * jnp.minimum(1.0, max_delta / jnp.maximum(biggest, 1e-12))
+
+
+def resolved_ik(arm: Arm, q: jax.Array, target: jax.Array, free: Sequence[int], iters: int, damping: float,
+                max_step: float, free_mask: jax.Array | None = None) -> jax.Array:
+    """``iters`` damped-least-squares steps from joint-first ``q`` (J, ...) toward ``target`` (3, ...) m
+    over the joints ``free``, each scaled as a whole to at most ``max_step`` rad (a trust region) and
+    clipped to the joint limits: the joint angles (J, ...) rad
+    (:class:`neuroarm.baselines.resolving_ik.ResolvingIK`). ``free_mask`` (J, ...): joints it marks
+    False get a zero column (a failed joint of the episode)."""
+    lower, upper = column(arm.lower, q), column(arm.upper, q)
+
+    def tool(x):
+        return tool_position_jf(arm, x)
+
+    def iterate(_, x):
+        e = target - tool(x)
+        cols = jacobian_columns(tool, x, free)  # one forward-mode JVP per free joint: dp/dq_j (3, ...)
+        if free_mask is not None:
+            cols = [c * free_mask[j] for c, j in zip(cols, free)]
+        dq = scaled_to_limit(dls_from_columns(cols, e, damping), max_step)
+        return jnp.clip(x + jnp.zeros_like(x).at[jnp.asarray(free)].set(dq), lower, upper)
+
+    return jax.lax.fori_loop(0, iters, iterate, q) if free else q

@@ -17,13 +17,11 @@ solution (the task clips it to +-``max_delta`` per joint) and the stop value.
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.jacobian import column, dls_from_columns, jacobian_columns, norm, scaled_to_limit
-from neuroarm.arms.kinematics import tool_position_jf
+from neuroarm.arms.jacobian import norm, resolved_ik
 from neuroarm.tasks.reach import ReachState, ReachTask
 
 
@@ -59,16 +57,5 @@ class ResolvingIK:
     def solve(self, task: ReachTask, q: jax.Array, target: jax.Array) -> jax.Array:
         """``iters`` damped-least-squares steps from ``q`` (J, ...) toward ``target`` (3, ...) m over
         the free active joints, within the joint limits; returns the joint angles (J, ...) rad."""
-        arm = task.arm
-        free = [j for j in arm.active_indices if j not in task.locked]
-        lower, upper = column(arm.lower, q), column(arm.upper, q)
-        tool = functools.partial(tool_position_jf, arm)
-
-        def iterate(_, x):
-            e = target - tool(x)
-            # one forward-mode JVP per free joint: the columns dp/dq_j (3, ...) of J; then damped least squares
-            dq = dls_from_columns(jacobian_columns(tool, x, free), e, self.damping)
-            dq = scaled_to_limit(dq, self.max_step)  # the trust region
-            return jnp.clip(x + jnp.zeros_like(x).at[jnp.asarray(free)].set(dq), lower, upper)
-
-        return jax.lax.fori_loop(0, self.iters, iterate, q) if free else q
+        free = [j for j in task.arm.active_indices if j not in task.locked]
+        return resolved_ik(task.arm, q, target, free, self.iters, self.damping, self.max_step)

@@ -40,7 +40,7 @@ class ProtocolSpec:
     max_delta_deg: float = 5.0
     max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
     residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
-    residual_base: str = "straight"  # that step: "straight", "cylindrical" or "ik" (ReachTask.residual_base)
+    residual_base: str = "straight"  # that step: "straight", "cylindrical", "ik" or "resolving-ik" (ReachTask.residual_base)
     safety_margin: float = 0.0  # m, > 0: the task's safety filter between controller and arm (ReachTask)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
@@ -176,6 +176,14 @@ PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
              inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
              n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
              residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
+             scene="table-boxes", self_collision=True),
+    ProtocolSpec("scene-reach-ik", "scene-reach with the re-solving IK's joint step as the base the network "
+             "corrects (10 damped-least-squares iterations from the current pose each step, the move to that "
+             "solution within +-5 deg a joint) instead of the straight tool step; the same inputs, filter, "
+             "scenarios and budget", arm="ur5", n_steps=30,
+             inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
+             n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
+             residual_base="resolving-ik", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
              scene="table-boxes", self_collision=True),
     ProtocolSpec("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),

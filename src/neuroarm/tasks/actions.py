@@ -23,7 +23,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.jacobian import column, dls_step, norm, scaled_to_limit
+from neuroarm.arms.jacobian import column, dls_step, norm, resolved_ik, scaled_to_limit
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
@@ -147,6 +147,23 @@ class AnalyticalIK(ResidualBase):
         return jnp.clip(delta_to_nearest(task.arm, state.target, state.q[:3]), -params.max_delta, params.max_delta)
 
 
+class ResolvedIK(ResidualBase):
+    """The re-solving IK baseline's step (:class:`neuroarm.baselines.resolving_ik.ResolvingIK`): 10
+    damped-least-squares iterations from the current pose toward the target (a 0.2 rad trust region,
+    within the joint limits), the move to that solution clipped to +-``max_delta`` per joint. Any arm;
+    failed joints (``free``) take no part."""
+
+    name = "resolving-ik"
+    iters, damping, max_step = 10, 0.02, 0.2  # ResolvingIK's defaults
+
+    def joint_step(self, task, params, state):
+        free = [j for j in task.arm.active_indices if j not in task.locked]
+        solution = resolved_ik(task.arm, state.q, state.target, free, self.iters, self.damping, self.max_step,
+                               state.free)
+        idx = jnp.asarray(task.arm.active_indices)
+        return jnp.clip(solution[idx] - state.q[idx], -params.max_delta, params.max_delta)
+
+
 def cylindrical_step(tool: jax.Array, target: jax.Array, max_cartesian) -> jax.Array:
     """The displacement (3, ...) to the point ``max_cartesian`` along the path from ``tool`` to
     ``target`` that is straight in (azimuth, horizontal distance, height), its length measured
@@ -163,4 +180,4 @@ def cylindrical_step(tool: jax.Array, target: jax.Array, max_cartesian) -> jax.A
 
 
 ACTIONS: dict[str, ActionAdapter] = {a.name: a for a in (JointDeltas(), JointAngles(), Cartesian())}
-RESIDUAL_BASES: dict[str, ResidualBase] = {b.name: b for b in (Straight(), Cylindrical(), AnalyticalIK())}
+RESIDUAL_BASES: dict[str, ResidualBase] = {b.name: b for b in (Straight(), Cylindrical(), AnalyticalIK(), ResolvedIK())}

@@ -16,7 +16,7 @@ import numpy as np
 from neuroarm.arms.numpy_jacobian import tool_columns
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
-BASES = ("straight", "cylindrical")  # residual bases with a NumPy twin (the "ik" base has none)
+BASES = ("straight", "cylindrical")  # residual bases with a NumPy twin (the "ik" and "resolving-ik" bases have none)
 
 
 def f32(values) -> np.ndarray:
