@@ -117,3 +117,27 @@ def test_exported_step_is_the_simulators_step_with_the_floor(tmp_path):
     assert started.any() and (hit & ~started).sum() >= 5  # some start below the floor, some steps go below it
     np.testing.assert_array_equal(ours.collided, hit)
     np.testing.assert_allclose(ours.q, np.asarray(after.q).T, atol=1e-6, rtol=0)
+
+
+def test_exported_step_is_the_simulators_step_on_the_resolving_ik_base():
+    """The ``resolving-ik`` residual base (scene-reach-ik's) has a NumPy twin: from random poses and random
+    tool displacements the exported step and the simulator's compiled step give the same poses."""
+    import jax
+    import jax.numpy as jnp
+
+    from neuroarm.arms import get_arm
+    from neuroarm.tasks import ReachTask, reach_numpy
+
+    task = ReachTask(get_arm("thesis6"), 30, np.radians(5), ("joints", "relative_scaled"), mode="cartesian",
+                     residual=True, max_cartesian=0.10, residual_base="resolving-ik")
+    rng = np.random.default_rng(3)
+    q = rng.uniform(task.arm.lower, task.arm.upper, (300, task.arm.n_joints)).astype(np.float32)
+    target = rng.uniform([0.2, -0.4, 0.05], [0.6, 0.4, 0.5], (300, 3)).astype(np.float32)
+    action = np.concatenate([rng.uniform(-0.1, 0.1, (300, 3)), np.zeros((300, 1))], -1).astype(np.float32)
+    state = task.reset(None, jnp.asarray(target.T), q0=jnp.asarray(q.T))
+    after = np.asarray(jax.jit(lambda s, a: task.step(s, a))(state, jnp.asarray(action.T)).q).T
+    ours = reach_numpy.step(task, reach_numpy.reset(task, q, target), action).q
+    assert (np.abs(after - q).max(axis=1) > 1e-3).mean() > 0.9  # the steps move
+    close = np.abs(ours - after).max(axis=1) <= 2e-6
+    assert close.mean() >= 0.99, close.mean()  # measured: all 300 within 5.7e-7 rad
+    np.testing.assert_allclose(ours, after, atol=1e-5, rtol=0)

@@ -18,8 +18,7 @@ from random_runs import random_run_dir
 # what the rules give today; a change to them must change this table on purpose
 # every protocol exports (issue 18 part 1), scenes included (tasks/scene_numpy.py twins their primitives,
 # floor and self-collision); a task field without a NumPy twin would be refused (neuroarm.export.kit)
-# scene-reach-ik: its resolving-ik base has no NumPy twin yet (neuroarm.tasks.actions_numpy.BASES)
-NOT_EXPORTABLE: set[str] = {"scene-reach-ik"}
+NOT_EXPORTABLE: set[str] = set()
 NOT_IN_REACH_ENV = {"thesis-singlestep", "thesis-imitation", "thesis-singlestep-improved", "report-obstacles",
                     "report-obstacles-short",
                     "report-obstacles-improved", "beyond-tracking", "beyond-moving-obstacles", "beyond-noise", "scene-reach",

@@ -4,7 +4,7 @@ The joint step an action asks for, with the same float32 operations in the same 
 simulator: joint deltas as they are; a Cartesian tool displacement turned into joint changes by
 damped least squares on the tool Jacobian
 (:func:`dls`; the Jacobian by the simulator's JVP rules, :mod:`neuroarm.arms.numpy_jacobian`), with its residual bases
-``straight`` and ``cylindrical``. ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
+``straight``, ``cylindrical`` and ``resolving-ik`` (the re-solving IK's joint step, :func:`resolved_ik`). ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
 fields (the task itself, or an export's settings from ``io.json``). Layout: batch first, the
 feature axis (joint, xyz) last. NumPy only (copied into exports).
 """
@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from neuroarm.arms.numpy_fk import tool_position
 from neuroarm.arms.numpy_jacobian import tool_columns
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
-BASES = ("straight", "cylindrical")  # residual bases with a NumPy twin (the "ik" and "resolving-ik" bases have none)
+BASES = ("straight", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
+RESOLVING_IK = (10, 0.02, 0.2)  # iterations, damping (m), trust region (rad): neuroarm.tasks.actions.ResolvedIK
 
 
 def f32(values) -> np.ndarray:
@@ -68,6 +70,31 @@ def cylindrical_step(tool: np.ndarray, target: np.ndarray, max_cartesian) -> np.
     return np.where((s >= 1.0)[..., None], target - tool, way - tool)
 
 
+def resolved_ik(arm, q: np.ndarray, target: np.ndarray, joints: list[int], free: np.ndarray, iters: int,
+                damping: float, max_step: float) -> np.ndarray:
+    """``iters`` damped-least-squares steps from ``q`` (..., J) toward ``target`` (..., 3) m over
+    ``joints`` (``neuroarm.arms.jacobian.resolved_ik``): the joint angles (..., J) rad."""
+    lower, upper = f32(arm.lower), f32(arm.upper)
+    x = f32(q)
+    for _ in range(iters if joints else 0):
+        e = target - tool_position(arm, x)
+        cols = [c * free[..., j, None] for c, j in zip(tool_columns(arm, x, joints), joints)]
+        step = np.zeros_like(x)
+        step[..., joints] = scaled_to_limit(dls(cols, e, damping), max_step)
+        x = np.clip(x + step, lower, upper)
+    return x
+
+
+def base_joint_step(task, q: np.ndarray, target: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """The ``resolving-ik`` base's active-joint changes (..., n_active) rad (``ResolvedIK.joint_step``)."""
+    iters, damping, max_step = RESOLVING_IK
+    joints = [j for j in task.arm.active_indices if j not in task.locked]
+    solution = resolved_ik(task.arm, q, target, joints, free, iters, damping, max_step)
+    idx = list(task.arm.active_indices)
+    md = np.float32(task.max_delta)
+    return np.clip(solution[..., idx] - f32(q)[..., idx], -md, md)
+
+
 def base_displacement(task, tool: np.ndarray, target: np.ndarray) -> np.ndarray:
     """The residual base's tool displacement (..., 3) m (``RESIDUAL_BASES[task.residual_base]``)."""
     if task.residual_base == "cylindrical":
@@ -83,11 +110,16 @@ def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.n
     pose ``q`` (..., J) with the tool at ``tool`` (before the clip to +-max_delta and the filter)."""
     if task.mode == "delta":
         return action[..., :-1]
-    dx = action[..., :-1]
+    dx, dq_base = action[..., :-1], None
     if task.residual:
         e = target - tool
         fade = np.minimum(1.0, norm(e) / np.float32(task.max_cartesian))[..., None] if task.residual_fade else 1.0
-        dx = dx * fade + base_displacement(task, tool, target)
+        dx = dx * fade
+        if task.residual_base == "resolving-ik":
+            dq_base = base_joint_step(task, q, target, free)
+        else:
+            dx = dx + base_displacement(task, tool, target)
     idx = task.arm.active_indices
     cols = [c * free[..., j, None] for c, j in zip(tool_columns(task.arm, q, idx), idx)]  # locked: a zero column
-    return scaled_to_limit(dls(cols, dx), task.max_delta)
+    dq = dls(cols, dx)
+    return scaled_to_limit(dq if dq_base is None else dq + dq_base, task.max_delta)
