@@ -86,6 +86,18 @@ _REPORT = dict(arm="oscar6-wrist", n_steps=30, inputs=("joints", "relative_scale
                targets="report", n_train=168, n_test=1000)
 _SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute", **THESIS_FLOOR)
 
+_SCENE_REACH = ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm; default ur5, its own collision capsules) in a "
+         "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
+         "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
+         "of the other links): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
+         "its distance) corrects a 10 cm straight step toward the target; 64 training scenarios, 1000 test "
+         "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
+         inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
+         n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
+         residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
+         scene="table-boxes", self_collision=True)
+
+
 PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
     ProtocolSpec("thesis-singlestep", "thesis §3.2.2: 2-20-6 net outputs the six joint angles (sigmoid scaled to the limits), one step",
              **_SINGLE),
@@ -167,24 +179,13 @@ PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
              "deltas + stop out; 30 steps; improved cost", arm="ur5", n_steps=30,
              inputs=("joints", "target_xyz", "relative_scaled"), start=None, hidden=(20,), targets="arm-poses",
              n_train=256, n_test=1000, objective="report-improved", default_evals=150_000),
-    ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm; default ur5, its own collision capsules) in a "
-             "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
-             "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
-             "of the other links): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
-             "its distance) corrects a 10 cm straight step toward the target; 64 training scenarios, 1000 test "
-             "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
-             inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
-             n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
-             residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
-             scene="table-boxes", self_collision=True),
-    ProtocolSpec("scene-reach-ik", "scene-reach with the re-solving IK's joint step as the base the network "
-             "corrects (10 damped-least-squares iterations from the current pose each step, the move to that "
-             "solution within +-5 deg a joint) instead of the straight tool step; the same inputs, filter, "
-             "scenarios and budget", arm="ur5", n_steps=30,
-             inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
-             n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
-             residual_base="resolving-ik", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
-             scene="table-boxes", self_collision=True),
+    _SCENE_REACH,
+    dataclasses.replace(
+        _SCENE_REACH, name="scene-reach-ik", residual_base="resolving-ik",
+        description="scene-reach with the re-solving IK's joint step as the base the network corrects (10 "
+                    "damped-least-squares iterations from the current pose each step, the move to that solution "
+                    "within +-5 deg a joint) instead of the straight tool step; the same inputs, filter, scenarios "
+                    "and budget"),
     ProtocolSpec("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
