@@ -65,3 +65,19 @@ def test_seed_with_fewer_inputs_pads_zero_weights(tmp_path):
     np.testing.assert_allclose(np.asarray(y_obst), np.asarray(y_reach), atol=1e-6)
     with pytest.raises(UserError, match="its network is"):
         seed_parameters(str(tmp_path), build(make_config({"protocol": "thesis-multistep"})).mlp, ("joints",))
+
+
+def test_scene_cost_counts_misses_detours_and_collisions():
+    """scene-reach-ik's cost: distance + 0.1 m per episode beyond 1 cm + 0.03 x the detour + 1 m per hit."""
+    from neuroarm.evaluate import Episodes
+    from neuroarm.experiments.objectives import episode_cost
+
+    z = np.zeros((1, 3), np.float32)
+    ep = Episodes(final_distance=np.array([[0.005, 0.02, 0.3]], np.float32), path_length=np.array([[0.5, 1.4, 0.2]], np.float32),
+                  steps=z, stopped=z.astype(bool), d_start=np.array([[0.4, 0.4, 0.4]], np.float32),
+                  collided=np.array([[False, False, True]]), held=z, tracking_error=z)
+    expected = ((0.005 + 0.03 * 0.1) + (0.02 + 0.1 + 0.03 * 1.0) + (0.3 + 0.1 + 0.0 + 1.0)) / 3
+    assert float(episode_cost("scene", ep)[0]) == pytest.approx(expected, rel=1e-6)
+    from neuroarm.experiments.protocols import get_protocol
+
+    assert get_protocol("scene-reach-ik").objective == "scene"

@@ -4,7 +4,11 @@
 targets, metres. ``report`` (report eq. 3.1): minus the mean of 0.6 TargetDistanceRatio +
 0.4 PathLengthRatio, 0 for an episode that hit an obstacle. ``report-improved``: mean final
 distance + 0.3 x the path beyond the straight line + 1 m per collision (metres; the report's
-PathLengthRatio is 1 for any path shorter than the straight line, so it rewards barely moving). ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
+PathLengthRatio is 1 for any path shorter than the straight line, so it rewards barely moving).
+``scene`` (scene-reach-ik): what a scene's success counts: mean final distance + 0.1 m per episode
+that ends farther than 1 cm + 0.03 x the path beyond the straight line + 1 m per collision (the
+improved cost's 0.3 per metre of detour made the network trade reached targets for shorter paths:
+on the Panda in table-boxes its test success fell from 94.3 % with the output zero to 87.2 %). ``imitation`` (thesis §3.2.4): mean squared error, rad², between the network's
 joint angles and the IK expert's on the training targets; each generation's best is also scored
 on the single-step task itself (``task_cost``, m) and on held-out expert demonstrations
 (``imitation_test``, rad²), the two curves of thesis Fig. 5.6.
@@ -25,6 +29,7 @@ from neuroarm.tasks import ReachTask
 
 N_HELD_OUT_DEMOS = 200  # test targets whose expert angles measure imitation generalisation
 PATH_WEIGHT = 0.3  # report-improved: metres of cost per metre of path beyond the straight line
+SCENE_PATH_WEIGHT, SCENE_MISS_COST, SCENE_SUCCESS_M = 0.03, 0.1, 0.01  # scene: per metre of detour, per miss; success
 
 
 def expert_angles(task: ReachTask, targets: np.ndarray) -> np.ndarray:
@@ -56,6 +61,11 @@ def episode_cost(objective: str, ep) -> jax.Array:
     if objective == "report-improved":  # metres: distance, + path beyond the straight line, + 1 m per hit
         excess = jnp.maximum(ep.path_length - ep.d_start, 0.0)
         return (ep.final_distance + PATH_WEIGHT * excess + ep.collided.astype(ep.final_distance.dtype)).mean(axis=1)
+    if objective == "scene":  # metres: distance, + a miss, + a little for the detour, + 1 m per hit
+        excess = jnp.maximum(ep.path_length - ep.d_start, 0.0)
+        miss = (ep.final_distance > SCENE_SUCCESS_M).astype(ep.final_distance.dtype)
+        return (ep.final_distance + SCENE_MISS_COST * miss + SCENE_PATH_WEIGHT * excess
+                + ep.collided.astype(ep.final_distance.dtype)).mean(axis=1)
     raise ValueError(f"objective {objective!r} is not computed from episodes")
 
 
@@ -63,7 +73,7 @@ def make_objective(setup, popsize: int):
     """``(cost, extras)``: ``cost(theta (P, n)) -> (P,)``; ``extras(best (n,)) -> dict of scalars``."""
     task, mlp = setup.task, setup.mlp
     train = jnp.asarray(setup.train_targets, jnp.float32)
-    if setup.protocol.objective in ("distance", "report", "report-improved", "tracking"):
+    if setup.protocol.objective in ("distance", "report", "report-improved", "tracking", "scene"):
         evaluate = population_evaluator(task, mlp, train, popsize, **setup.split("train"))
         return (lambda theta: episode_cost(setup.protocol.objective, evaluate(theta))), (lambda best: {})
     if setup.protocol.objective != "imitation":

@@ -112,4 +112,4 @@ class Phases:
 
 def unit_for(objective: str) -> str:
     """How a run's cost is shown: cm (distance costs), fitness (the report's, = -cost) or rad² (imitation)."""
-    return {"distance": "cm", "report-improved": "cm", "tracking": "cm", "report": "fitness"}.get(objective, "rad²")
+    return {"distance": "cm", "report-improved": "cm", "tracking": "cm", "scene": "cm", "report": "fitness"}.get(objective, "rad²")

@@ -36,7 +36,8 @@ def plot_convergence(metrics: dict[str, np.ndarray], path: Path, objective: str 
                           "report": (-1, 1, "training fitness: mean 0.6 TDR + 0.4 PLR"),
                           "imitation": (1, 1, "training cost: imitation MSE (rad²)"),
                           "report-improved": (1, 100, "training cost: distance + path excess + collisions (cm)"),
-                          "tracking": (1, 100, "training cost: mean distance, second half (cm)")}[objective]
+                          "tracking": (1, 100, "training cost: mean distance, second half (cm)"),
+                          "scene": (1, 100, "training cost: distance + 10 cm a miss + path excess + collisions (cm)")}[objective]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(metrics["evals"], sign * metrics["best_so_far"] * scale, label="best so far")
     ax.plot(metrics["evals"], sign * metrics["best"] * scale, alpha=0.5, lw=0.8, label="best of generation")
