@@ -175,17 +175,18 @@ def test_check_passes_for_a_scene_reach_run(scene_run, tmp_path, fmt):
     assert "scene=scene" in (tmp_path / "out" / "README.md").read_text()
 
 
-SMALL_SCENE = {  # thesis6 on a floor with one box between start and target: compiles in seconds, not minutes
+SMALL_SCENE = {  # oscar6-wrist on a floor with one box between start and target: compiles in seconds, not minutes
     "name": "small", "link_radius": 0.03, "target_clearance": 0.01,
-    "static": [{"kind": "halfspace", "point": [0.0, 0.0, -0.06], "normal": [0.0, 0.0, 1.0]}],
-    "target": {"regions": [{"centre": [0.35, 0.0, 0.25], "size": [0.2, 0.3, 0.2]}]},
+    "static": [{"kind": "halfspace", "point": [0.0, 0.0, -0.3], "normal": [0.0, 0.0, 1.0]}],
+    "target": {"regions": [{"centre": [0.45, 0.3, 0.3], "size": [0.2, 0.3, 0.2]}]},
     "random": [{"kind": "box", "count": [1, 1], "size_min": [0.04, 0.04, 0.04], "size_max": [0.08, 0.08, 0.08],
                 "along": [0.4, 0.6], "lateral": 0.05}],
 }
 
 
 def test_check_passes_for_a_small_scene_reach_run(tmp_path):
-    """``export --check`` on a scene-reach run in make test (issue 18): thesis6 in a floor-and-box scene,
+    """``export --check`` on a scene-reach run in make test (issue 18): oscar6-wrist in a floor-and-box scene
+    (its scene rollout compiles in about 18 s, thesis6's in 28 s),
     24 test scenarios, ONNX (the NumPy format shares the kit; its network is checked by the other
     families). The UR5 in table-boxes, both formats, is the slow test above."""
     from random_runs import random_run_dir
@@ -196,7 +197,7 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     from neuroarm.scenes.schema import parse_scene
 
     scene = parse_scene(SMALL_SCENE, "small scene")
-    task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("thesis6"), scene)
+    task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("oscar6-wrist"), scene)
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
     scenarios, _ = generate_scenarios(scene, task.arm, 24, 5)
     write_scenarios(tmp_path / "run" / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 5,

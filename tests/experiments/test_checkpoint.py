@@ -61,7 +61,14 @@ def test_planted_pickles_are_never_executed(tmp_path, algo):
     (run / "checkpoint.pkl").write_bytes(payload)
     for name in ("vecnormalize.pkl", "model.pkl", "population.pkl"):
         (run / name).write_bytes(payload)
-    # a checkpoint whose carry leaf is a pickled object array: refused, not run
+    for args in (evolve + ["--resume"], ["evaluate", run], ["report", run]):
+        proc = _cli(*args)
+        assert proc.returncode == 0, (args, proc.stderr)
+        assert not marker.exists(), args
+
+
+def test_a_checkpoint_holding_a_pickled_object_array_is_refused_not_run(tmp_path):
+    marker = tmp_path / "EXECUTED"
     bad = tmp_path / "bad"
     evolve_bad = ["evolve", "--protocol", "toy-reach", "--evals", "300", "--popsize", "15", "--out", bad,
                   "--no-progress", "--no-report"]
@@ -72,10 +79,6 @@ def test_planted_pickles_are_never_executed(tmp_path, algo):
     buf = io.BytesIO()
     np.savez(buf, **arrays)
     (bad / "checkpoint.npz").write_bytes(buf.getvalue())
-    for args in (evolve + ["--resume"], ["evaluate", run], ["report", run]):
-        proc = _cli(*args)
-        assert proc.returncode == 0, (args, proc.stderr)
-        assert not marker.exists(), args
     proc = _cli(*evolve_bad, "--resume")
     assert proc.returncode == 2 and "checkpoint.npz" in proc.stderr and proc.stderr.strip().count("\n") == 0, proc.stderr
     assert not marker.exists()

@@ -142,7 +142,7 @@ def test_out_dot_overwrite_in_a_working_directory(tmp_path):
     assert proc.returncode == 2 and "not a neuroarm run" in proc.stderr and _files(tmp_path) == ["work.py"]
     run = tmp_path / "run"
     run.mkdir()
-    assert subprocess.run(cmd[:-2] + ["--no-progress"], cwd=run, capture_output=True).returncode == 0
+    assert subprocess.run(cmd[:-2] + ["--no-progress", "--no-report"], cwd=run, capture_output=True).returncode == 0
     proc = subprocess.run(cmd + ["--seed", "4"], cwd=run, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert (run / "report.html").is_file() and '"seed": 4' in (run / "summary.json").read_text()

@@ -56,7 +56,7 @@ def _evolve_cmd(out: Path, evals: int) -> list[str]:
 
 
 def test_resume_after_sigkill_gives_identical_result(tmp_path):
-    evals = 150000  # ~15000 toy generations: seconds of work, so the kill lands mid-run
+    evals = 60000  # ~6000 toy generations: seconds of work, so the kill (after generation 400) lands mid-run
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
     subprocess.run(_evolve_cmd(tmp_path / "full", evals), check=True, env=env, capture_output=True)
     proc = subprocess.Popen(_evolve_cmd(tmp_path / "killed", evals), env=env, stdout=subprocess.DEVNULL,
