@@ -139,12 +139,18 @@ def _action_blocks(task: ReachTask) -> list[dict]:
     if task.mode == "absolute":
         return [{"name": "angles", "size": n, "units": "rad", "meaning": "active joint angles, within the limits"}]
     if task.mode == "cartesian":
-        base = (f"; added to a {task.residual_base} step of at most {task.max_cartesian:.6g} m toward the target"
-                if task.residual else "")
-        return [{"name": "displacement", "size": 3, "units": "m",
-                 "meaning": f"tool x, y, z, each within +-{task.max_cartesian:.6g} m{base}; joint step by damped "
-                            f"least squares on the tool Jacobian, scaled to at most {task.max_delta:.6g} rad a joint"},
-                stop]
+        if task.residual and task.residual_base == "resolving-ik":
+            meaning = (f"tool x, y, z, each within +-{task.max_cartesian:.6g} m; turned into a joint step by damped "
+                       f"least squares on the tool Jacobian and added to the re-solving IK's joint step (10 damped-"
+                       f"least-squares iterations from the current pose toward the target, the move to that solution "
+                       f"within +-{task.max_delta:.6g} rad a joint); the sum scaled to at most {task.max_delta:.6g} rad "
+                       f"a joint")
+        else:
+            base = (f"; added to a {task.residual_base} step of at most {task.max_cartesian:.6g} m toward the target"
+                    if task.residual else "")
+            meaning = (f"tool x, y, z, each within +-{task.max_cartesian:.6g} m{base}; joint step by damped least "
+                       f"squares on the tool Jacobian, scaled to at most {task.max_delta:.6g} rad a joint")
+        return [{"name": "displacement", "size": 3, "units": "m", "meaning": meaning}, stop]
     return [{"name": "deltas", "size": n, "units": "rad",
              "meaning": f"change of each active joint, within +-{task.max_delta:.6g} rad; add, then clip to the limits"},
             stop]
