@@ -147,6 +147,25 @@ def test_check_disagreement_exits_2_in_one_line_and_leaves_nothing(toy_run, tmp_
     assert res.stderr.strip().count("\n") == 0 and not list(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("response, match", [
+    (1e-5, "on 100 of the 100 test episodes the simulator reproduces"),  # reproduced, within 10x: over the 50 % cap
+    (1e-3, "too chaotic"),  # the simulator reproduces none of them: the check cannot vouch
+])
+def test_rounding_rule_refuses_what_its_shares_do_not_allow(toy_run, tmp_path, monkeypatch, response, match):
+    import neuroarm.export.replay as replay
+
+    exported = replay.exported
+
+    def off_by_50_microns(policy, episodes):
+        out = exported(policy, episodes)
+        return {**out, "distance": out["distance"] + 5e-5}
+
+    monkeypatch.setattr(replay, "exported", off_by_50_microns)
+    monkeypatch.setattr(replay, "_nudged", lambda rc, ep, d, hit: (np.full(len(d), response), np.zeros(len(d), bool)))
+    res = CliRunner().invoke(app, ["export", str(toy_run), "--format", "numpy", "--out", str(tmp_path / "np"), "--check"])
+    assert res.exit_code == 2 and match in res.stderr and res.stderr.strip().count("\n") == 0, res.output
+
+
 @pytest.mark.parametrize("args, match", [
     (["{tmp}/missing", "--format", "numpy"], "no controller.json"),
     (["{run}", "--format", "tflite"], "unknown format 'tflite'; choose from numpy, onnx"),

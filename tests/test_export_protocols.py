@@ -30,9 +30,8 @@ def test_check_passes_for_every_protocol_family(tmp_path, name, fmt):
     result = export_run(tmp_path / "run", fmt, tmp_path / "out", check=True, n_check=100)
     replay = result.replay
     assert replay.n == 100 and replay.max_distance_error <= 1e-5 and replay.us_per_step > 0
-    # most episodes the simulator reproduces under a one-ulp nudge agree outright (replay.MAX_ROUNDING_SHARE);
-    # a random network over 40 steps among moving spheres is chaotic: the simulator's own response exceeds 1e-5 m
-    assert replay.rounding_limited <= 50 + replay.sensitive
+    # the rounding rule's shares (replay.MAX_ROUNDING_SHARE, MIN_REPRODUCED_SHARE) raise inside export_run;
+    # a random network over 40 steps among moving spheres is chaotic: 61 of its 100 episodes are sensitive
     if task.mode != "cartesian":  # joint-delta and single-step episodes are well conditioned: all agree outright
         assert replay.rounding_limited == 0
 
@@ -129,15 +128,19 @@ def test_exported_step_is_the_simulators_step_on_the_resolving_ik_base():
     from neuroarm.tasks import ReachTask, reach_numpy
 
     task = ReachTask(get_arm("thesis6"), 30, np.radians(5), ("joints", "relative_scaled"), mode="cartesian",
-                     residual=True, max_cartesian=0.10, residual_base="resolving-ik")
+                     residual=True, max_cartesian=0.10, residual_base="resolving-ik", locked=(5,))
     rng = np.random.default_rng(3)
     q = rng.uniform(task.arm.lower, task.arm.upper, (300, task.arm.n_joints)).astype(np.float32)
     target = rng.uniform([0.2, -0.4, 0.05], [0.6, 0.4, 0.5], (300, 3)).astype(np.float32)
     action = np.concatenate([rng.uniform(-0.1, 0.1, (300, 3)), np.zeros((300, 1))], -1).astype(np.float32)
-    state = task.reset(None, jnp.asarray(target.T), q0=jnp.asarray(q.T))
+    free = rng.uniform(size=(300, task.arm.n_joints)) > 0.2  # a failed joint in some episodes, on top of the lock
+    state = task.reset(None, jnp.asarray(target.T), q0=jnp.asarray(q.T), free=jnp.asarray(free.T))
     after = np.asarray(jax.jit(lambda s, a: task.step(s, a))(state, jnp.asarray(action.T)).q).T
-    ours = reach_numpy.step(task, reach_numpy.reset(task, q, target), action).q
+    ours = reach_numpy.step(task, reach_numpy.reset(task, q, target, free=free), action).q
+    assert np.array_equal(ours[:, 5], q[:, 5]) and np.array_equal(ours[~free], q[~free])  # locked and failed joints stay
     assert (np.abs(after - q).max(axis=1) > 1e-3).mean() > 0.9  # the steps move
     close = np.abs(ours - after).max(axis=1) <= 2e-6
-    assert close.mean() >= 0.99, close.mean()  # measured: all 300 within 5.7e-7 rad
-    np.testing.assert_allclose(ours, after, atol=1e-5, rtol=0)
+    # measured: 296 of 300 within 2e-6 rad; the largest, 1.4e-5 rad, where 2-3 failed joints leave a nearly
+    # singular arm and the ten float32 iterations amplify rounding (all joints free: every one within 5.7e-7 rad)
+    assert close.mean() >= 0.98, close.mean()
+    np.testing.assert_allclose(ours, after, atol=5e-5, rtol=0)

@@ -204,7 +204,6 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
                                                                 "link_radius": scene.link_radius}, scenarios)
     replay = export_run(tmp_path / "run", "onnx", tmp_path / "out", check=True, n_check=24).replay
     assert replay.n == 24 and replay.max_distance_error <= 1e-5 and replay.collision_mismatches == 0
-    assert replay.rounding_limited <= 12 + replay.sensitive
 
 
 def test_a_safety_filter_among_cylinders_is_refused_in_one_line(tmp_path):

@@ -117,7 +117,7 @@ def export(
         noise = "; noise off (the export adds none)" if p.noise_off else ""
         rounding = (f"; {p.rounding_limited} rounding-limited episode(s) within {ROUNDING_FACTOR:g}x the simulator's own response to "
                     f"one float32 ulp of the start pose (up to {p.rounding_max_error:.3g} m; the simulator itself moves "
-                    f"by more than 1e-05 m in {p.sensitive})") if p.rounding_limited else ""
+                    f"by more than 1e-05 m in {p.sensitive} of {p.n} episodes)") if p.rounding_limited else ""
         typer.echo(f"--check: {p.n} test episodes replayed: final distances within {p.max_distance_error:.2g} m of the "
                    f"simulator's, {p.collision_mismatches} collision verdict(s) differ{rounding}{noise}")
         typer.echo(f"{p.us_per_step:.0f} microseconds per control step (observe, act, step; one episode, CPU)")

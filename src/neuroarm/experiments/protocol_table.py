@@ -43,7 +43,7 @@ class ProtocolSpec:
     residual_base: str = "straight"  # that step: "straight", "cylindrical", "ik" or "resolving-ik" (ReachTask.residual_base)
     safety_margin: float = 0.0  # m, > 0: the task's safety filter between controller and arm (ReachTask)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
-    objective: str = "distance"  # "distance" (mean final distance), "imitation" (MSE to IK experts), "report"
+    objective: str = "distance"  # "distance", "imitation", "report", "report-improved", "tracking", "scene" (objectives.py)
     n_obstacles: int = 0  # spheres per episode, at the midpoint between start tool and target
     starts: str | None = None  # start-pose family (START_FAMILIES) per episode; None: every episode at ``start``
     world: str | None = None  # changing world (WORLDS): "tracking", "moving-spheres", "failures"; None: fixed

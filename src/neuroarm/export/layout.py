@@ -19,7 +19,7 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.controller_io import arm_dict, controller_meta
 from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.tasks import ReachTask
-from neuroarm.tasks.actions_numpy import BASES
+from neuroarm.tasks.actions_numpy import BASES, RESOLVING_IK
 from neuroarm.tasks.inputs import export_layout, random_observations, unexportable
 from neuroarm.tasks.safety import SAFETY_RATE
 from neuroarm.tasks.scene_numpy import PARAMETERS, active as has_scene
@@ -141,7 +141,7 @@ def _action_blocks(task: ReachTask) -> list[dict]:
     if task.mode == "cartesian":
         if task.residual and task.residual_base == "resolving-ik":
             meaning = (f"tool x, y, z, each within +-{task.max_cartesian:.6g} m; turned into a joint step by damped "
-                       f"least squares on the tool Jacobian and added to the re-solving IK's joint step (10 damped-"
+                       f"least squares on the tool Jacobian and added to the re-solving IK's joint step ({RESOLVING_IK[0]} damped-"
                        f"least-squares iterations from the current pose toward the target, the move to that solution "
                        f"within +-{task.max_delta:.6g} rad a joint); the sum scaled to at most {task.max_delta:.6g} rad "
                        f"a joint")

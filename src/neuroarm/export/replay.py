@@ -19,7 +19,9 @@ reproduces under the nudge (its response within 1e-5 m): most of those must agre
 export that is wrong everywhere cannot hide behind it. Episodes where the simulator's own response
 exceeds 1e-5 m (a chaotic controller: a random network over 40 steps among moving spheres moves its
 final distance by a median 3e-5 m, up to 3.4 cm, for one ulp of the start pose) do not count
-against that share, and must still agree within ``ROUNDING_FACTOR`` times their response.
+against that share, and must still agree within ``ROUNDING_FACTOR`` times their response; at least
+``MIN_REPRODUCED_SHARE`` of all episodes must be ones the simulator reproduces, else the check
+refuses to vouch for the export.
 Measured: 5 of 1000 test episodes of a 60-evaluation ``report-obstacles-improved`` run, 8 of 100
 for a random network on that protocol; none on the joint-delta protocols; for a random network on
 ``beyond-moving-obstacles`` 52 of 100, all within 5.8x the simulator's response, 4 of them among
@@ -45,6 +47,7 @@ N_EPISODES = 1000
 DISTANCE_TOLERANCE = 1e-5  # m
 ROUNDING_FACTOR = 10.0  # a rounding-limited episode may differ by this many times the simulator's 1-ulp response
 MAX_ROUNDING_SHARE = 0.5  # at most this share of the episodes the simulator reproduces may be rounding-limited
+MIN_REPRODUCED_SHARE = 0.25  # and at least this share of all episodes must be ones it reproduces
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +63,8 @@ class Replay:
     noise_off: bool
     rounding_limited: int = 0  # episodes accepted by the one-ulp rule (module docstring)
     rounding_max_error: float = 0.0  # m, their largest difference
-    sensitive: int = 0  # episodes the simulator itself moves by more than the tolerance under a one-ulp nudge
+    sensitive: int = 0  # episodes the simulator itself moves by more than the tolerance (or flips) under a one-ulp
+    # nudge; 0 also where no episode differed, so the nudge did not run
 
 
 def replay_episodes(rc: RunController, n: int = N_EPISODES) -> dict:
@@ -146,8 +150,13 @@ def replay_check(rc: RunController, policy, n: int = N_EPISODES) -> Replay:
     if len(out):
         response, flips = _nudged(rc, episodes, d_sim, hit_sim)
         accepted = (err[out] <= ROUNDING_FACTOR * response[out]) & (~differ[out] | flips[out])
-        reproduced = response <= DISTANCE_TOLERANCE
+        reproduced = (response <= DISTANCE_TOLERANCE) & ~flips
         sensitive = int((~reproduced).sum())
+        if reproduced.sum() < MIN_REPRODUCED_SHARE * len(err):
+            raise UserError(f"--check: the simulator itself reproduces only {int(reproduced.sum())} of {len(err)} test "
+                            f"episodes to {DISTANCE_TOLERANCE:g} m under a one-ulp nudge of the start pose (at least "
+                            f"{MIN_REPRODUCED_SHARE:.0%} needed): this controller is too chaotic for the check to vouch for "
+                            f"the export")
         if (accepted & reproduced[out]).sum() > MAX_ROUNDING_SHARE * reproduced.sum():
             raise UserError(f"--check: the export disagrees with the simulator beyond {DISTANCE_TOLERANCE:g} m on "
                             f"{int(reproduced[out].sum())} of the {int(reproduced.sum())} test episodes the simulator "
