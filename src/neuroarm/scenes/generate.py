@@ -37,7 +37,6 @@ from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
 CHUNK = 256  # scenarios per IK batch: one compiled shape for every round
-IK_POSITION_ONLY = True  # rule 3's IK: the tool position's residual alone (ik_restarts: 15x faster on the Panda)
 
 
 def chunk_size(n: int) -> int:
@@ -134,7 +133,8 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
     obstacles = obstacles + [obstacles[0]] * pad
     target_ok = point_clearance(targets, obstacle_set(obstacles, size)) >= scene.target_clearance
     start = np.asarray(arm.start_pose, np.float64)
-    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, seed=ik_seed, position_only=IK_POSITION_ONLY)
+    # rule 3 asks for a position only: the position-only residual is 1.7x (UR5) to 8x (Panda) faster
+    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, seed=ik_seed, position_only=True)
     # one clearance call: each candidate's start pose, then its r IK poses
     poses = np.concatenate([np.tile(start, (chunk, 1)), qs.reshape(-1, arm.n_joints)])
     reps = obstacle_set(obstacles + [o for o in obstacles for _ in range(r)], size)

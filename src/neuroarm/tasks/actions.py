@@ -25,6 +25,7 @@ import jax.numpy as jnp
 
 from neuroarm.arms.jacobian import column, dls_step, norm, resolved_ik, scaled_to_limit
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
+from neuroarm.tasks.actions_numpy import RESOLVING_IK
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
 
@@ -154,7 +155,7 @@ class ResolvedIK(ResidualBase):
     failed joints (``free``) take no part."""
 
     name = "resolving-ik"
-    iters, damping, max_step = 10, 0.02, 0.2  # ResolvingIK's defaults
+    iters, damping, max_step = RESOLVING_IK  # ResolvingIK's defaults
 
     def joint_step(self, task, params, state):
         free = [j for j in task.arm.active_indices if j not in task.locked]

@@ -18,7 +18,8 @@ from neuroarm.arms.numpy_jacobian import tool_columns
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
 BASES = ("straight", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
-RESOLVING_IK = (10, 0.02, 0.2)  # iterations, damping (m), trust region (rad): neuroarm.tasks.actions.ResolvedIK
+RESOLVING_IK = (10, 0.02, 0.2)  # iterations, damping (m), trust region (rad): the re-solving IK baseline's defaults
+# and its residual base's (neuroarm.baselines.resolving_ik.ResolvingIK, neuroarm.tasks.actions.ResolvedIK)
 
 
 def f32(values) -> np.ndarray:
