@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from random_runs import random_run_dir
 
 
 def cli(*args, check_code=0):
@@ -74,9 +75,7 @@ def test_targets_of_a_moving_sphere_protocol_are_evaluated_with_its_three_sphere
     assert "evaluate` draws its moving-spheres world" in out
     assert f.read_text().splitlines()[0] == "x,y,z"  # no static sphere: evaluate draws the world's three
     run = tmp_path / "moving-run"
-    # the run's test set is the file, so evaluate's program is the one the run compiled (the cache)
-    cli("evolve", "--protocol", "beyond-moving-obstacles", "--evals", "12", "--popsize", "6", "--test-targets", f,
-        "--out", run, "--no-progress", "--no-report")
+    random_run_dir(run, "beyond-moving-obstacles")  # what evaluate reads of a run; evolving it cost 40 s of compiling
     m = json.loads(cli("evaluate", run, "--targets", f, "--json").stdout)
     assert m["n_targets"] == 6 and m["collisions"] + m["avoided"] == 6
 
