@@ -41,9 +41,8 @@ STUDIES = ("thesis", "report", "pick-place", "beyond", "scenes")
 
 def reproduce(
     study: str = typer.Argument(..., help=f"study to reproduce: {', '.join(STUDIES)}"),
-    budget: str = typer.Option("quick", help="quick (reduced budgets: 205-294 s measured for "
-                                   "thesis, report and pick-place on 2 cores, docs/results.md; beyond not timed) or "
-                                   "paper (the study's budgets)"),
+    budget: str = typer.Option("quick", help="quick (reduced budgets; the wall times measured on 2 cores are in "
+                                   "docs/results.md, 'Quick budgets') or paper (the study's budgets)"),
     out: Path = typer.Option(..., help="directory for runs, results.md, results.json and figures/"),
     runs: Optional[int] = typer.Option(None, min=1, help="runs per setting (default 5, at least 2; scenes: default 1; "
                                                          "pick-place: one system per setting, as the thesis)"),
