@@ -145,3 +145,34 @@ def test_zeroed_network_row_equals_a_rollout_with_zero_weights():
     assert float(np.asarray(zero.path_length).min()) > 0.05  # the base step moves the arm
     other = rollout(task, mlp, jnp.full((1, mlp.n_params), 0.3), targets, obstacles, None, world)
     assert not np.allclose(np.asarray(other.final_distance), np.asarray(zero.final_distance))  # a network matters
+
+
+def test_noise_levels_share_one_compilation_and_keep_the_static_tasks_figures(tmp_path):
+    """Part 3's network rows: the noise levels of one kind reuse one compiled rollout (the task's
+    numbers traced), and give the static task's mean distance to float32 round-off."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from random_runs import random_run_dir
+
+    from neuroarm.evaluate import rollout
+    from neuroarm.experiments.protocols import get_protocol
+    from neuroarm.reproduce.beyond.measure import evaluate_net, load_net
+
+    random_run_dir(tmp_path / "run", "beyond-noise")
+    targets = get_protocol("beyond-noise").test_targets()[:64]
+    key = jax.random.PRNGKey(3)
+    task, controller, params = load_net(tmp_path / "run")
+    got = {}
+    for level in (0.005, 0.02):
+        got[level] = evaluate_net(tmp_path / "run", targets, key=key, task_change={"sensor_noise": level})
+        if level == 0.005:
+            size = rollout._cache_size()
+    assert rollout._cache_size() == size  # the second level compiled nothing
+    for level, r in got.items():
+        static = dataclasses.replace(task, sensor_noise=level)
+        want = rollout(static, controller, params, jnp.asarray(targets, jnp.float32), None, None, None, key)
+        assert abs(r["mean_distance_m"] - float(np.asarray(want.final_distance).mean())) <= 1e-6
+    assert got[0.005]["mean_distance_m"] != got[0.02]["mean_distance_m"]  # the level reaches the rollout

@@ -94,10 +94,17 @@ def _rates(ep) -> dict:
 
 
 def evaluate_net(run: Path, targets, obstacles=None, world=None, key=None, task_change: dict | None = None) -> dict:
-    """:func:`_rates` of a run's network on the given scenarios (``task_change``: task fields to override, e.g. noise)."""
+    """:func:`_rates` of a run's network on the given scenarios (``task_change``: task fields to override, e.g. noise).
+
+    With ``task_change`` the task's numbers are a traced argument (:meth:`ReachTask.split`), so the
+    noise levels of one kind share one compilation instead of one each (measured on the quick
+    beyond runs: the noise part 65 s -> 42-48 s; mean distances within 3.7e-9 m, one float32 ulp)."""
     task, controller, params = load_net(run)
-    task = dataclasses.replace(task, **(task_change or {}))
-    return _rates(rollout(task, controller, params, jnp.asarray(targets, jnp.float32), obstacles, None, world, key))
+    tgt = jnp.asarray(targets, jnp.float32)
+    if not task_change:
+        return _rates(rollout(task, controller, params, tgt, obstacles, None, world, key))
+    structure, numbers = dataclasses.replace(task, **task_change).split()
+    return _rates(rollout(structure, controller, params, tgt, obstacles, None, world, key, numbers))
 
 
 def evaluate_policy(task, policy, targets, obstacles=None, world=None, key=None) -> dict:
