@@ -41,11 +41,11 @@ def measure(run: Path, test: Path, rows: list[str]) -> dict:
     import numpy as np
 
     from neuroarm.reproduce.beyond.measure import load_net
-    from neuroarm.reproduce.scenes.measure import ompl_figures, test_split
+    from neuroarm.reproduce.scenes.measure import SUCCESS_M, ompl_figures, test_split
 
     task, _, _ = load_net(run)
     ev = np.load(run / "evaluation.npz")
-    success = (ev["test_final_distance"] <= 0.01) & ~ev["test_collided"]
+    success = (ev["test_final_distance"] <= SUCCESS_M) & ~ev["test_collided"]  # as reproduce.scenes.measure.figures
     out = {"network": {"success": float(success.mean())}, **_policy_rows(task, test_split(test, task), rows)}
     r = ompl_figures(task.arm, test, 100, 5.0)
     pe = r.pop("per_episode")

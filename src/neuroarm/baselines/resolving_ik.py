@@ -35,11 +35,11 @@ class ResolvingIK:
     is the active joints' ``solution - q`` (rad) then the stop value. Locked joints take no part.
     """
 
-    iters: int = RESOLVING_IK[0]  # 10
+    iters: int = RESOLVING_IK.iters
     """Damped-least-squares iterations per step (from the current pose)."""
-    damping: float = RESOLVING_IK[1]  # 0.02
+    damping: float = RESOLVING_IK.damping
     """lambda, metres: keeps the step bounded near singular poses and unreachable targets."""
-    max_step: float = RESOLVING_IK[2]  # 0.2
+    max_step: float = RESOLVING_IK.max_step
     """Largest joint change of one iteration, radians (the trust region)."""
     tol: float = 1e-3
     """Stop once the tool is within this distance of the target, metres."""

@@ -141,7 +141,7 @@ def _action_blocks(task: ReachTask) -> list[dict]:
     if task.mode == "cartesian":
         if task.residual and task.residual_base == "resolving-ik":
             meaning = (f"tool x, y, z, each within +-{task.max_cartesian:.6g} m; turned into a joint step by damped "
-                       f"least squares on the tool Jacobian and added to the re-solving IK's joint step ({RESOLVING_IK[0]} damped-"
+                       f"least squares on the tool Jacobian and added to the re-solving IK's joint step ({RESOLVING_IK.iters} damped-"
                        f"least-squares iterations from the current pose toward the target, the move to that solution "
                        f"within +-{task.max_delta:.6g} rad a joint); the sum scaled to at most {task.max_delta:.6g} rad "
                        f"a joint")

@@ -11,6 +11,8 @@ feature axis (joint, xyz) last. NumPy only (copied into exports).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from neuroarm.arms.numpy_fk import tool_position
@@ -18,8 +20,18 @@ from neuroarm.arms.numpy_jacobian import tool_columns
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
 BASES = ("straight", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
-RESOLVING_IK = (10, 0.02, 0.2)  # iterations, damping (m), trust region (rad): the re-solving IK baseline's defaults
-# and its residual base's (neuroarm.baselines.resolving_ik.ResolvingIK, neuroarm.tasks.actions.ResolvedIK)
+
+
+class ResolvingIKNumbers(NamedTuple):
+    """The re-solving IK's numbers: the baseline's defaults and its residual base's
+    (:class:`neuroarm.baselines.resolving_ik.ResolvingIK`, :class:`neuroarm.tasks.actions.ResolvedIK`)."""
+
+    iters: int  # damped-least-squares iterations per step, from the current pose
+    damping: float  # m, lambda
+    max_step: float  # rad, the largest joint change of one iteration (the trust region)
+
+
+RESOLVING_IK = ResolvingIKNumbers(10, 0.02, 0.2)
 
 
 def f32(values) -> np.ndarray:
