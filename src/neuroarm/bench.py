@@ -31,7 +31,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import platform
 import subprocess
 import sys
@@ -46,6 +45,7 @@ import numpy as np
 from neuroarm.bench_generation import best_time as _best_time
 from neuroarm.bench_generation import generation_breakdown
 from neuroarm.bench_scenes import bench_scenes
+from neuroarm._platform import usable_cores
 from neuroarm.bench_seeds import bench_seeds_batched
 from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes
 from neuroarm.errors import UserError
@@ -63,8 +63,7 @@ WORKER = ("import sys; from neuroarm._platform import configure_host_devices; co
 
 
 def machine() -> str:
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"{platform.machine()} {cores} cores, {jax.device_count()} {jax.devices()[0].platform} device(s)"
+    return f"{platform.machine()} {usable_cores()} cores, {jax.device_count()} {jax.devices()[0].platform} device(s)"
 
 
 def _numpy_dh_tool(arm, q: np.ndarray, lowest: bool = False):

@@ -99,8 +99,9 @@ def _animate(path: Path, task, ep, tr, moving: bool) -> None:
                      np.asarray(ep.steps[0]))
 
 
-def make_animations(out: Path, n: int = 3) -> list[str]:
+def make_animations(out: str | Path, n: int = 3) -> list[str]:
     """One GIF per scenario family, ``n`` episodes each, of run 0 of its setting."""
+    out = Path(out)
     d = out / "animations"
     d.mkdir(exist_ok=True)
     p = get_protocol("beyond-tracking")

@@ -246,5 +246,11 @@ def dynamics(out: Path, runs: int, n_targets: int = 200) -> dict:
     return res
 
 
+def measure_part(out: str | Path, part: str, runs: int) -> dict:
+    """:func:`cached` figures of one part of :data:`PARTS` (a job of :mod:`neuroarm.reproduce.parallel`)."""
+    out = Path(out)
+    return cached(out, part, lambda: PARTS[part](out, runs))
+
+
 PARTS = {"tracking": tracking, "moving_obstacles": moving_obstacles, "noise": noise, "failures": failures,
          "other_arms": other_arms, "dynamics": dynamics}  # in the order they are measured

@@ -7,9 +7,10 @@ import json
 import time
 from pathlib import Path
 
-from neuroarm.reproduce.beyond.figures import make_animations, make_figures
-from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, cached
+from neuroarm.reproduce.beyond.figures import make_figures
+from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, measure_part
 from neuroarm.reproduce.markdown import goals_and_figures, table
+from neuroarm.reproduce.parallel import run_calls
 from neuroarm.reproduce.runs import save_results
 from neuroarm.reproduce.spec import load_summary
 
@@ -114,10 +115,18 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     return "\n".join(md) + "\n"
 
 
+# seconds each part took alone on the quick runs (2 cores): the order the worker processes take them in
+LONGEST_FIRST = {"moving_obstacles": 58, "dynamics": 45, "failures": 40, "noise": 37, "tracking": 6, "other_arms": 6}
+
+
 def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
     t0 = time.perf_counter()
-    res = {part: cached(out, part, lambda measure=measure: measure(out, runs)) for part, measure in PARTS.items()}
-    figures = make_figures(out, res) + make_animations(out)
+    order = sorted(PARTS, key=lambda p: -LONGEST_FIRST.get(p, 0))
+    here = "neuroarm.reproduce.beyond"
+    run_calls([(f"{here}.measure:measure_part", [str(out), part, runs]) for part in order]
+              + [(f"{here}.figures:make_animations", [str(out)])])
+    res = {part: measure_part(out, part, runs) for part in PARTS}  # each read back from DIR/evals
+    figures = make_figures(out, res) + sorted(p.name for p in (out / "animations").glob("*.gif"))
 
     budget = json.loads((out / "plan.json").read_text())["budget"]
     runs_wall = sum(load_summary(out, s.name)["wall_s"] for s in specs)
