@@ -39,14 +39,27 @@ from neuroarm.tasks.worlds import locked_joint
 PART_FORMATS = {"moving_obstacles": 2}
 
 
+def _cache(out: Path, part: str) -> dict | None:
+    """The figures ``DIR/evals/<part>.json`` holds, None if missing or of an older format."""
+    path = out / "evals" / f"{part}.json"
+    if not path.is_file():
+        return None
+    res = json.loads(path.read_text())
+    fmt = PART_FORMATS.get(part)
+    return res if fmt is None or res.get("format") == fmt else None
+
+
+def is_cached(out: Path, part: str) -> bool:
+    return _cache(out, part) is not None
+
+
 def cached(out: Path, part: str, compute) -> dict:
     """``compute()`` once per reproduction directory: ``DIR/evals/<part>.json``."""
     path = out / "evals" / f"{part}.json"
     fmt = PART_FORMATS.get(part)
-    if path.is_file():
-        res = json.loads(path.read_text())
-        if fmt is None or res.get("format") == fmt:
-            return res
+    res = _cache(out, part)
+    if res is not None:
+        return res
     if sys.stderr.isatty():  # the evolution's progress bar has ended; say what the wait is for
         print(f"beyond: measuring {part.replace('_', ' ')} ...", file=sys.stderr, flush=True)
     res = compute() if fmt is None else {"format": fmt, **compute()}

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from neuroarm.reproduce.beyond.figures import make_figures
-from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, measure_part
+from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, is_cached, measure_part
 from neuroarm.reproduce.markdown import goals_and_figures, table
 from neuroarm.reproduce.parallel import run_calls
 from neuroarm.reproduce.runs import save_results
@@ -115,16 +115,26 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     return "\n".join(md) + "\n"
 
 
-# seconds each part took alone on the quick runs (2 cores): the order the worker processes take them in
-LONGEST_FIRST = {"moving_obstacles": 58, "dynamics": 45, "failures": 40, "noise": 37, "tracking": 6, "other_arms": 6}
+# seconds each job took alone on the quick runs (2 cores), the order the worker processes take them in;
+# the animations' 70 s is the difference of two sequential measurements in different sessions (264 s with
+# them, 193 s without), not a measurement of their own
+LONGEST_FIRST = {"animations": 70, "moving_obstacles": 58, "dynamics": 45, "failures": 40, "noise": 37, "tracking": 6,
+                 "other_arms": 6}
+ANIMATIONS = "neuroarm.reproduce.beyond.figures:make_animations"
+MEASURE = "neuroarm.reproduce.beyond.measure:measure_part"
+
+
+def measurement_calls(out: Path, runs: int) -> list[tuple[str, list]]:
+    """The jobs of :func:`write_results` for :func:`neuroarm.reproduce.parallel.run_calls`, longest
+    first: every part not yet cached in ``DIR/evals``, and the animations."""
+    jobs = [p for p in PARTS if not is_cached(out, p)] + ["animations"]
+    jobs.sort(key=lambda j: -LONGEST_FIRST.get(j, 0))
+    return [(ANIMATIONS, [str(out)]) if j == "animations" else (MEASURE, [str(out), j, runs]) for j in jobs]
 
 
 def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
     t0 = time.perf_counter()
-    order = sorted(PARTS, key=lambda p: -LONGEST_FIRST.get(p, 0))
-    here = "neuroarm.reproduce.beyond"
-    run_calls([(f"{here}.measure:measure_part", [str(out), part, runs]) for part in order]
-              + [(f"{here}.figures:make_animations", [str(out)])])
+    run_calls(measurement_calls(out, runs))
     res = {part: measure_part(out, part, runs) for part in PARTS}  # each read back from DIR/evals
     figures = make_figures(out, res) + sorted(p.name for p in (out / "animations").glob("*.gif"))
 
