@@ -16,6 +16,8 @@ static:
   - {kind: box, centre: [-0.70, -0.40, 0.33], size: [0.30, 0.02, 0.66]} # right side (y < 0)
   - {kind: box, centre: [-0.70, 0.40, 0.33], size: [0.30, 0.02, 0.66]}  # left side
   - {kind: box, centre: [-0.70, 0.0, 0.33], size: [0.30, 0.02, 0.66]}   # divider at y = 0
+bases:                             # the Panda's start tool points along its +x, the UR5's along -x: turn it to face the scene
+  panda: {yaw_deg: 180}
 target:
   regions:                           # in the compartments: 6-7 cm from every board, 0.05-0.18 m behind the front
     - {centre: [-0.665, -0.20, 0.17], size: [0.13, 0.24, 0.18]}

@@ -12,6 +12,8 @@ static:
   - kind: box            # the table: top at z = 0, x -0.85..-0.35, y -0.45..0.45
     centre: [-0.60, 0.0, -0.40]
     size: [0.50, 0.90, 0.80]
+bases:                             # the Panda's start tool points along its +x, the UR5's along -x: turn it to face the scene
+  panda: {yaw_deg: 180}
 target:
   regions:
     - centre: [-0.60, 0.0, 0.17]   # z 0.04..0.30: on the table (a link radius and 1 cm above it) and above

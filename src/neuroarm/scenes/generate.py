@@ -33,6 +33,7 @@ from neuroarm.arms.kinematics import tool_position
 from neuroarm.baselines.ik import POS_TOL, ik_restarts
 from neuroarm.errors import UserError
 from neuroarm.scenes.collision import link_clearances, point_clearance, pose_clearance
+from neuroarm.scenes.mount import in_arm_frame
 from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
@@ -151,7 +152,10 @@ def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict
 
 def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[Scenario], int]:
     """``n`` admitted scenarios of ``scene`` for ``arm`` from ``seed`` (module docstring), and
-    how many draws that took (``n`` where none was rejected)."""
+    how many draws that took (``n`` where none was rejected). The scenarios are in the arm's base
+    frame: a scene that places the arm elsewhere (``bases``) is moved into it first
+    (:func:`neuroarm.scenes.mount.in_arm_frame`)."""
+    scene = in_arm_frame(scene, arm.name)
     chunk = chunk_size(n)
     check_static(scene, arm, chunk)
     rngs = [np.random.default_rng([seed, i]) for i in range(n)]  # scenario i's draws: its own stream

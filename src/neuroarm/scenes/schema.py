@@ -180,7 +180,7 @@ class RandomBoxes(_Placed):
     kind: Literal["box"]
     size_min: tuple[Positive, Positive, Positive]  # full edge lengths, m
     size_max: tuple[Positive, Positive, Positive]
-    yaw_deg: Span = (0.0, 0.0)  # rotation about the world's z axis, degrees
+    yaw_deg: Span = (0.0, 0.0)  # rotation about the scene's z axis, degrees
 
     @model_validator(mode="after")
     def _sizes(self):
@@ -218,6 +218,13 @@ class RandomCylinders(_Placed):
 RandomRule = Annotated[Union[RandomBoxes, RandomSpheres, RandomCylinders], Field(discriminator="kind")]
 
 
+class Base(_Strict):
+    """Where an arm stands in the scene: its base frame's origin (m) and its turn about the scene's z axis."""
+
+    xyz: Triple = (0.0, 0.0, 0.0)
+    yaw_deg: Number = 0.0
+
+
 class Scene(_Strict):
     name: Optional[str] = None  # default: the file name's stem
     description: str = ""
@@ -229,6 +236,7 @@ class Scene(_Strict):
     random: list[RandomRule] = []
     max_tries: Annotated[int, Field(ge=1, le=10000, strict=True)] = 200  # draws per scenario before giving up
     ik_restarts: Annotated[int, Field(ge=1, le=256, strict=True)] = 16  # IK starts per target (the first: the start pose)
+    bases: dict[str, Base] = {}  # arm name -> where it stands (neuroarm.scenes.mount); others: at the origin, unturned
 
 
 def _loc(err: dict) -> str:
