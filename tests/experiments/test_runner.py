@@ -108,6 +108,7 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     assert len(metrics.read_text().splitlines()) == 10000
 
 
+@pytest.mark.slow  # 50 s, the longest test: make test keeps the CMA-ES SIGTERM and SIGKILL resumes and NEAT's exact dump/load
 def test_neat_run_resumes_exactly_after_sigterm(tmp_path):
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
 

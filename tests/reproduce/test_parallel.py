@@ -27,9 +27,11 @@ def test_calls_run_side_by_side_and_do_their_work(tmp_path):
 def test_a_failing_call_lets_the_running_ones_finish_starts_no_other_and_raises(tmp_path):
     src = tmp_path / "a.txt"
     src.write_text("x")
+    t0 = time.perf_counter()
     with pytest.raises(RuntimeError, match="sys:exit failed .exit code 3"):
-        run_calls([("sys:exit", [3]), ("shutil:copyfile", [str(src), str(tmp_path / "b.txt")]),
-                   ("shutil:copyfile", [str(src), str(tmp_path / "c.txt")])], workers=2)
+        run_calls([("sys:exit", [3]), ("time:sleep", [1.0]), ("shutil:copyfile", [str(src), str(tmp_path / "c.txt")])],
+                  workers=2)
+    assert time.perf_counter() - t0 >= 1.0  # the running sleep was waited for
     assert not (tmp_path / "c.txt").exists()  # queued behind the failure: never started
 
 

@@ -40,15 +40,16 @@ EVERY_KEY = {
         {"kind": "cylinder", "count": [0, 1], "radius": [0.02, 0.05], "length": [0.1, 0.2], "axis": [0, 0, 1]},
         {"kind": "capsule", "count": [0, 1], "radius": [0.02, 0.05], "length": [0.1, 0.2]},
     ],
+    "bases": {"panda": {"xyz": [0.1, 0.0, 0.0], "yaw_deg": 90}, "ur5": {}},
 }
 
 
 def _keys(obj, prefix=""):
-    """Every key name written in ``obj`` (lists flattened)."""
+    """Every key name written in ``obj`` (lists flattened; under ``bases`` the arm names are values, not keys)."""
     if isinstance(obj, dict):
         for k, v in obj.items():
             yield k
-            yield from _keys(v)
+            yield from (_keys(list(v.values())) if k == "bases" else _keys(v))
     elif isinstance(obj, list):
         for v in obj:
             yield from _keys(v)

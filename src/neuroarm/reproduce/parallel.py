@@ -27,7 +27,7 @@ import sys
 import time
 
 from neuroarm import interrupts
-from neuroarm._platform import usable_cores
+from neuroarm._platform import configure_host_devices, enable_compilation_cache, usable_cores
 
 
 def _resolve(target: str):
@@ -38,18 +38,13 @@ def _resolve(target: str):
 def _call(target: str, args: list, worker: bool = False) -> None:
     fn = _resolve(target)
     if worker and "jax" in sys.modules:  # as the CLI does; jobs without JAX do not pay its import
-        from neuroarm._platform import enable_compilation_cache
-
         enable_compilation_cache()
     fn(*args)
 
 
 def _on_cpu() -> bool:
-    if "jax" not in sys.modules:
-        return True
-    import jax
-
-    return jax.default_backend() == "cpu"
+    jax = sys.modules.get("jax")  # not imported: nothing here has chosen a device yet
+    return jax is None or jax.default_backend() == "cpu"
 
 
 def _failure(target: str, code: int) -> str:
@@ -62,7 +57,7 @@ def run_calls(calls: list[tuple[str, list]], workers: int | None = None) -> None
     """Call each ``"module:function"`` with its JSON-serialisable positional arguments, up to
     ``workers`` at a time (default: the usable cores), each in a fresh interpreter, in the order
     given (list the longest first: the next call starts when one ends). With one worker, one call
-    or a GPU they run here, one after another. RuntimeError naming the first call that failed."""
+    or a GPU they run here, one after another. RuntimeError naming every call that failed."""
     n = min(len(calls), usable_cores() if workers is None else workers)
     if n <= 1 or not _on_cpu():
         for target, args in calls:
@@ -90,8 +85,11 @@ def run_calls(calls: list[tuple[str, list]], workers: int | None = None) -> None
         raise RuntimeError("; ".join(failed))
 
 
-if __name__ == "__main__":  # a worker: python -m neuroarm.reproduce.parallel module:function '[args...]'
-    from neuroarm._platform import configure_host_devices
-
+def _worker(argv: list[str]) -> None:
+    """A worker: ``python -m neuroarm.reproduce.parallel module:function '[args...]'``."""
     configure_host_devices()  # a no-op under a parent that set XLA_FLAGS (they are inherited)
-    _call(sys.argv[1], json.loads(sys.argv[2]), worker=True)
+    _call(argv[0], json.loads(argv[1]), worker=True)
+
+
+if __name__ == "__main__":
+    _worker(sys.argv[1:])

@@ -115,10 +115,9 @@ def _markdown(res: dict, info: dict, figures: list[str]) -> str:
     return "\n".join(md) + "\n"
 
 
-# seconds each job took alone on the quick runs (2 cores), the order the worker processes take them in;
-# the animations' 70 s is the difference of two sequential measurements in different sessions (264 s with
-# them, 193 s without), not a measurement of their own
-LONGEST_FIRST = {"animations": 70, "moving_obstacles": 58, "dynamics": 45, "failures": 40, "noise": 37, "tracking": 6,
+# seconds each job took alone on the quick runs (2 cores, cold cache; the parts in one sequential
+# probe, the animations on their own): the order the worker processes take them in
+LONGEST_FIRST = {"moving_obstacles": 58, "dynamics": 45, "failures": 40, "noise": 37, "animations": 32, "tracking": 6,
                  "other_arms": 6}
 ANIMATIONS = "neuroarm.reproduce.beyond.figures:make_animations"
 MEASURE = "neuroarm.reproduce.beyond.measure:measure_part"
