@@ -42,10 +42,10 @@ import jax.numpy as jnp
 import neat
 import numpy as np
 
+from neuroarm._platform import usable_cores
 from neuroarm.bench_generation import best_time as _best_time
 from neuroarm.bench_generation import generation_breakdown
 from neuroarm.bench_scenes import bench_scenes
-from neuroarm._platform import usable_cores
 from neuroarm.bench_seeds import bench_seeds_batched
 from neuroarm.controllers.neat_net import compile_genomes, neat_config, random_genomes
 from neuroarm.errors import UserError
