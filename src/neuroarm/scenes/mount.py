@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from neuroarm.errors import UserError
-from neuroarm.scenes.schema import Scene
+from neuroarm.scenes.schema import Scene, rpy_to_quat
 
 _POINTS = ("point", "centre", "p0", "p1")  # the fields that are positions, in any part
 _DIRECTIONS = ("normal", "axis")
@@ -30,9 +30,9 @@ def _quat_mul(a, b) -> tuple[float, ...]:
             aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
 
 
-def _moved(part, rot: np.ndarray, origin: np.ndarray, turn: tuple[float, ...]):
+def _moved(part, rot: np.ndarray, origin: np.ndarray, turn: tuple[float, ...], yaw_deg: float):
     """``part`` (a primitive, region or random rule) in the base frame: positions, directions,
-    orientations and a random box's yaw span."""
+    orientations and a random box's yaw span (``rot`` = Rz(yaw), ``turn`` its inverse as a quaternion)."""
     update = {}
     for name in _POINTS:
         if hasattr(part, name):
@@ -43,8 +43,7 @@ def _moved(part, rot: np.ndarray, origin: np.ndarray, turn: tuple[float, ...]):
     if hasattr(part, "quat_wxyz"):  # a box or a region: its orientation, as a quaternion
         update.update(quat_wxyz=_quat_mul(turn, part.quaternion()), rpy_deg=None, rpy_rad=None)
     if hasattr(part, "yaw_deg"):  # a random box rule: the span of its turn about z
-        yaw = math.degrees(math.atan2(rot[1, 0], rot[0, 0]))
-        update["yaw_deg"] = (part.yaw_deg[0] - yaw, part.yaw_deg[1] - yaw)
+        update["yaw_deg"] = (part.yaw_deg[0] - yaw_deg, part.yaw_deg[1] - yaw_deg)
     return part.model_copy(update=update)
 
 
@@ -59,8 +58,8 @@ def in_arm_frame(scene: Scene, arm_name: str) -> Scene:
         return scene
     yaw = math.radians(base.yaw_deg)
     rot = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
-    turn = (math.cos(yaw / 2), 0.0, 0.0, -math.sin(yaw / 2))  # Rz(-yaw): scene orientations seen from the base
+    turn = rpy_to_quat((0.0, 0.0, -yaw))  # Rz(-yaw): scene orientations seen from the base
     origin = np.asarray(base.xyz, np.float64)
-    move = lambda parts: [_moved(p, rot, origin, turn) for p in parts]  # noqa: E731
+    move = lambda parts: [_moved(p, rot, origin, turn, base.yaw_deg) for p in parts]  # noqa: E731
     return scene.model_copy(update={"static": move(scene.static), "random": move(scene.random), "bases": {},
                                     "target": scene.target.model_copy(update={"regions": move(scene.target.regions)})})

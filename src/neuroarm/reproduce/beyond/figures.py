@@ -99,6 +99,11 @@ def _animate(path: Path, task, ep, tr, moving: bool) -> None:
                      np.asarray(ep.steps[0]))
 
 
+def animation_files(out: Path) -> list[str]:
+    """The GIFs of ``DIR/animations``, sorted by name."""
+    return sorted(p.name for p in (out / "animations").glob("*.gif"))
+
+
 def make_animations(out: str | Path, n: int = 3) -> list[str]:
     """One GIF per scenario family, ``n`` episodes each, of run 0 of its setting."""
     out = Path(out)
@@ -123,4 +128,4 @@ def make_animations(out: str | Path, n: int = 3) -> list[str]:
     for setting, arm in (("puma", "puma560"), ("ur5", "ur5")):
         _animate(d / f"{arm}.gif", *_net_trace(run_dir(out, f"{setting}-0"), ar.test_targets(get_arm(arm))[:n]),
                  moving=False)
-    return sorted(p.name for p in d.glob("*.gif"))
+    return animation_files(out)

@@ -39,9 +39,13 @@ from neuroarm.tasks.worlds import locked_joint
 PART_FORMATS = {"moving_obstacles": 2}
 
 
+def _cache_path(out: Path, part: str) -> Path:
+    return out / "evals" / f"{part}.json"
+
+
 def _cache(out: Path, part: str) -> dict | None:
     """The figures ``DIR/evals/<part>.json`` holds, None if missing or of an older format."""
-    path = out / "evals" / f"{part}.json"
+    path = _cache_path(out, part)
     if not path.is_file():
         return None
     res = json.loads(path.read_text())
@@ -55,14 +59,14 @@ def is_cached(out: Path, part: str) -> bool:
 
 def cached(out: Path, part: str, compute) -> dict:
     """``compute()`` once per reproduction directory: ``DIR/evals/<part>.json``."""
-    path = out / "evals" / f"{part}.json"
-    fmt = PART_FORMATS.get(part)
     res = _cache(out, part)
     if res is not None:
         return res
     if sys.stderr.isatty():  # the evolution's progress bar has ended; say what the wait is for
         print(f"beyond: measuring {part.replace('_', ' ')} ...", file=sys.stderr, flush=True)
+    fmt = PART_FORMATS.get(part)
     res = compute() if fmt is None else {"format": fmt, **compute()}
+    path = _cache_path(out, part)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, (json.dumps(res, indent=2) + "\n").encode())
     return res

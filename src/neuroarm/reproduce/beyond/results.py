@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from neuroarm.reproduce.beyond.figures import make_figures
+from neuroarm.reproduce.beyond.figures import animation_files, make_figures
 from neuroarm.reproduce.beyond.measure import MOVING_OBSTACLE_ROWS, PARTS, is_cached, measure_part
 from neuroarm.reproduce.markdown import goals_and_figures, table
 from neuroarm.reproduce.parallel import run_calls
@@ -135,7 +135,7 @@ def write_results(out: Path, specs, runs: int, wall_s: float) -> dict:
     t0 = time.perf_counter()
     run_calls(measurement_calls(out, runs))
     res = {part: measure_part(out, part, runs) for part in PARTS}  # each read back from DIR/evals
-    figures = make_figures(out, res) + sorted(p.name for p in (out / "animations").glob("*.gif"))
+    figures = make_figures(out, res) + animation_files(out)
 
     budget = json.loads((out / "plan.json").read_text())["budget"]
     runs_wall = sum(load_summary(out, s.name)["wall_s"] for s in specs)
