@@ -33,7 +33,10 @@ def enable_compilation_cache() -> None:
 
     Runs of one protocol differ only in their seed, which is data, so a reproduction's second
     and later runs of a setting load their program instead of compiling it (measured: 3.4 s ->
-    0.3 s per short run). Stale entries are harmless: the key is a hash of the program.
+    0.3 s per short run). Every program is kept, however quickly it compiles: a CLI command's
+    eager array operations are some 40 programs of 10-90 ms each, which a warm ``neuroarm evolve
+    --protocol toy-reach --evals 300`` compiled again every time (4.3-5.2 s with a 0.2 s floor,
+    3.5-3.8 s without). Stale entries are harmless: the key is a hash of the program.
     """
     path = os.environ.get("NEUROARM_JAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "neuroarm", "jax"))
     if path.lower() == "off":
@@ -45,5 +48,5 @@ def enable_compilation_cache() -> None:
     except OSError:
         return  # a read-only home: compile every time
     jax.config.update("jax_compilation_cache_dir", path)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

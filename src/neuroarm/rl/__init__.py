@@ -9,6 +9,8 @@ after :func:`require_sb3` has checked they are installed.
 
 from __future__ import annotations
 
+import importlib.util
+import time
 from pathlib import Path
 
 from neuroarm.errors import UserError
@@ -21,18 +23,23 @@ INSTALL_HINT = "pip install torch==2.13.0 && pip install -e '.[rl]'"
 
 
 def require_sb3() -> None:
-    """Raise a :class:`UserError` naming the install command when SB3 or PyTorch is missing."""
-    try:
-        import stable_baselines3  # noqa: F401
-        import torch  # noqa: F401
-    except ImportError as exc:
-        raise UserError(f"rl-baseline needs Stable-Baselines3 and PyTorch ({exc.name or exc} is not installed): "
-                        f"{INSTALL_HINT}") from None
+    """Raise a :class:`UserError` naming the install command when SB3 or PyTorch is missing.
+    Looks them up without importing them (importing torch takes seconds)."""
+    for name in ("stable_baselines3", "torch"):
+        if importlib.util.find_spec(name) is None:
+            raise UserError(f"rl-baseline needs Stable-Baselines3 and PyTorch ({name} is not installed): {INSTALL_HINT}")
 
 
 def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
-    """Train, save and test one agent (:func:`neuroarm.rl.sb3.run_rl_baseline`)."""
+    """Train, save and test one agent (:func:`neuroarm.rl.sb3.train_and_test`). A missing install, an
+    unknown protocol or an unusable ``out`` is refused before PyTorch is imported."""
+    t0 = time.perf_counter()
     require_sb3()
-    from neuroarm.rl.sb3 import run_rl_baseline as run
+    from neuroarm.experiments.claim import claim
+    from neuroarm.rl.episodes import rl_protocol
 
-    return run(config, out, overwrite=overwrite, progress=progress)
+    rl_protocol(config.protocol)
+    with claim(out, "rl-baseline", resume=False, overwrite=overwrite) as run:  # --overwrite: swapped in once trained
+        from neuroarm.rl.sb3 import train_and_test
+
+        return train_and_test(config, run, t0, progress)

@@ -33,7 +33,7 @@ import neuroarm.envs  # noqa: F401 - registers the environment ids
 from neuroarm.envs import core
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import atomic_write_bytes
-from neuroarm.experiments.claim import RunDir, claim
+from neuroarm.experiments.claim import RunDir
 from neuroarm.rl.config import HER_KWARGS, HYPERPARAMETERS, RLConfig
 from neuroarm.rl.episodes import env_task, evaluate_policy, observation, restart_where, rl_protocol
 
@@ -225,18 +225,11 @@ def load_normalizer(path, venv) -> VecNormalize:
     return norm
 
 
-def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
-    """Train for ``config.minutes`` of wall clock, save the model, test it deterministically on the
-    protocol's targets; returns the summary written to ``out/summary.json``."""
-    t0 = time.perf_counter()
+def train_and_test(config: RLConfig, run: RunDir, t0: float, progress: bool) -> dict:
+    """Train for ``config.minutes`` of wall clock (from ``t0``), save the model into the claimed
+    ``run``, test it deterministically on the protocol's targets; returns the summary written to
+    ``summary.json``."""
     torch.set_num_threads(config.torch_threads)
-    out = Path(out)
-    rl_protocol(config.protocol)
-    with claim(out, "rl-baseline", resume=False, overwrite=overwrite) as run:  # --overwrite: swapped in once trained
-        return _train_and_test(config, run, t0, progress)
-
-
-def _train_and_test(config: RLConfig, run: RunDir, t0: float, progress: bool) -> dict:
     out = run.path
     env = _make_env(config)
     model = _make_model(config, env)
