@@ -28,7 +28,8 @@ from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.protocol_table import TEST_SEED, TRAIN_SEED
 from neuroarm.scenes.generate import generate_scenarios, slots
-from neuroarm.scenes.scenarios import Scenario, as_arrays, is_scenario_file, read_scenario_file, write_scenarios
+from neuroarm.scenes.scenarios import (Scenario, as_arrays, is_scenario_file, read_scenario_file, scene_digest,
+                                      write_scenarios)
 from neuroarm.scenes.schema import Scene, read_scene
 from neuroarm.tasks import scene as scene_core
 
@@ -74,7 +75,7 @@ class SceneSplit:
     scenarios: list[Scenario]
     world: World
     seed: int
-    source: dict | None = None  # a scenario file's header (scene, link_radius): what a copy of it keeps
+    source: dict | None = None  # a scenario file's header (scene, link_radius, scene_sha256): what a copy of it keeps
 
 
 def scene_split(scene: Scene, arm: Arm, n: int, seed: int, scene_slots, path: str | Path | None = None) -> SceneSplit:
@@ -99,7 +100,8 @@ def file_split(path: str | Path, arm: Arm, scene_slots) -> SceneSplit:
         raise UserError(f"{path}: scenarios drawn for arm {header.arm!r} (its start pose, reach and links); "
                         f"this run's arm is {arm.name!r}: draw them for it with neuroarm targets --scene")
     split = split_of(scenarios, scene_slots, str(path), header.seed)
-    return dataclasses.replace(split, source={"scene": header.scene, "link_radius": header.link_radius})
+    return dataclasses.replace(split, source={"scene": header.scene, "link_radius": header.link_radius,
+                                                "scene_sha256": header.scene_sha256})
 
 
 def split_of(scenarios: list[Scenario], scene_slots, source: str, seed: int) -> SceneSplit:
@@ -138,7 +140,8 @@ class SceneRun:
         atomic_write_bytes(run_path / "scene.yaml", self.path.read_bytes())
         for name in SCENARIO_FILES:
             split = getattr(self, name)
-            header = {"scene": self.scene.name, "link_radius": self.scene.link_radius, **(split.source or {})}
+            header = {"scene": self.scene.name, "link_radius": self.scene.link_radius,
+                      "scene_sha256": scene_digest(self.scene), **(split.source or {})}
             write_scenarios(run_path / SCENARIO_FILES[name], {**header, "arm": arm.name, "seed": split.seed},
                             split.scenarios)
 

@@ -1,7 +1,8 @@
 """The scenario file: one scenario a line (JSON lines), as ``neuroarm targets --scene`` writes it.
 
 Line 1 is a header ``{"format": "neuroarm-scenarios", "version": 1, ...}`` (scene, arm, seed,
-link_radius, n); every other line one scenario: ``target`` [x, y, z] (m), ``obstacles`` (a list
+link_radius, n, and ``scene_sha256``: :func:`scene_digest` of the scene they were drawn from, absent
+in files written before it was added); every other line one scenario: ``target`` [x, y, z] (m), ``obstacles`` (a list
 of primitives, each ``kind`` and its parameters in the canonical form of
 :func:`neuroarm.scenes.schema.canonical`), and ``ik_pose_rad``, the collision-free IK pose that
 admitted the target. Floats are written by Python's shortest round-trip repr, so reading a file
@@ -14,6 +15,7 @@ episode-first arrays and a validity mask, ready for :mod:`neuroarm.scenes.collis
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
@@ -107,6 +109,13 @@ class Header(_Strict):
     seed: Annotated[int, Field(ge=0, strict=True)]
     link_radius: Positive
     n: Annotated[int, Field(ge=1, strict=True)]
+    scene_sha256: Optional[Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]] = None
+
+
+def scene_digest(scene) -> str:
+    """sha256 of the parsed scene (a :class:`neuroarm.scenes.schema.Scene`, its ``bases`` included):
+    equal for two files that differ only in comments, layout or how a value is spelled."""
+    return hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,7 +167,7 @@ def write_scenarios(path: str | Path, header: dict, scenarios: list[Scenario]) -
     """Write the header and ``scenarios`` as JSON lines (module docstring), whole or not at all."""
     path = Path(path)
     head = Header.model_validate({**header, "format": FORMAT, "version": VERSION, "n": len(scenarios)})
-    lines = [_dumps(head.model_dump())] + [_dumps(s.model_dump(exclude_none=True)) for s in scenarios]
+    lines = [_dumps(head.model_dump(exclude_none=True))] + [_dumps(s.model_dump(exclude_none=True)) for s in scenarios]
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode("ascii"))
 
 

@@ -8,27 +8,43 @@ import time
 from pathlib import Path
 
 from neuroarm.arms import get_arm
+from neuroarm.errors import UserError
 from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.reproduce.runs import run_all, study_dir
 from neuroarm.reproduce.scenes.plan import TEST_SEED, TRAIN_SEED_BASE, get_budget, pairs, plan, scenario_file
 from neuroarm.reproduce.scenes.results import write_results
 from neuroarm.scenes.generate import generate_scenarios
-from neuroarm.scenes.scenarios import write_scenarios
+from neuroarm.scenes.scenarios import read_scenario_file, scene_digest, write_scenarios
 from neuroarm.scenes.schema import read_scene
 
 
 def generate(path: Path, scene_name: str, arm_name: str, n: int, seed: int) -> None:
     """``n`` scenarios of the shipped scene for the arm, drawn with ``seed``, to ``path``, as
-    ``neuroarm targets --scene`` writes them; an existing file is kept (drawn once per reproduction)."""
+    ``neuroarm targets --scene`` writes them. An existing file is kept (drawn once per reproduction)
+    if its header says it was drawn so; otherwise a :class:`UserError` says what changed."""
+    scene, arm = read_scene(shipped_scene(scene_name)), get_arm(arm_name)
+    header = {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius,
+              "scene_sha256": scene_digest(scene)}
     if path.is_file():
+        check_drawn_as(path, {**header, "n": n})
         return
     if sys.stderr.isatty():
         print(f"scenes: drawing {n} scenarios -> {path.name} ...", file=sys.stderr, flush=True)
-    scene, arm = read_scene(shipped_scene(scene_name)), get_arm(arm_name)
     scenarios, _ = generate_scenarios(scene, arm, n, seed)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_scenarios(path, {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius},
-                    scenarios)
+    write_scenarios(path, header, scenarios)
+
+
+def check_drawn_as(path: Path, expected: dict) -> None:
+    """Refuse a kept scenario file whose header differs from ``expected`` (the scene file changed since,
+    say); a file without ``scene_sha256`` (written before it was recorded) is checked on the rest."""
+    got = read_scenario_file(path)[0].model_dump()
+    keys = [k for k in expected if not (k == "scene_sha256" and got[k] is None)]
+    changed = [f"{k} {got[k]!r} -> {expected[k]!r}" if k != "scene_sha256" else "the scene file's content"
+               for k in keys if got[k] != expected[k]]
+    if changed:
+        raise UserError(f"{path}: drawn for another plan ({'; '.join(changed)}); a reproduction draws its scenarios "
+                        f"once: use a new --out, or remove {path.parent} and the runs trained on it")
 
 
 def generate_all(out: Path, budget: str, runs: int) -> None:
