@@ -2,13 +2,37 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 
 
-def usable_cores() -> int:
-    """The CPU cores this process may run on (its affinity where the OS says, else the count)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+def usable_cores(cgroup: str = "/sys/fs/cgroup") -> int:
+    """The CPU cores this process may run on: its affinity where the OS says, else the count, and no
+    more than a container's CPU quota allows (cgroup v2 ``cpu.max`` or v1 ``cpu.cfs_quota_us``,
+    rounded up): a container limited to 2 CPUs on a 64-core host gets 2 workers, not 64."""
+    n = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    quota = cpu_quota(cgroup)
+    return max(1, min(n, math.ceil(quota))) if quota is not None else n
+
+
+def cpu_quota(cgroup: str = "/sys/fs/cgroup") -> float | None:
+    """CPUs the cgroup quota allows (quota / period); None without a quota ("max", -1) or a readable file."""
+    v2 = _read(os.path.join(cgroup, "cpu.max"))
+    fields = v2.split() if v2 is not None else [_read(os.path.join(cgroup, "cpu", f"cpu.cfs_{k}_us")) for k in ("quota", "period")]
+    try:
+        quota, period = float(fields[0]), float(fields[1])
+    except (TypeError, ValueError, IndexError):
+        return None
+    return quota / period if quota > 0 and period > 0 else None
+
+
+def _read(path: str) -> str | None:
+    try:
+        with open(path) as fh:
+            return fh.read()
+    except OSError:
+        return None
 
 
 def configure_host_devices() -> None:
