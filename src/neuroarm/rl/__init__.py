@@ -14,7 +14,9 @@ import time
 from pathlib import Path
 
 from neuroarm.errors import UserError
+from neuroarm.experiments.claim import claim
 from neuroarm.rl.config import ALGOS, RLConfig, make_rl_config
+from neuroarm.rl.episodes import rl_protocol
 
 __all__ = ["ALGOS", "INSTALL_HINT", "RLConfig", "make_rl_config", "require_sb3", "run_rl_baseline"]
 
@@ -35,9 +37,6 @@ def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, 
     unknown protocol or an unusable ``out`` is refused before PyTorch is imported."""
     t0 = time.perf_counter()
     require_sb3()
-    from neuroarm.experiments.claim import claim
-    from neuroarm.rl.episodes import rl_protocol
-
     rl_protocol(config.protocol)
     with claim(out, "rl-baseline", resume=False, overwrite=overwrite) as run:  # --overwrite: swapped in once trained
         from neuroarm.rl.sb3 import train_and_test
