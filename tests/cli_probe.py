@@ -3,6 +3,8 @@ code and whether JAX got imported (an in-process check would see JAX imported by
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import subprocess
 import sys
@@ -28,3 +30,16 @@ def probe(*args: str, cwd=None, timeout: float = 120) -> dict:
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("PROBE ")]
     assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
     return {**json.loads(line[-1][6:]), "out": proc.stdout, "err": proc.stderr}
+
+
+def run_in_process(*args) -> subprocess.CompletedProcess:
+    """``neuroarm ARGS...`` in this interpreter, as :func:`neuroarm.cli.main` runs it but for the
+    process setup (host devices, signal handlers, compilation cache: the test session's own), with
+    its exit code and captured output. It spares a fresh interpreter's JAX import (about 2 s); checks
+    of what a fresh process prints or imports use :func:`probe` or a subprocess."""
+    from neuroarm.cli import _run_app
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = _run_app([str(a) for a in args])
+    return subprocess.CompletedProcess(["neuroarm", *map(str, args)], code, out.getvalue(), err.getvalue())

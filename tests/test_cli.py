@@ -7,11 +7,17 @@ import sys
 
 import numpy as np
 import pytest
+from cli_probe import run_in_process
 from random_runs import random_run_dir
 
 
-def cli(*args, check_code=0):
-    proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", *map(str, args)], capture_output=True, text=True)
+def cli(*args, check_code=0, fresh=False):
+    """``neuroarm ARGS`` in this process, or with ``fresh`` in a new interpreter (what a user's shell
+    shows: import-time warnings included)."""
+    if fresh:
+        proc = subprocess.run([sys.executable, "-m", "neuroarm.cli", *map(str, args)], capture_output=True, text=True)
+    else:
+        proc = run_in_process(*args)
     assert proc.returncode == check_code, (proc.returncode, proc.stdout, proc.stderr)
     return proc
 
@@ -120,7 +126,7 @@ def test_user_errors_exit_2_with_one_line(toy_run, tmp_path, args, match):
     (tmp_path / "nan.csv").write_text("x,y,z\n0.1,nan,0\n")
     (tmp_path / "far.csv").write_text("x,y,z\n5,0,0\n")
     args = [a.format(tmp=tmp_path, run=toy_run) for a in args]
-    proc = cli(*args, check_code=2)
+    proc = cli(*args, check_code=2, fresh=True)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     import re
