@@ -5,12 +5,11 @@ import io
 import json
 import pickle
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_probe import run_in_process
 
 from neuroarm.experiments.checkpoint import FORMAT_VERSION, load_checkpoint, save_checkpoint
 
@@ -48,7 +47,7 @@ class _Payload:
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "neuroarm.cli", *map(str, args)], capture_output=True, text=True)
+    return run_in_process(*args)  # a planted pickle run in this process would leave its marker all the same
 
 
 @pytest.mark.parametrize("algo", ["cmaes", "neat"])

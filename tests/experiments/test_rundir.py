@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+from cli_probe import run_in_process
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.claim import LOCK, MARKER, claim, start_time
@@ -17,7 +18,7 @@ TOY = dict(protocol="toy-reach", evals=300, seed=0, popsize=15, sigma0=0.3, chun
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "neuroarm.cli", *map(str, args)], capture_output=True, text=True)
+    return run_in_process(*args)  # the CLI's own exit codes and messages, without a fresh interpreter's JAX import
 
 
 def _files(path):
@@ -134,16 +135,17 @@ def test_pick_place_and_rl_refuse_a_non_run_directory(tmp_path):
     assert _files(tmp_path) == ["notes.txt"]
 
 
-def test_out_dot_overwrite_in_a_working_directory(tmp_path):
-    cmd = [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--evals", "300", "--out", ".",
-           "--overwrite", "--no-progress"]
+def test_out_dot_overwrite_in_a_working_directory(tmp_path, monkeypatch):
+    args = ["evolve", "--protocol", "toy-reach", "--evals", "300", "--out", ".", "--overwrite", "--no-progress"]
     (tmp_path / "work.py").write_text("print('mine')\n")
-    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    monkeypatch.chdir(tmp_path)
+    proc = _cli(*args)
     assert proc.returncode == 2 and "not a neuroarm run" in proc.stderr and _files(tmp_path) == ["work.py"]
     run = tmp_path / "run"
     run.mkdir()
-    assert subprocess.run(cmd[:-2] + ["--no-progress", "--no-report"], cwd=run, capture_output=True).returncode == 0
-    proc = subprocess.run(cmd + ["--seed", "4"], cwd=run, capture_output=True, text=True)
+    monkeypatch.chdir(run)
+    assert _cli(*args[:-2], "--no-progress", "--no-report").returncode == 0
+    proc = _cli(*args, "--seed", "4")
     assert proc.returncode == 0, proc.stderr
     assert (run / "report.html").is_file() and '"seed": 4' in (run / "summary.json").read_text()
 
