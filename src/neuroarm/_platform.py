@@ -19,7 +19,10 @@ def usable_cores(cgroup: str = "/sys/fs/cgroup") -> int:
 def cpu_quota(cgroup: str = "/sys/fs/cgroup") -> float | None:
     """CPUs the cgroup quota allows (quota / period); None without a quota ("max", -1) or a readable file."""
     v2 = _read(os.path.join(cgroup, "cpu.max"))
-    fields = v2.split() if v2 is not None else [_read(os.path.join(cgroup, "cpu", f"cpu.cfs_{k}_us")) for k in ("quota", "period")]
+    if v2 is not None:
+        fields = v2.split()
+    else:
+        fields = [_read(os.path.join(cgroup, "cpu", f"cpu.cfs_{k}_us")) for k in ("quota", "period")]
     try:
         quota, period = float(fields[0]), float(fields[1])
     except (TypeError, ValueError, IndexError):

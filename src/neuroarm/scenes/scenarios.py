@@ -1,9 +1,9 @@
 """The scenario file: one scenario a line (JSON lines), as ``neuroarm targets --scene`` writes it.
 
 Line 1 is a header ``{"format": "neuroarm-scenarios", "version": 1, ...}`` (scene, arm, seed,
-link_radius, n, and ``scene_sha256``: :func:`scene_digest` of the scene they were drawn from, absent
-in files written before it was added); every other line one scenario: ``target`` [x, y, z] (m), ``obstacles`` (a list
-of primitives, each ``kind`` and its parameters in the canonical form of
+link_radius, n, and ``scene_sha256``: :func:`scene_digest` of the scene they were drawn from,
+absent in files written before it was added); every other line one scenario: ``target`` [x, y, z]
+(m), ``obstacles`` (a list of primitives, each ``kind`` and its parameters in the canonical form of
 :func:`neuroarm.scenes.schema.canonical`), and ``ik_pose_rad``, the collision-free IK pose that
 admitted the target. Floats are written by Python's shortest round-trip repr, so reading a file
 gives back exactly the float64 values written, and the same scenarios give the same bytes.
