@@ -9,6 +9,7 @@ import pytest
 from neuroarm.errors import UserError
 from neuroarm.experiments.protocols import get_protocol
 from neuroarm.reproduce.scenes import BUDGETS, ROWS, Budget, get_budget, pairs, plan, register_budget
+from neuroarm.reproduce.progress import _Eta
 from neuroarm.reproduce.scenes.figures import animate, success_map
 from neuroarm.reproduce.scenes.measure import path_ratio
 from neuroarm.reproduce.scenes.plan import TEST_SEED, TRAIN_SEED_BASE, scenario_file
@@ -20,7 +21,10 @@ def test_paper_plan_covers_both_arms_and_scenes_and_tests_on_an_unseen_seed(tmp_
     assert {(s.config["arm"], s.name.split("-", 1)[1].rsplit("-", 1)[0]) for s in specs} == \
         {(a, sc) for a in ("ur5", "panda") for sc in ("table-boxes", "shelf")}
     assert len(specs) == len({s.name for s in specs}) == 8
-    assert all("evals" not in s.config for s in specs)  # the protocol's default budget
+    assert all(s.config["evals"] == get_protocol("scene-reach").default_evals for s in specs)  # written out
+    eta = _Eta()  # a paper reproduction once died here, after its first run (KeyError: 'evals')
+    eta.add(specs[0], 1800.0)
+    assert eta.seconds(specs[1:]) == pytest.approx(7 * 1800.0)
     assert get_budget("paper").n_test == 1000
     train_seeds = {TRAIN_SEED_BASE + k for k in range(100)}
     assert TEST_SEED not in train_seeds

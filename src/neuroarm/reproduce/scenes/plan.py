@@ -84,8 +84,8 @@ def plan(out: Path, budget: str, runs: int = 1, scale: float = 1.0) -> list[RunS
                       "scene": str(shipped_scene(scene)),
                       "train_targets": str(scenario_file(out, arm, scene, "train", k)),
                       "test_targets": str(scenario_file(out, arm, scene, "test"))}
-            if b.evals is not None or scale != 1.0:
-                config["evals"] = max(b.popsize or 16, int((b.evals or get_protocol("scene-reach").default_evals) * scale))
+            # always written: the progress ETA and results.json read every spec's evals
+            config["evals"] = max(b.popsize or 16, int((b.evals or get_protocol("scene-reach").default_evals) * scale))
             if b.popsize is not None:
                 config["popsize"] = b.popsize
             specs.append(RunSpec(run_name(arm, scene, k), f"scene-reach {arm} {scene}", config))
