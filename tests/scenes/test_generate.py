@@ -92,7 +92,8 @@ def test_admit_rejects_each_rule(table):
         (np.array([-0.6, 0.0, 0.02]), static, 3),  # on the table: the tool's link would enter it
     ]
     targets = np.array([c[0] for c in cases] + [good])
-    why, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], 0, chunk_size(N))
+    starts = np.random.default_rng(0).uniform(arm.lower, arm.upper, (len(targets), scene.ik_restarts, arm.n_joints))
+    why, poses = admit(scene, arm, targets, [c[1] for c in cases] + [cases[0][1]], starts, chunk_size(N))
     assert why.tolist() == [c[2] for c in cases] + [0]
     assert np.linalg.norm(dh_tool_point(arm, poses[0]) - good) < 2e-4
 
@@ -111,3 +112,26 @@ def test_giving_up_says_which_rule_rejected_the_draws():
     with pytest.raises(UserError, match=r"2 of 2 scenarios found no kept draw for arm 'ur5' in max_tries = 2; of 4 "
                                         r"rejected draws 0 hit the start pose, 4 had the target inside a primitive"):
         generate_scenarios(parse_scene(data, "x.yaml"), get_arm("ur5"), 2, 0)
+
+
+def test_each_draw_brings_its_own_ik_restarts(table, monkeypatch):
+    """Rule 3 must not depend on the seed: every candidate and every redraw gets its own restart poses
+    from its own stream (one set shared by all candidates made the admitted mix move with the seed:
+    54 % against 44 % single-box UR5 table-boxes scenarios for seeds 2000 and 7919)."""
+    import neuroarm.scenes.generate as gen
+
+    scene, arm, scenarios, draws = table
+    seen = []
+    real = gen.admit
+
+    def spy(scene, arm, targets, obstacles, ik_starts, chunk):
+        seen.append(np.array(ik_starts))
+        return real(scene, arm, targets, obstacles, ik_starts, chunk)
+
+    monkeypatch.setattr(gen, "admit", spy)
+    again, draws_again = generate_scenarios(scene, arm, N, 0)
+    assert [s.model_dump() for s in again] == [s.model_dump() for s in scenarios] and draws_again == draws
+    starts = np.concatenate(seen)
+    assert starts.shape == (draws, scene.ik_restarts, arm.n_joints)
+    assert len(np.unique(starts.reshape(draws, -1), axis=0)) == draws  # no two draws share their restarts
+    assert ((starts >= np.asarray(arm.lower)) & (starts <= np.asarray(arm.upper))).all()

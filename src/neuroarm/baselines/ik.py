@@ -92,7 +92,7 @@ def solve_ik(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] 
 
 
 def ik_restarts(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ...] = (), iters: int = 100,
-                restarts: int = 16, seed: int = 0, w_dir: float = 0.3, position_only: bool = False):
+                restarts: int = 16, seed: int = 0, w_dir: float = 0.3, position_only: bool = False, starts=None):
     """Every restart's solution, for callers that choose among them (a collision-free one):
     ``(q (E, R, J) rad, position error (E, R) m, direction error (E, R))``, arguments as
     :func:`solve_ik` (restart 0 starts at q0).
@@ -101,21 +101,29 @@ def ik_restarts(arm: Arm, targets, approach=None, q0=None, locked: tuple[int, ..
     tool frame's rotation that a zero ``w_dir`` multiplies away: the same iteration, 15x faster on
     the Panda (measured, 4096 problems x 100 iterations: 0.68 s against 10.95 s), but not the same
     float32 program, so 26 % of those solutions take another path (88.1 % against 88.3 % end within
-    0.1 mm). Off by default: the IK baselines' recorded figures stay bit-for-bit."""
+    0.1 mm). Off by default: the IK baselines' recorded figures stay bit-for-bit.
+
+    ``starts`` (E, R, J) rad: each target's own restart poses (restart 0 and locked joints are still
+    set to q0) instead of one set of ``restarts`` poses drawn from ``seed`` and shared by every target.
+    A caller that admits or rejects targets by whether IK succeeds needs them: with a shared set, what
+    is admitted depends on that one set, that is on the seed."""
     if position_only and approach is not None:
         raise ValueError("position_only IK takes no approach direction")
     targets = np.asarray(targets, np.float64)
     n = len(targets)
     q0 = np.asarray(arm.start_pose if q0 is None else q0, np.float64)
     free = tuple(bool(on) and j not in locked for j, on in enumerate(arm.active))
-    rng = np.random.default_rng(seed)
-    starts = rng.uniform(arm.lower, arm.upper, (restarts, arm.n_joints))
-    starts[0] = q0
-    starts[:, ~np.asarray(free)] = q0[~np.asarray(free)]
+    if starts is None:
+        starts = np.tile(np.random.default_rng(seed).uniform(arm.lower, arm.upper, (restarts, arm.n_joints)), (n, 1, 1))
+    starts = np.array(starts, np.float64)
+    if starts.shape != (n, restarts, arm.n_joints):
+        raise ValueError(f"starts: shape {starts.shape}, expected {(n, restarts, arm.n_joints)}")
+    starts[:, 0] = q0
+    starts[:, :, ~np.asarray(free)] = q0[~np.asarray(free)]
     w = 0.0 if approach is None else w_dir
     a = np.zeros((n, 3)) if approach is None else np.asarray(approach, np.float64)
     rep = lambda x: np.repeat(x[:, None], restarts, axis=1).reshape(n * restarts, -1)  # noqa: E731
-    qs, pe, de = _lm(arm, jnp.asarray(np.tile(starts, (n, 1)), jnp.float32), jnp.asarray(rep(targets), jnp.float32),
+    qs, pe, de = _lm(arm, jnp.asarray(starts.reshape(n * restarts, -1), jnp.float32), jnp.asarray(rep(targets), jnp.float32),
                      jnp.asarray(rep(a), jnp.float32), jnp.full(n * restarts, w, jnp.float32), free, iters, position_only)
     return tuple(np.asarray(x, np.float64).reshape((n, restarts) + x.shape[1:]) for x in (qs, pe, de))
 

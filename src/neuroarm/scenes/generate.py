@@ -16,9 +16,13 @@ Links are the arm's own collision capsules, or capsules of the scene's ``link_ra
 without them (:mod:`neuroarm.scenes.collision`): the task's link model.
 
 A rejected scenario is drawn again, up to ``max_tries`` times. Scenario i draws from its own
-``numpy.random.default_rng([seed, i])`` (so its target and obstacles do not depend on n or on
-the other scenarios' rejections), the IK's random restarts from ``seed``, and the float32 solve
-is deterministic: the same scene, arm, n and seed give the same scenarios (byte-identical files).
+``numpy.random.default_rng([seed, i])``: its target, its obstacles and its IK's random restart
+poses, new ones with every draw (so a scenario does not depend on n or on the other scenarios'
+rejections, and which draws rule 3 admits does not depend on the seed: until 2026-12-17 one set of
+restart poses drawn from ``seed`` served every candidate, and the admitted mix moved with the seed,
+e.g. 54 % against 44 % of the UR5's table-boxes test scenarios with a single random box for seeds
+2000 and 7919). The float32 solve is deterministic: the same scene, arm, n and seed give the same
+scenarios (byte-identical files).
 """
 
 from __future__ import annotations
@@ -124,18 +128,20 @@ def check_static(scene: Scene, arm: Arm, chunk: int = 1) -> None:
                             f"it swallows the start pose")
 
 
-def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict]], ik_seed: int, chunk: int = CHUNK):
+def admit(scene: Scene, arm: Arm, targets: np.ndarray, obstacles: list[list[dict]], ik_starts: np.ndarray,
+          chunk: int = CHUNK):
     """Rules 1-3 of the module docstring for up to ``chunk`` candidates, padded to ``chunk`` (one
-    compiled shape): (why (E,) int: 0 admitted, else the first rule it fails (1, 2, 3), IK poses
-    (E, J) rad)."""
+    compiled shape), each with its own IK restart poses ``ik_starts`` (E, ik_restarts, J): (why (E,)
+    int: 0 admitted, else the first rule it fails (1, 2, 3), IK poses (E, J) rad)."""
     e, size, r = len(targets), slots(scene), scene.ik_restarts
     pad = chunk - e
     targets = np.concatenate([targets, np.repeat(targets[:1], pad, 0)])
+    ik_starts = np.concatenate([ik_starts, np.repeat(ik_starts[:1], pad, 0)])
     obstacles = obstacles + [obstacles[0]] * pad
     target_ok = point_clearance(targets, obstacle_set(obstacles, size)) >= scene.target_clearance
     start = np.asarray(arm.start_pose, np.float64)
     # rule 3 asks for a position only: the position-only residual is 1.7x (UR5) to 8x (Panda) faster
-    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, seed=ik_seed, position_only=True)
+    qs, pe, _ = ik_restarts(arm, targets, q0=start, restarts=r, position_only=True, starts=ik_starts)
     # one clearance call: each candidate's start pose, then its r IK poses
     poses = np.concatenate([np.tile(start, (chunk, 1)), qs.reshape(-1, arm.n_joints)])
     reps = obstacle_set(obstacles + [o for o in obstacles for _ in range(r)], size)
@@ -169,7 +175,8 @@ def generate_scenarios(scene: Scene, arm: Arm, n: int, seed: int) -> tuple[list[
             idx = todo[lo:lo + chunk]
             targets = np.array([draw_target(rngs[i], scene) for i in idx])
             extra = [draw_obstacles(rngs[i], scene, tool0, t) for i, t in zip(idx, targets)]
-            why, poses = admit(scene, arm, targets, [static + x for x in extra], seed, chunk)
+            starts = np.array([rngs[i].uniform(arm.lower, arm.upper, (scene.ik_restarts, arm.n_joints)) for i in idx])
+            why, poses = admit(scene, arm, targets, [static + x for x in extra], starts, chunk)
             failed += np.bincount(why, minlength=4)
             for j, i in enumerate(idx):
                 if why[j] == 0:
