@@ -63,7 +63,9 @@ def enable_compilation_cache() -> None:
     0.3 s per short run). Every program is kept, however quickly it compiles: a CLI command's
     eager array operations are some 40 programs of 10-90 ms each, which a warm ``neuroarm evolve
     --protocol toy-reach --evals 300`` compiled again every time (4.3-5.2 s with a 0.2 s floor,
-    3.5-3.8 s without). Stale entries are harmless: the key is a hash of the program.
+    3.5-3.8 s without). Stale entries are harmless: the key is a hash of the program. Nothing
+    evicts them: the directory grows by each distinct program (a toy-reach evolve: 41 entries,
+    348 KB) and may be deleted at any time.
     """
     path = os.environ.get("NEUROARM_JAX_CACHE", os.path.join(os.path.expanduser("~"), ".cache", "neuroarm", "jax"))
     if path.lower() == "off":

@@ -138,10 +138,12 @@ def test_reproduce_scenes_end_to_end_agrees_with_neuroarm_evaluate(tiny_reproduc
 
 def test_a_kept_scenario_file_drawn_for_another_scene_is_refused(tmp_path):
     """A resumed reproduction keeps its scenario files; one drawn from an older scene file (here: the
-    Panda's base turned back), for another seed or count, is refused naming what changed."""
+    Panda's base turned back), by the older generator, for another seed or count, is refused naming
+    what changed."""
     from neuroarm.errors import UserError
     from neuroarm.experiments.scene_setup import shipped_scene
     from neuroarm.reproduce.scenes.run import check_drawn_as
+    from neuroarm.scenes.generate import GENERATOR
     from neuroarm.scenes.scenarios import Scenario, scene_digest, write_scenarios
     from neuroarm.scenes.schema import parse_scene, read_scene
     import yaml
@@ -154,14 +156,17 @@ def test_a_kept_scenario_file_drawn_for_another_scene_is_refused(tmp_path):
     head = {"scene": scene.name, "arm": "panda", "seed": 7919, "link_radius": scene.link_radius}
     rows = [Scenario.model_validate({"target": [0.5, 0.0, 0.3], "obstacles": []})]
     path = tmp_path / "panda-table-boxes-test.jsonl"
-    expected = {**head, "scene_sha256": scene_digest(scene), "n": 1}
-    write_scenarios(path, {**head, "scene_sha256": scene_digest(unturned)}, rows)
+    expected = {**head, "scene_sha256": scene_digest(scene), "generator": GENERATOR, "n": 1}
+    write_scenarios(path, {**head, "scene_sha256": scene_digest(unturned), "generator": GENERATOR}, rows)
     with pytest.raises(UserError, match="drawn for another plan .the scene file's content.; .* use a new --out"):
         check_drawn_as(path, expected)
-    write_scenarios(path, {**head, "scene_sha256": scene_digest(scene)}, rows)
+    write_scenarios(path, {**head, "scene_sha256": scene_digest(scene), "generator": GENERATOR}, rows)
     check_drawn_as(path, expected)
     with pytest.raises(UserError, match="seed 7919 -> 1; n 1 -> 2"):
         check_drawn_as(path, {**expected, "seed": 1, "n": 2})
-    write_scenarios(path, head, rows)  # written before the digest was recorded: the rest is checked
+    write_scenarios(path, {**head, "generator": GENERATOR}, rows)  # written before the digest: the rest is checked
     check_drawn_as(path, expected)
     assert "scene_sha256" not in path.read_text().splitlines()[0]
+    write_scenarios(path, {**head, "scene_sha256": scene_digest(scene)}, rows)  # by the seed-dependent generator
+    with pytest.raises(UserError, match=f"drawn by generator 1, this one is {GENERATOR}"):
+        check_drawn_as(path, expected)

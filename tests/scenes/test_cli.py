@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from neuroarm.arms import get_arm
 from neuroarm.cli import app
-from neuroarm.scenes.generate import generate_scenarios
+from neuroarm.scenes.generate import GENERATOR, generate_scenarios
 from neuroarm.scenes.scenarios import read_scenario_file, scene_digest, write_scenarios
 from neuroarm.scenes.schema import read_scene
 
@@ -31,7 +31,7 @@ def test_targets_scene_writes_the_library_s_scenarios(tmp_path):
     assert header.scene_sha256 == scene_digest(read_scene(SCENE))  # what a resumed reproduction checks
     mine, _ = generate_scenarios(read_scene(SCENE), get_arm("ur5"), N, 4)
     write_scenarios(tmp_path / "lib.jsonl", {"scene": "table-boxes", "arm": "ur5", "seed": 4, "link_radius": 0.03,
-                                             "scene_sha256": header.scene_sha256}, mine)
+                                             "scene_sha256": header.scene_sha256, "generator": GENERATOR}, mine)
     assert out.read_bytes() == (tmp_path / "lib.jsonl").read_bytes()
     again = _run("targets", "--scene", SCENE, "--arm", "ur5", "--n", N, "--seed", 4, "--out", out, "--overwrite")
     assert again.exit_code == 0 and out.read_bytes() == (tmp_path / "lib.jsonl").read_bytes()

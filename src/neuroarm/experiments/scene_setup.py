@@ -27,7 +27,7 @@ from neuroarm.atomic import atomic_write_bytes
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.protocol_table import TEST_SEED, TRAIN_SEED
-from neuroarm.scenes.generate import generate_scenarios, slots
+from neuroarm.scenes.generate import GENERATOR, generate_scenarios, slots
 from neuroarm.scenes.scenarios import (Scenario, as_arrays, is_scenario_file, read_scenario_file, scene_digest,
                                       write_scenarios)
 from neuroarm.scenes.schema import Scene, read_scene
@@ -101,7 +101,7 @@ def file_split(path: str | Path, arm: Arm, scene_slots) -> SceneSplit:
                         f"this run's arm is {arm.name!r}: draw them for it with neuroarm targets --scene")
     split = split_of(scenarios, scene_slots, str(path), header.seed)
     return dataclasses.replace(split, source={"scene": header.scene, "link_radius": header.link_radius,
-                                                "scene_sha256": header.scene_sha256})
+                                                "scene_sha256": header.scene_sha256, "generator": header.generator})
 
 
 def split_of(scenarios: list[Scenario], scene_slots, source: str, seed: int) -> SceneSplit:
@@ -141,7 +141,7 @@ class SceneRun:
         for name in SCENARIO_FILES:
             split = getattr(self, name)
             header = {"scene": self.scene.name, "link_radius": self.scene.link_radius,
-                      "scene_sha256": scene_digest(self.scene), **(split.source or {})}
+                      "scene_sha256": scene_digest(self.scene), "generator": GENERATOR, **(split.source or {})}
             write_scenarios(run_path / SCENARIO_FILES[name], {**header, "arm": arm.name, "seed": split.seed},
                             split.scenarios)
 

@@ -35,10 +35,11 @@ def require_sb3() -> None:
 def run_rl_baseline(config: RLConfig, out: str | Path, overwrite: bool = False, progress: bool = True) -> dict:
     """Train, save and test one agent (:func:`neuroarm.rl.sb3.train_and_test`). A missing install, an
     unknown protocol or an unusable ``out`` is refused before PyTorch is imported."""
-    t0 = time.perf_counter()
     require_sb3()
     rl_protocol(config.protocol)
     with claim(out, "rl-baseline", resume=False, overwrite=overwrite) as run:  # --overwrite: swapped in once trained
-        from neuroarm.rl.sb3 import train_and_test
-
-        return train_and_test(config, run, t0, progress)
+        try:
+            from neuroarm.rl.sb3 import train_and_test
+        except ImportError as exc:  # found by require_sb3 but broken
+            raise UserError(f"rl-baseline: importing Stable-Baselines3 / PyTorch failed ({exc}): {INSTALL_HINT}") from None
+        return train_and_test(config, run, time.perf_counter(), progress)  # the budget starts once torch is loaded, as before

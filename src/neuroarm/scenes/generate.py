@@ -18,10 +18,10 @@ without them (:mod:`neuroarm.scenes.collision`): the task's link model.
 A rejected scenario is drawn again, up to ``max_tries`` times. Scenario i draws from its own
 ``numpy.random.default_rng([seed, i])``: its target, its obstacles and its IK's random restart
 poses, new ones with every draw (so a scenario does not depend on n or on the other scenarios'
-rejections, and which draws rule 3 admits does not depend on the seed: until 2026-12-17 one set of
-restart poses drawn from ``seed`` served every candidate, and the admitted mix moved with the seed,
-e.g. 54 % against 44 % of the UR5's table-boxes test scenarios with a single random box for seeds
-2000 and 7919). The float32 solve is deterministic: the same scene, arm, n and seed give the same
+rejections, and the mix rule 3 admits is the same for every seed, up to sampling noise: until
+2026-12-17 one set of restart poses drawn from ``seed`` served every candidate, and the admitted mix
+moved with the seed, e.g. 54 % against 44 % of the UR5's table-boxes test scenarios with a single
+random box for seeds 2000 and 7919; :data:`GENERATOR` 1). The float32 solve is deterministic: the same scene, arm, n and seed give the same
 scenarios (byte-identical files).
 """
 
@@ -42,6 +42,9 @@ from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
 CHUNK = 256  # scenarios per IK batch: one compiled shape for every round
+# the admission rules' version, written into scenario headers: 2 since each draw has its own IK
+# restarts (a file without it was drawn with one shared set: a seed-dependent mix)
+GENERATOR = 2
 
 
 def chunk_size(n: int) -> int:

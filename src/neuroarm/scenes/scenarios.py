@@ -1,8 +1,9 @@
 """The scenario file: one scenario a line (JSON lines), as ``neuroarm targets --scene`` writes it.
 
 Line 1 is a header ``{"format": "neuroarm-scenarios", "version": 1, ...}`` (scene, arm, seed,
-link_radius, n, and ``scene_sha256``: :func:`scene_digest` of the scene they were drawn from,
-absent in files written before it was added); every other line one scenario: ``target`` [x, y, z]
+link_radius, n, and ``scene_sha256``: :func:`scene_digest` of the scene they were drawn from, and
+``generator``: :data:`neuroarm.scenes.generate.GENERATOR`; both absent in files written before they
+were added); every other line one scenario: ``target`` [x, y, z]
 (m), ``obstacles`` (a list of primitives, each ``kind`` and its parameters in the canonical form of
 :func:`neuroarm.scenes.schema.canonical`), and ``ik_pose_rad``, the collision-free IK pose that
 admitted the target. Floats are written by Python's shortest round-trip repr, so reading a file
@@ -110,6 +111,8 @@ class Header(_Strict):
     link_radius: Positive
     n: Annotated[int, Field(ge=1, strict=True)]
     scene_sha256: Optional[Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")]] = None
+    # which admission rules drew the file (neuroarm.scenes.generate.GENERATOR); absent: before 2
+    generator: Optional[Annotated[int, Field(ge=1, strict=True)]] = None
 
 
 def scene_digest(scene) -> str:

@@ -13,7 +13,7 @@ from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.reproduce.runs import run_all, study_dir
 from neuroarm.reproduce.scenes.plan import TEST_SEED, TRAIN_SEED_BASE, get_budget, pairs, plan, scenario_file
 from neuroarm.reproduce.scenes.results import write_results
-from neuroarm.scenes.generate import generate_scenarios
+from neuroarm.scenes.generate import GENERATOR, generate_scenarios
 from neuroarm.scenes.scenarios import read_scenario_file, scene_digest, write_scenarios
 from neuroarm.scenes.schema import read_scene
 
@@ -24,7 +24,7 @@ def generate(path: Path, scene_name: str, arm_name: str, n: int, seed: int) -> N
     if its header says it was drawn so; otherwise a :class:`UserError` says what changed."""
     scene, arm = read_scene(shipped_scene(scene_name)), get_arm(arm_name)
     header = {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius,
-              "scene_sha256": scene_digest(scene)}
+              "scene_sha256": scene_digest(scene), "generator": GENERATOR}
     if path.is_file():
         check_drawn_as(path, {**header, "n": n})
         return
@@ -37,11 +37,14 @@ def generate(path: Path, scene_name: str, arm_name: str, n: int, seed: int) -> N
 
 def check_drawn_as(path: Path, expected: dict) -> None:
     """Refuse a kept scenario file whose header differs from ``expected`` (the scene file changed since,
-    say); a file without ``scene_sha256`` (written before it was recorded) is checked on the rest."""
+    an older generator drew it); a file without ``scene_sha256`` (written before it was recorded) is
+    checked on the rest."""
     got = read_scenario_file(path)[0].model_dump()
     keys = [k for k in expected if not (k == "scene_sha256" and got[k] is None)]
-    changed = [f"{k} {got[k]!r} -> {expected[k]!r}" if k != "scene_sha256" else "the scene file's content"
-               for k in keys if got[k] != expected[k]]
+    why = {"scene_sha256": "the scene file's content",
+           "generator": f"drawn by generator {got['generator'] or 1}, this one is {GENERATOR}: its admitted mix moved "
+                        f"with the seed (docs/scenes.md)"}
+    changed = [why.get(k, f"{k} {got[k]!r} -> {expected[k]!r}") for k in keys if got[k] != expected[k]]
     if changed:
         raise UserError(f"{path}: drawn for another plan ({'; '.join(changed)}); a reproduction draws its scenarios "
                         f"once: use a new --out, or remove {path.parent} and the runs trained on it")
