@@ -86,3 +86,12 @@ def test_missing_stable_baselines3_names_the_install(monkeypatch):
     with pytest.raises(UserError, match="stable_baselines3 is not installed") as err:
         require_sb3()
     assert INSTALL_HINT in str(err.value) and "torch==2.13.0" in INSTALL_HINT
+
+
+def test_an_install_found_but_broken_is_one_user_error(tmp_path, monkeypatch):
+    import neuroarm.rl as rl
+
+    monkeypatch.setattr(rl, "require_sb3", lambda: None)  # found, as find_spec would say
+    monkeypatch.setitem(sys.modules, "neuroarm.rl.sb3", None)  # but importing it fails
+    with pytest.raises(UserError, match="importing Stable-Baselines3 / PyTorch failed .*torch==2.13.0"):
+        rl.run_rl_baseline(make_rl_config(algo="sac", minutes=1), tmp_path / "out")
