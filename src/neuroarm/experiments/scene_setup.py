@@ -27,9 +27,8 @@ from neuroarm.atomic import atomic_write_bytes
 from neuroarm.errors import UserError
 from neuroarm.evaluate.rollout import World
 from neuroarm.experiments.protocol_table import TEST_SEED, TRAIN_SEED
-from neuroarm.scenes.generate import GENERATOR, generate_scenarios, slots
-from neuroarm.scenes.scenarios import (Scenario, as_arrays, is_scenario_file, read_scenario_file, scene_digest,
-                                      write_scenarios)
+from neuroarm.scenes.generate import drawn_header, generate_scenarios, slots
+from neuroarm.scenes.scenarios import Scenario, as_arrays, is_scenario_file, read_scenario_file, write_scenarios
 from neuroarm.scenes.schema import Scene, read_scene
 from neuroarm.tasks import scene as scene_core
 
@@ -75,7 +74,7 @@ class SceneSplit:
     scenarios: list[Scenario]
     world: World
     seed: int
-    source: dict | None = None  # a scenario file's header (scene, link_radius, scene_sha256): what a copy of it keeps
+    source: dict | None = None  # a scenario file's header (scene, link_radius, scene_sha256, generator): what a copy of it keeps
 
 
 def scene_split(scene: Scene, arm: Arm, n: int, seed: int, scene_slots, path: str | Path | None = None) -> SceneSplit:
@@ -140,10 +139,9 @@ class SceneRun:
         atomic_write_bytes(run_path / "scene.yaml", self.path.read_bytes())
         for name in SCENARIO_FILES:
             split = getattr(self, name)
-            header = {"scene": self.scene.name, "link_radius": self.scene.link_radius,
-                      "scene_sha256": scene_digest(self.scene), "generator": GENERATOR, **(split.source or {})}
-            write_scenarios(run_path / SCENARIO_FILES[name], {**header, "arm": arm.name, "seed": split.seed},
-                            split.scenarios)
+            # drawn here, or copied from a file: then its own provenance (scene, digest, generator)
+            header = {**drawn_header(self.scene, arm, split.seed), **(split.source or {})}
+            write_scenarios(run_path / SCENARIO_FILES[name], header, split.scenarios)
 
 
 def scene_run(protocol, arm: Arm, path=None, train_file=None, test_file=None) -> SceneRun:

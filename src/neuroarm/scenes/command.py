@@ -6,8 +6,8 @@ from pathlib import Path
 
 from neuroarm.arms import get_arm
 from neuroarm.errors import UserError
-from neuroarm.scenes.generate import GENERATOR, generate_scenarios
-from neuroarm.scenes.scenarios import is_scenario_file, scene_digest, write_scenarios
+from neuroarm.scenes.generate import drawn_header, generate_scenarios
+from neuroarm.scenes.scenarios import is_scenario_file, write_scenarios
 from neuroarm.scenes.schema import read_scene
 
 
@@ -30,7 +30,6 @@ def scene_targets(scene_path: Path, arm_name: str | None, n: int, seed: int, out
     scene = read_scene(scene_path)
     arm = get_arm(arm_name)
     scenarios, draws = generate_scenarios(scene, arm, n, seed)
-    write_scenarios(out, {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius,
-                          "scene_sha256": scene_digest(scene), "generator": GENERATOR}, scenarios)
+    write_scenarios(out, drawn_header(scene, arm, seed), scenarios)
     return (f"wrote {n} scenarios of scene {scene.name!r} for arm {arm.name!r} to {out} "
             f"({draws} draws, {draws - n} rejected: start pose hit, target inside a primitive or no collision-free IK pose)")

@@ -21,8 +21,9 @@ poses, new ones with every draw (so a scenario does not depend on n or on the ot
 rejections, and the mix rule 3 admits is the same for every seed, up to sampling noise: until
 2026-12-17 one set of restart poses drawn from ``seed`` served every candidate, and the admitted mix
 moved with the seed, e.g. 54 % against 44 % of the UR5's table-boxes test scenarios with a single
-random box for seeds 2000 and 7919; :data:`GENERATOR` 1). The float32 solve is deterministic: the same scene, arm, n and seed give the same
-scenarios (byte-identical files).
+random box for seeds 2000 and 7919; :data:`GENERATOR` 1). The float32 solve is deterministic: the
+same scene, arm, n and seed give the same scenarios (byte-identical files, headed by
+:func:`drawn_header`).
 """
 
 from __future__ import annotations
@@ -38,13 +39,20 @@ from neuroarm.baselines.ik import POS_TOL, ik_restarts
 from neuroarm.errors import UserError
 from neuroarm.scenes.collision import link_clearances, point_clearance, pose_clearance
 from neuroarm.scenes.mount import in_arm_frame
-from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set
+from neuroarm.scenes.scenarios import KINDS, Scenario, obstacle_set, scene_digest
 from neuroarm.scenes.schema import Scene, canonical, rpy_to_quat
 
 CHUNK = 256  # scenarios per IK batch: one compiled shape for every round
 # the admission rules' version, written into scenario headers: 2 since each draw has its own IK
 # restarts (a file without it was drawn with one shared set: a seed-dependent mix)
 GENERATOR = 2
+
+
+def drawn_header(scene: Scene, arm: Arm, seed: int) -> dict:
+    """The scenario-file header of what :func:`generate_scenarios` draws from ``scene`` for ``arm``
+    with ``seed`` (:func:`neuroarm.scenes.scenarios.write_scenarios` adds the format and n)."""
+    return {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius,
+            "scene_sha256": scene_digest(scene), "generator": GENERATOR}
 
 
 def chunk_size(n: int) -> int:

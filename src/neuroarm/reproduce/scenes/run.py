@@ -13,8 +13,8 @@ from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.reproduce.runs import run_all, study_dir
 from neuroarm.reproduce.scenes.plan import TEST_SEED, TRAIN_SEED_BASE, get_budget, pairs, plan, scenario_file
 from neuroarm.reproduce.scenes.results import write_results
-from neuroarm.scenes.generate import GENERATOR, generate_scenarios
-from neuroarm.scenes.scenarios import read_scenario_file, scene_digest, write_scenarios
+from neuroarm.scenes.generate import GENERATOR, drawn_header, generate_scenarios
+from neuroarm.scenes.scenarios import read_scenario_file, write_scenarios
 from neuroarm.scenes.schema import read_scene
 
 
@@ -23,8 +23,7 @@ def generate(path: Path, scene_name: str, arm_name: str, n: int, seed: int) -> N
     ``neuroarm targets --scene`` writes them. An existing file is kept (drawn once per reproduction)
     if its header says it was drawn so; otherwise a :class:`UserError` says what changed."""
     scene, arm = read_scene(shipped_scene(scene_name)), get_arm(arm_name)
-    header = {"scene": scene.name, "arm": arm.name, "seed": seed, "link_radius": scene.link_radius,
-              "scene_sha256": scene_digest(scene), "generator": GENERATOR}
+    header = drawn_header(scene, arm, seed)
     if path.is_file():
         check_drawn_as(path, {**header, "n": n})
         return
