@@ -121,6 +121,39 @@ def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(m
     assert int(s_safe.t[0]) == int(s_free.t[0])  # a held step still counts against the 30
 
 
+def test_with_retries_a_flagged_step_is_shortened_to_the_longest_halving_the_check_passes(monkeypatch):
+    """With the barrier bypassed, the push that filter_retries = 0 holds (test above) is halved instead:
+    each step the arm takes is the push times 1, 1/2, 1/4 or 1/8, the one it takes when the full push is
+    flagged is the longest that passes, the dense check finds no hit, and a step no halving passes is held."""
+    sphere, target, push = _push_at_sphere()
+    monkeypatch.setattr(safety, "safe_delta", lambda task, params, seen, delta, bar=None: delta)
+    task = _obstacle_task(safety_margin=0.01, filter_retries=3)
+    check = lambda a, b: bool(safety.collides_move(task, task.params, a, b, sphere, sphere)[0])  # noqa: E731
+    dense = dataclasses.replace(task, collision_substeps=16, safety_margin=0.0, filter_retries=0)
+    s = task.reset(None, target, sphere)
+    shortened = held = 0
+    for _ in range(30):
+        before = s.q
+        s = task.step(s, push)
+        moved = float((s.q - before)[1, 0] / push[1, 0])
+        full = before + task.expand(push[:3])
+        passing = [f for f in (1.0, 0.5, 0.25, 0.125) if not check(before, before + (full - before) * f)]
+        assert moved == pytest.approx(passing[0] if passing else 0.0, abs=1e-5)
+        shortened += 0.0 < moved < 1.0
+        held += moved == 0.0
+        assert not bool(safety.collides_move(dense, dense.params, before, s.q, sphere, sphere)[0])
+    assert shortened >= 1 and int(s.held[0]) == held and not bool(s.collided[0])
+
+
+def test_filter_retries_need_the_filter_among_fixed_obstacles():
+    with pytest.raises(ValueError, match="filter_retries"):
+        _obstacle_task(filter_retries=2)
+    with pytest.raises(ValueError, match="filter_retries"):
+        _obstacle_task(safety_margin=0.01, filter_retries=-1)
+    with pytest.raises(ValueError, match="filter_retries"):
+        _obstacle_task(safety_margin=0.01, filter_retries=2, moving_obstacles=True)
+
+
 def test_a_start_pose_inside_an_obstacle_is_a_collision_at_once():
     on_shoulder = jnp.asarray([[0.0, 0.0, 0.46, 0.05]], jnp.float32)[:, :, None]  # on the base-shoulder link
     target = jnp.asarray([[0.6], [0.0], [0.3]], jnp.float32)
@@ -168,3 +201,37 @@ def test_improved_obstacle_controller_without_its_network_reaches_most_report_sc
     d = np.asarray(jnp.linalg.norm(s.tool - s.target, axis=0))
     assert not bool(s.collided.any())
     assert (d < 0.05).sum() >= 85
+
+
+def test_the_exported_filter_shortens_a_flagged_step_as_the_simulator():
+    """reach_numpy's filter (the exported kit's) against safety.filtered, filter_retries = 3: random
+    poses, a random 5-degree step each, a sphere near where the step ends; the same pose taken, the
+    same held steps, and every halving (1, 1/2, 1/4, 1/8, none) occurs."""
+    from neuroarm.arms.kinematics import tool_position
+    from neuroarm.tasks import reach_numpy
+
+    task = _obstacle_task(safety_margin=0.01, filter_retries=3)
+    rng = np.random.default_rng(11)
+    e = 400
+    q0 = np.zeros((e, 6), np.float32)
+    q0[:, :3] = rng.uniform(np.radians([-90, -60, -120]), np.radians([90, 30, -30]), (e, 3))
+    step = np.zeros_like(q0)
+    step[:, :3] = rng.choice([-1.0, 1.0], (e, 3)) * np.radians(5)
+    q1 = (q0 + step).astype(np.float32)
+    end = np.asarray(tool_position(ARM, jnp.asarray(q1)))
+    spheres = np.concatenate([end + rng.uniform(-0.06, 0.06, (e, 3)), rng.uniform(0.01, 0.04, (e, 1))], 1)
+    spheres = spheres[:, None, :].astype(np.float32)  # (E, K = 1, 4)
+    target = np.full((e, 3), [0.6, 0.0, 0.3], np.float32)
+    state = task.reset(None, jnp.asarray(target.T), jnp.asarray(np.transpose(spheres, (1, 2, 0))), jnp.asarray(q0.T))
+    ours = reach_numpy.reset(task, q0, target, spheres)
+    lower, upper = np.float32(ARM.lower), np.float32(ARM.upper)
+    moving = ~np.asarray(state.done)
+    q_jax, move_jax, _, held_jax, _ = safety.filtered(task, task.params, state, jnp.asarray(q1.T), jnp.asarray(moving),
+                                                      None, jnp.asarray(lower)[:, None], jnp.asarray(upper)[:, None])
+    q_np, move_np, _, held_np, _ = reach_numpy._filtered(task, ours, q1, moving, None, lower, upper)
+    q_jax = np.where(np.asarray(move_jax)[:, None], np.asarray(q_jax).T, q0)  # the pose the step takes
+    q_np = np.where(move_np[:, None], q_np, q0)
+    np.testing.assert_allclose(q_np, q_jax, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(held_np, np.asarray(held_jax))
+    taken = np.round((q_np - q0)[:, 0] / step[:, 0], 4)[moving]
+    assert set(taken) == {1.0, 0.5, 0.25, 0.125, 0.0}, sorted(set(taken))

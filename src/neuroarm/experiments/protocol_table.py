@@ -55,6 +55,7 @@ class ProtocolSpec:
     floor_link_radius: float | None = None  # m, the links' radius against the floor (None: their capsules')
     scene: str | None = None  # a scene protocol: its default scene (examples/scenes/NAME.yaml; --scene replaces it)
     self_collision: bool = False  # the arm's links collide with each other (ReachTask.self_collision)
+    filter_retries: int = 0  # the safety filter halves a flagged step up to this many times (ReachTask.filter_retries)
 
     def start_for(self, arm: Arm) -> tuple[float, ...]:
         return tuple(arm.start_pose) if self.start is None else self.start
@@ -89,13 +90,13 @@ _SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute", **THE
 _SCENE_REACH = ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm; default ur5, its own collision capsules) in a "
          "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
          "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
-         "of the other links): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
+         "of the other links; a step its check flags is halved up to 3 times, then held): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
          "its distance) corrects a 10 cm straight step toward the target; 64 training scenarios, 1000 test "
          "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
          inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
          n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
          residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
-         scene="table-boxes", self_collision=True)
+         scene="table-boxes", self_collision=True, filter_retries=3)
 
 
 PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (

@@ -112,7 +112,8 @@ class Protocol(ProtocolSpec):
                          safety_margin=self.safety_margin, residual_fade=self.residual_fade, run_full=self.run_full,
                          moving_obstacles=self.world == "moving-spheres", sensor_noise=self.sensor_noise,
                          actuation_noise=self.actuation_noise, floor_z=self.floor_z,
-                         floor_link_radius=self.floor_link_radius, self_collision=self.self_collision, **extra)
+                         floor_link_radius=self.floor_link_radius, self_collision=self.self_collision,
+                         filter_retries=self.filter_retries, **extra)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles

@@ -34,7 +34,7 @@ TWIN_FIELDS = frozenset({
     "n_steps", "max_delta", "inputs", "start", "stop_threshold", "mode", "locked", "n_obstacles", "link_radius",
     "sensor_range", "sensor_points", "collision_substeps", "max_cartesian", "residual", "residual_base",
     "safety_margin", "residual_fade", "run_full", "moving_obstacles", "sensor_noise", "actuation_noise",
-    "floor_z", "floor_link_radius", "scene_slots", "self_collision"})
+    "floor_z", "floor_link_radius", "scene_slots", "self_collision", "filter_retries"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,8 +177,10 @@ def io_layout(rc: RunController) -> dict:
                       "link_radius_m": task.link_radius},
         "safety_filter": None if not task.safety_margin else {
             "margin_m": task.safety_margin, "rate": SAFETY_RATE, "collision_substeps": task.collision_substeps,
+            "retries": task.filter_retries,
             "meaning": "the step changes least so that the linearised clearance keeps c' + g.dq >= c - rate (c - "
-                       "margin); a step the collision check still flags is held"},
+                       "margin); a step the collision check still flags is halved up to `retries` times, and the "
+                       "longest part it passes is taken; one it never passes is held"},
         "units": {"length": "m", "angle": "rad"},
         "arm_model": arm_dict(task.arm),
         "task": task_to_dict(task),

@@ -89,7 +89,10 @@ class ReachTask:
     the world goes on), ``moving_obstacles`` (spheres move by ``obstacle_vel``); a scene
     (:mod:`~neuroarm.tasks.scene`): ``scene_slots`` (primitive kinds and padded slots per episode,
     given to ``reset``), ``floor_z`` (m, the floor; None: none), ``floor_link_radius`` (m, the links'
-    radius against the floor; None: their capsule radii), ``self_collision``. In a task with a scene
+    radius against the floor; None: their capsule radii), ``self_collision``; ``filter_retries`` (the
+    safety filter among fixed obstacles halves a step its collision check flags up to this many
+    times and takes the longest part that passes, :func:`~neuroarm.tasks.safety.filtered`; 0: it
+    holds the pose). In a task with a scene
     a move that collides with anything is not taken: the episode ends at the pose before it.
 
     Numbers (:class:`~neuroarm.tasks.params.TaskParams`, ``task.params``): ``max_delta`` (rad, 5
@@ -124,6 +127,7 @@ class ReachTask:
     floor_z: float | None = None
     floor_link_radius: float | None = None
     self_collision: bool = False
+    filter_retries: int = 0
 
     def __post_init__(self) -> None:
         if self.mode not in ACTIONS:
@@ -146,6 +150,9 @@ class ReachTask:
             raise ValueError(f"noise levels must be >= 0, got sensor {self.sensor_noise}, actuation {self.actuation_noise}")
         if self.actuation_noise and self.mode == "absolute":
             raise ValueError("actuation_noise needs a delta or cartesian mode (it perturbs joint deltas)")
+        if self.filter_retries < 0 or (self.filter_retries and (not self.safety_margin or self.moving_obstacles)):
+            raise ValueError(f"filter_retries must be >= 0 and needs the safety filter (safety_margin > 0) among "
+                             f"fixed obstacles, got {self.filter_retries}")
         if self.moving_obstacles and not self.n_obstacles:
             raise ValueError("moving_obstacles needs n_obstacles > 0")
         if self.n_steps < 1:

@@ -206,6 +206,13 @@ def _filtered(task, state: State, q_new, move, bar, lower, upper):
     check = _checker(task, state, after)
     flagged, kind = check(state.q, q_new)
     flagged = move & flagged
+    if task.safety_margin and task.filter_retries and not task.moving_obstacles:
+        ok, chosen = ~flagged, q_new  # the longest halving of a flagged step the check passes (safety.filtered)
+        for k in range(1, task.filter_retries + 1):
+            q_k = state.q + (q_new - state.q) * np.float32(0.5 ** k)
+            take = ~ok & ~check(state.q, q_k)[0]
+            chosen, ok = np.where(take[..., None], q_k, chosen), ok | take
+        q_new, flagged = chosen, move & ~ok
     if task.safety_margin:
         held = state.held + flagged
         if task.moving_obstacles:  # a step straight up the clearance gradient instead of holding

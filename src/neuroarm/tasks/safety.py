@@ -15,6 +15,10 @@ squares) so that to first order
 (far from a sphere nothing changes; near it the step slides along the surface). A step the
 collision check still flags is not taken: the arm holds its pose (as the path planner's look-ahead
 does), or among moving spheres, where holding still can be hit, steps straight up the gradient.
+With ``filter_retries`` = n > 0 (fixed obstacles) a flagged step is first halved up to n times and
+the longest part the check passes is taken: the barrier is linear and a full step near a corner
+or an edge can overshoot it, and a held step is asked for again from the same pose, so a
+controller that is a function of the state would hold there for good.
 
 In a task with a scene (:mod:`neuroarm.tasks.scene`: primitives, a floor, self-collision) c is the
 smallest clearance to anything, so the barrier covers every kind, and the check records which kind
@@ -102,7 +106,8 @@ def filtered(task, params: TaskParams, state, q_new: jax.Array, move: jax.Array,
              upper: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array, jax.Array | None]:
     """The collision outcome of stepping from ``state`` to ``q_new`` where ``move`` (...): returns
     ``(q_new, move, hit, held, kind)``. Without the filter a flagged step is a hit (the trial stops where
-    the arm hit); with it the step is held (or, among moving spheres, replaced by the escape step)
+    the arm hit); with it the step is shortened (``filter_retries``), else held (or, among moving
+    spheres, replaced by the escape step)
     and counted in ``held``. Among moving spheres a sphere may also run into an arm that holds still.
     ``kind`` (...) int32: what the hit touched (:data:`neuroarm.tasks.scene.KIND_CODES`), None in a
     spheres-only task."""
@@ -110,6 +115,14 @@ def filtered(task, params: TaskParams, state, q_new: jax.Array, move: jax.Array,
     check = _checker(task, params, state, after)
     flagged, kind = check(state.q, q_new)
     flagged = move & flagged
+    if task.safety_margin and task.filter_retries and not task.moving_obstacles:
+        # a flagged step is shortened (halved, up to filter_retries times) to the longest part the check passes
+        ok, chosen = ~flagged, q_new
+        for k in range(1, task.filter_retries + 1):
+            q_k = state.q + (q_new - state.q) * (0.5 ** k)
+            take = ~ok & ~check(state.q, q_k)[0]
+            chosen, ok = jnp.where(take, q_k, chosen), ok | take
+        q_new, flagged = chosen, move & ~ok
     if task.safety_margin:  # the filter holds the pose instead of taking a step the check flags
         held = state.held + flagged
         if task.moving_obstacles:  # ... or, as a sphere may run into a still arm, steps straight away from it

@@ -39,7 +39,10 @@ class Budget:
 
 BUDGETS = {
     "quick": Budget(("ur5",), ("table-boxes",), n_train=16, n_test=32, evals=320, popsize=16, ompl_n=8, animate=2),
-    "paper": Budget(("ur5", "panda"), ("table-boxes", "shelf"), n_train=256, n_test=1000, evals=None, popsize=None,
+    # paper: the protocol's own 64 training scenarios. 256 cost 4x the evolution (about 95 min for the
+    # four runs on the 2-core machine) and, on the UR5's table-boxes, changed the fair-set rate by about
+    # 1 point (docs/results.md, "drawn with a seed-dependent mix")
+    "paper": Budget(("ur5", "panda"), ("table-boxes", "shelf"), n_train=64, n_test=1000, evals=None, popsize=None,
                     ompl_n=100),
 }
 _TEST_BUDGETS: dict[str, Budget] = {}  # a test's own tiny budget (register_budget)
