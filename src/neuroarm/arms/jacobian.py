@@ -73,10 +73,16 @@ def dls_step(arm: Arm, q: jax.Array, dx: jax.Array, free: jax.Array | None = Non
     """Active-joint changes (n_active, ...) rad moving the tool by ``dx`` (3, ...) m to first order,
     by damped least squares on the tool Jacobian at joint-first ``q`` (J, ...). A joint that
     ``free`` (J, ...) marks False (locked) gets a zero column, so the working joints make up for it."""
-    cols = jacobian_columns(lambda x: tool_position_jf(arm, x), q, arm.active_indices)  # d tool / d q_j, (3, ...)
+    return dls_from_columns(tool_columns(arm, q, free), dx, damping)
+
+
+def tool_columns(arm: Arm, q: jax.Array, free: jax.Array | None = None) -> list[jax.Array]:
+    """The tool Jacobian's columns d tool / d q_j (3, ...) of the active joints at joint-first ``q``
+    (J, ...); a joint that ``free`` (J, ...) marks False gets a zero column."""
+    cols = jacobian_columns(lambda x: tool_position_jf(arm, x), q, arm.active_indices)
     if free is not None:
         cols = [c * free[j] for c, j in zip(cols, arm.active_indices)]
-    return dls_from_columns(cols, dx, damping)
+    return cols
 
 
 def scaled_to_limit(dq: jax.Array, max_delta) -> jax.Array:

@@ -40,7 +40,7 @@ class ProtocolSpec:
     max_delta_deg: float = 5.0
     max_cartesian: float = 0.05  # cartesian mode: largest tool displacement per axis and step, m
     residual: bool = False  # cartesian mode: the network's displacement adds to a step toward the target
-    residual_base: str = "straight"  # that step: "straight", "cylindrical", "ik" or "resolving-ik" (ReachTask.residual_base)
+    residual_base: str = "straight"  # that step: "straight", "straight-clear", "cylindrical", "ik" or "resolving-ik" (ReachTask.residual_base)
     safety_margin: float = 0.0  # m, > 0: the task's safety filter between controller and arm (ReachTask)
     mode: str = "delta"  # ReachTask mode: "delta" (multi-step) or "absolute" (single-step)
     objective: str = "distance"  # "distance", "imitation", "report", "report-improved", "tracking", "scene" (objectives.py)

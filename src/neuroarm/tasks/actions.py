@@ -23,9 +23,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.jacobian import column, dls_step, norm, resolved_ik, scaled_to_limit
+from neuroarm.arms.jacobian import column, dls_from_columns, dls_step, norm, resolved_ik, scaled_to_limit, tool_columns
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
-from neuroarm.tasks.actions_numpy import RESOLVING_IK
+from neuroarm.tasks.actions_numpy import RESOLVING_IK, STRAIGHT_CLEAR
+from neuroarm.tasks import safety
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
 
@@ -46,8 +47,9 @@ class ActionAdapter:
         """The action (size, ...) for network outputs ``y`` (size, ...) in (0, 1)."""
         raise NotImplementedError
 
-    def deltas(self, task, params: TaskParams, seen, action: jax.Array) -> jax.Array:
-        """The active-joint changes (n_active, ...) rad the action asks for, from the reading ``seen``."""
+    def deltas(self, task, params: TaskParams, seen, action: jax.Array, bar=None) -> jax.Array:
+        """The active-joint changes (n_active, ...) rad the action asks for, from the reading ``seen``
+        (``bar``: the safety filter's :func:`~neuroarm.tasks.safety.barrier` of it, if computed)."""
         raise NotImplementedError
 
 
@@ -57,7 +59,7 @@ class JointDeltas(ActionAdapter):
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_delta, y[-1:]])
 
-    def deltas(self, task, params, seen, action):
+    def deltas(self, task, params, seen, action, bar=None):
         return action[:-1]
 
 
@@ -81,8 +83,8 @@ class Cartesian(ActionAdapter):
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_cartesian, y[-1:]])
 
-    def deltas(self, task, params, seen, action):
-        dx, dq_base = action[:-1], None
+    def deltas(self, task, params, seen, action, bar=None):
+        dx, dq_base, away = action[:-1], None, None
         if task.residual:
             e = seen.target - seen.tool
             # the residual fades within max_cartesian of the target, where the base step finishes exactly
@@ -90,9 +92,14 @@ class Cartesian(ActionAdapter):
             base = RESIDUAL_BASES[task.residual_base]
             dx = dx * fade
             dx_base, dq_base = base.displacement(task, params, seen), base.joint_step(task, params, seen)
+            away = base.null_motion(task, params, seen, bar)
             if dx_base is not None:
                 dx = dx + dx_base
-        dq = dls_step(task.arm, seen.q, dx, seen.free)
+        if away is None:
+            dq = dls_step(task.arm, seen.q, dx, seen.free)
+        else:  # the tool's step, and the links' motion with the tool's part taken out (its null-space part)
+            cols = tool_columns(task.arm, seen.q, seen.free)
+            dq = dls_from_columns(cols, dx) + away - dls_from_columns(cols, sum(c * a for c, a in zip(cols, away)))
         if dq_base is not None:
             dq = dq + dq_base
         return scaled_to_limit(dq, params.max_delta)
@@ -100,9 +107,12 @@ class Cartesian(ActionAdapter):
 
 class ResidualBase:
     """The step a ``cartesian`` residual corrects: a tool displacement (3, ...) m or active-joint
-    changes (n_active, ...) rad; the other is ``None``."""
+    changes (n_active, ...) rad; the other is ``None``. ``needs_filter``: it reads the safety
+    filter's barrier (the task must have 0 < ``safety_margin`` < ``reach``)."""
 
     name: str
+    needs_filter = False
+    reach = float("inf")  # m of clearance within which a base that needs the filter acts
 
     def check(self, arm) -> None:
         """ValueError if the base cannot be used with ``arm``."""
@@ -111,6 +121,11 @@ class ResidualBase:
         return None
 
     def joint_step(self, task, params: TaskParams, state) -> jax.Array | None:
+        return None
+
+    def null_motion(self, task, params: TaskParams, state, bar=None) -> jax.Array | None:
+        """Active-joint changes (n_active, ...) rad whose part in the tool Jacobian's null space is
+        added to the step (the arm's redundancy); ``bar``: the filter's barrier, if computed."""
         return None
 
 
@@ -122,6 +137,24 @@ class Straight(ResidualBase):
     def displacement(self, task, params, state):
         e = state.target - state.tool
         return e * jnp.minimum(1.0, params.max_cartesian / jnp.maximum(norm(e), 1e-12))
+
+
+class StraightClear(Straight):
+    """The straight step, with the arm's redundancy turned to clearance: below a clearance of
+    ``reach``, the links also move up the filter's clearance gradient g (its largest joint
+    ``gain`` x ``max_delta`` at the margin, falling linearly to nothing at ``reach``), in the null
+    space of the tool Jacobian (damped least squares), so to first order the tool's step is the
+    straight one (redundancy resolution for obstacle avoidance, Maciejewski and Klein 1985); the sum
+    is then scaled to ``max_delta`` as every step. Needs the safety filter (its g)."""
+
+    name = "straight-clear"
+    needs_filter = True
+    reach, gain = STRAIGHT_CLEAR  # m of clearance where the links begin to move away; the motion's scale
+
+    def null_motion(self, task, params, state, bar=None):
+        c, _, g = safety.barrier(task, params, state) if bar is None else bar
+        w = jnp.clip((self.reach - c) / (self.reach - params.safety_margin), 0.0, 1.0)
+        return g * (self.gain * w * params.max_delta / jnp.maximum(jnp.max(jnp.abs(g), axis=0), 1e-12))
 
 
 class Cylindrical(ResidualBase):
@@ -181,4 +214,4 @@ def cylindrical_step(tool: jax.Array, target: jax.Array, max_cartesian) -> jax.A
 
 
 ACTIONS: dict[str, ActionAdapter] = {a.name: a for a in (JointDeltas(), JointAngles(), Cartesian())}
-RESIDUAL_BASES: dict[str, ResidualBase] = {b.name: b for b in (Straight(), Cylindrical(), AnalyticalIK(), ResolvedIK())}
+RESIDUAL_BASES: dict[str, ResidualBase] = {b.name: b for b in (Straight(), StraightClear(), Cylindrical(), AnalyticalIK(), ResolvedIK())}
