@@ -4,6 +4,8 @@
     python tests/data/scene_baselines.py RUN TEST.jsonl OUT.json zeroed,resolving_ik,potential_field
     python tests/data/scene_baselines.py RUN TEST.jsonl OUT.json none          # OMPL and the pairing only
     python tests/data/scene_baselines.py --zeroed-ik ARM TEST.jsonl           # scene-reach-ik with the output zero
+    python tests/data/scene_baselines.py --zeroed-base ARM SCENE TEST.jsonl straight:0,straight:3,straight-clear:3
+        # scene-reach's network zeroed on another residual base and filter_retries (BASE:RETRIES)
 
 Rows through :func:`neuroarm.reproduce.scenes.measure.policy_figures` (the same task, filter and
 scenarios as the run), OMPL on the first 100 scenarios (5 s a query), and the network's per-episode
@@ -68,9 +70,35 @@ def zeroed_ik(arm_name: str, test: Path) -> dict:
     return _policy_rows(task, test_split(test, task), ["zeroed"])
 
 
+def zeroed_bases(arm_name: str, scene_name: str, test: Path, bases: list[str]) -> dict:
+    """scene-reach's task with its network zeroed, on each ``BASE:RETRIES`` (residual base, filter_retries)."""
+    import dataclasses
+
+    from neuroarm.arms import get_arm
+    from neuroarm.experiments.protocols import PROTOCOLS
+    from neuroarm.reproduce.beyond.measure import ZeroNetwork
+    from neuroarm.reproduce.scenes.measure import policy_figures, test_split
+    from neuroarm.scenes.schema import read_scene
+
+    task = PROTOCOLS["scene-reach"].make_task(get_arm(arm_name), scene=read_scene(f"examples/scenes/{scene_name}.yaml"))
+    split, out = test_split(test, task), {}
+    for spec in bases:
+        base, _, retries = spec.partition(":")
+        t0 = time.perf_counter()
+        r = policy_figures(dataclasses.replace(task, residual_base=base, filter_retries=int(retries or 0)),
+                           ZeroNetwork(), split)
+        r.pop("per_episode")
+        r["wall_s"] = time.perf_counter() - t0
+        out[spec] = r
+        print(spec, json.dumps(r), flush=True)
+    return out
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "--zeroed-ik":
         zeroed_ik(sys.argv[2], Path(sys.argv[3]))
+    elif sys.argv[1] == "--zeroed-base":
+        zeroed_bases(sys.argv[2], sys.argv[3], Path(sys.argv[4]), sys.argv[5].split(","))
     else:
         result = measure(Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[4].split(","))
         Path(sys.argv[3]).write_text(json.dumps(result, indent=1, default=str))
