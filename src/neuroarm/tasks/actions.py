@@ -25,7 +25,7 @@ import jax.numpy as jnp
 
 from neuroarm.arms.jacobian import column, dls_from_columns, dls_step, norm, resolved_ik, scaled_to_limit, tool_columns
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
-from neuroarm.tasks.actions_numpy import RESOLVING_IK, STRAIGHT_CLEAR
+from neuroarm.tasks.actions_numpy import RESOLVING_IK
 from neuroarm.tasks import safety
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
@@ -149,7 +149,7 @@ class StraightClear(Straight):
 
     name = "straight-clear"
     needs_filter = True
-    reach, gain = STRAIGHT_CLEAR  # m of clearance where the links begin to move away; the motion's scale
+    reach, gain = 0.08, 10.0  # m of clearance where the links begin to move away; the motion's scale
 
     def null_motion(self, task, params, state, bar=None):
         c, _, g = safety.barrier(task, params, state) if bar is None else bar

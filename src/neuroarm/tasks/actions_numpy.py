@@ -118,8 +118,7 @@ def base_displacement(task, tool: np.ndarray, target: np.ndarray) -> np.ndarray:
     return e * np.minimum(1.0, np.float32(task.max_cartesian) / np.maximum(norm(e), np.float32(1e-12)))[..., None]
 
 
-STRAIGHT_CLEAR = (0.08, 10.0)  # the straight-clear base's reach (m of clearance) and gain (actions.StraightClear)
-# straight-clear has no twin yet: its link motion follows the gradient of the smallest clearance, which jumps
+# actions.StraightClear (straight-clear) has no twin yet: its link motion follows the gradient of the smallest clearance, which jumps
 # where two pairs tie; the compiled step and this module's float32 rounding can break such a tie differently
 
 
