@@ -56,16 +56,16 @@ def test_a_task_field_without_a_twin_is_refused_in_one_line(tmp_path, monkeypatc
 
 
 def test_a_residual_base_without_a_twin_is_refused_in_one_line(tmp_path):
-    """straight-clear (its link motion follows the gradient of the smallest clearance) has no NumPy
-    twin yet: exporting a controller on it is one UserError naming the bases the export has."""
-    protocol = PROTOCOLS["scene-reach"]
-    task = dataclasses.replace(protocol.make_task(), residual_base="straight-clear")
+    """The analytical-IK base ``ik`` has no NumPy twin: exporting a controller on it is one UserError
+    naming the bases the export has."""
+    protocol = PROTOCOLS["report-obstacles-improved"]
+    task = dataclasses.replace(protocol.make_task(), residual_base="ik")
     mlp = protocol.make_mlp(task)
     save_controller(tmp_path / "run", SimpleNamespace(mlp=mlp, task=task, protocol=protocol, arm=task.arm),
                     np.zeros(mlp.n_params, np.float32))
-    with pytest.raises(UserError, match="straight-clear") as err:
+    with pytest.raises(UserError, match="'ik'") as err:
         export_run(tmp_path / "run", "numpy", tmp_path / "out")
-    assert "\n" not in str(err.value) and "straight" in str(err.value) and not (tmp_path / "out").exists()
+    assert "\n" not in str(err.value) and "straight-clear" in str(err.value) and not (tmp_path / "out").exists()
 
 
 def test_exported_step_is_the_simulators_step_on_a_safety_filtered_controller(tmp_path):

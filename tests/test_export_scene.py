@@ -109,13 +109,15 @@ def _step_fn(task):
 
 
 @pytest.mark.slow  # the scene step compiles for ~4 min (loaded machine)
-def test_task_steps_equal_the_simulator_step_by_step():
+@pytest.mark.parametrize("base", ["straight", "straight-clear"])
+def test_task_steps_equal_the_simulator_step_by_step(base):
     """A residual Cartesian controller behind the safety filter (as scene-reach: a flagged step halved up
-    to 3 times), random actions, on thesis6 in random scenes: pose, hit and hit kind after every step. No
+    to 3 times), random actions, on thesis6 in random scenes: pose, hit and hit kind after every step;
+    on the straight base and on straight-clear (its links' clearance field, a second set of JVPs). No
     cylinder: its barrier gradient is equal only where its witness point is unique
     (test_barrier_gradient_equals_the_simulator)."""
     task, scenes, _, jax_scene, q = _setup("thesis6", seed=3, slots=SLOTS[:4], mode="cartesian", residual=True,
-                                           residual_base="straight", safety_margin=0.01, max_cartesian=0.1,
+                                           residual_base=base, safety_margin=0.01, max_cartesian=0.1,
                                            n_steps=8, filter_retries=3)
     rng = np.random.default_rng(4)
     q0 = np.broadcast_to(np.asarray(task.start_pose, np.float32), (E, task.arm.n_joints)).copy()
@@ -136,8 +138,12 @@ def test_task_steps_equal_the_simulator_step_by_step():
                                    t=np.asarray(state.t).copy())
         state = step(state, jnp.asarray(action.T))
         ours = reach_numpy.step(task, ours, action)
-        np.testing.assert_allclose(ours.q, np.asarray(state.q).T, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(ours.tool, np.asarray(state.tool).T, rtol=0, atol=1e-6)
+        # straight-clear's link motion is its field over the field's largest joint (v / max |v|, at least
+        # v_floor): float32 rounding of v, relative ~1e-7, grows where |v| is small (measured 5.4e-6 rad in
+        # one of 288 joints; the gradient of the least clearance it replaced flipped joints by 0.17 rad)
+        atol = 1e-6 if base == "straight" else 1e-5
+        np.testing.assert_allclose(ours.q, np.asarray(state.q).T, rtol=0, atol=atol)
+        np.testing.assert_allclose(ours.tool, np.asarray(state.tool).T, rtol=0, atol=atol)
         assert np.array_equal(ours.collided, np.asarray(state.collided))
         assert np.array_equal(ours.hit_kind, np.asarray(state.hit_kind))
         assert np.array_equal(ours.held, np.asarray(state.held))

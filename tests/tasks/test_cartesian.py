@@ -139,12 +139,13 @@ def test_unknown_residual_base_is_refused():
 
 def test_straight_clear_moves_the_links_away_in_the_tools_null_space():
     """thesis6 (three redundant joints for a tool point), a sphere beside its forearm at 2-12 cm: with
-    the network's output zero, ``straight-clear`` steps up the filter's clearance gradient wherever the
-    clearance is below its reach, by a part in the tool's null space (it moves the tool by under 1 % of
-    what the same joint motion unprojected would); beyond the reach both bases give the same step."""
+    the network's output zero, ``straight-clear`` adds a link motion that climbs the links' clearance
+    field wherever a ball along a link is within its reach (checked by finite differences of the field's
+    potential), by a part in the tool's null space (it moves the tool by under 1 % of what the same
+    joint motion unprojected would); beyond the reach of every ball both bases give the same step."""
     from neuroarm.arms.jacobian import dls_from_columns, tool_columns
     from neuroarm.arms.kinematics import chain_points_jf
-    from neuroarm.tasks import safety
+    from neuroarm.tasks import scene as scene_core
     from neuroarm.tasks.actions import ACTIONS, RESIDUAL_BASES
 
     arm, e = get_arm("thesis6"), 64
@@ -153,28 +154,33 @@ def test_straight_clear_moves_the_links_away_in_the_tools_null_space():
     kw = dict(mode="cartesian", residual=True, max_cartesian=0.01, safety_margin=0.01, n_obstacles=1)
     straight = ReachTask(arm, 30, math.radians(5), ("joints", "relative_scaled"), **kw)
     clear = ReachTask(arm, 30, math.radians(5), ("joints", "relative_scaled"), residual_base="straight-clear", **kw)
+    base = RESIDUAL_BASES["straight-clear"]
     pts = np.asarray(chain_points_jf(arm, q))  # (P, 3, E); segment 3-4 is the 25 cm forearm
     side = np.cross((pts[4] - pts[3]).T, rng.normal(size=(e, 3))).T
     centre = 0.5 * (pts[3] + pts[4]) + side / np.linalg.norm(side, axis=0) * (0.03 + 0.05 + rng.uniform(0.02, 0.12, e))
     spheres = jnp.asarray(np.concatenate([centre, np.full((1, e), 0.05)])[None], jnp.float32)  # (K, 4, E)
     targets = jnp.asarray(rng.uniform([0.2, -0.4, 0.1], [0.5, 0.4, 0.4], (e, 3)).T, jnp.float32)
     seen = clear.reset(None, targets, spheres, q)
-    bar = safety.barrier(clear, clear.params, seen)
-    c, _, g = bar
     action = ACTIONS["cartesian"].from_unit(clear, clear.params, jnp.full((4, e), 0.5, jnp.float32))  # zero output
     d_straight = ACTIONS["cartesian"].deltas(straight, straight.params, seen, action)
-    d_clear = ACTIONS["cartesian"].deltas(clear, clear.params, seen, action, bar)
-    near = np.asarray(c) < RESIDUAL_BASES["straight-clear"].reach
+    d_clear = ACTIONS["cartesian"].deltas(clear, clear.params, seen, action)
+    gaps = lambda x: np.asarray(scene_core.link_point_gaps(clear, clear.params, x, spheres, seen.scene), np.float64)  # noqa: E731
+    near = gaps(seen.q).min(0) < base.reach
     assert 10 <= near.sum() <= e - 10  # both cases occur
     np.testing.assert_array_equal(np.asarray(d_clear)[:, ~near], np.asarray(d_straight)[:, ~near])
-    assert (np.asarray((g * d_clear).sum(0)) > np.asarray((g * d_straight).sum(0)))[near].all()
     cols = tool_columns(arm, seen.q, seen.free)
     moves = lambda d: sum(cj * dj for cj, dj in zip(cols, d))  # noqa: E731  (the tool's first-order motion)
-    away = RESIDUAL_BASES["straight-clear"].null_motion(clear, clear.params, seen, bar)
+    away = base.null_motion(clear, clear.params, seen)
     projected = away - dls_from_columns(cols, moves(away))  # the part the step adds
     tool = lambda d: np.linalg.norm(np.asarray(moves(d)), axis=0)  # noqa: E731
-    assert (tool(projected)[near] < 0.01 * tool(away)[near]).all()  # measured: at most 0.27 % (gain 1 and 10)
-    assert (np.asarray((g * projected).sum(0))[near] > 0).all()
+    assert (tool(projected)[near] < 0.01 * tool(away)[near]).all()
+    # the field's potential: sum of -(reach - gap)^2 / 2 over the balls within reach (its gradient is the
+    # field wherever every gap is above the margin, as here); a small move along the added part raises it
+    potential = lambda x: -0.5 * (np.clip(base.reach - gaps(x), 0.0, None) ** 2).sum(0)  # noqa: E731
+    h = 0.05 * clear.max_delta / np.maximum(np.abs(np.asarray(projected)).max(0), 1e-9)
+    step = lambda sign: seen.q + clear.expand(jnp.asarray(sign * h, jnp.float32) * projected)  # noqa: E731
+    assert (gaps(seen.q).min(0)[near] > clear.safety_margin).all()
+    assert ((potential(step(1.0)) - potential(step(-1.0)))[near] > 0).all()
     # the step is the straight one's DLS step plus that projected part, scaled to 5 degrees as a whole
     from neuroarm.tasks.actions import Straight
     dx = Straight().displacement(clear, clear.params, seen)

@@ -19,7 +19,7 @@ from neuroarm.experiments.checkpoint import atomic_write_bytes
 from neuroarm.experiments.controller_io import arm_dict, controller_meta
 from neuroarm.experiments.evaluation import controller_from_run
 from neuroarm.tasks import ReachTask
-from neuroarm.tasks.actions_numpy import BASES, RESOLVING_IK
+from neuroarm.tasks.actions_numpy import BASES, RESOLVING_IK, STRAIGHT_CLEAR
 from neuroarm.tasks.inputs import export_layout, random_observations, unexportable
 from neuroarm.tasks.safety import SAFETY_RATE
 from neuroarm.tasks.scene_numpy import PARAMETERS, active as has_scene
@@ -148,6 +148,11 @@ def _action_blocks(task: ReachTask) -> list[dict]:
         else:
             base = (f"; added to a {task.residual_base} step of at most {task.max_cartesian:.6g} m toward the target"
                     if task.residual else "")
+            if task.residual and task.residual_base == "straight-clear":
+                reach, gain, _ = STRAIGHT_CLEAR
+                base += (f", and in the tool Jacobian's null space a link motion up the links' clearance field (balls "
+                         f"along each link within {reach:.6g} m of a surface, up to {gain:.6g} x {task.max_delta:.6g} rad "
+                         f"at the safety margin)")
             meaning = (f"tool x, y, z, each within +-{task.max_cartesian:.6g} m{base}; joint step by damped least "
                        f"squares on the tool Jacobian, scaled to at most {task.max_delta:.6g} rad a joint")
         return [{"name": "displacement", "size": 3, "units": "m", "meaning": meaning}, stop]

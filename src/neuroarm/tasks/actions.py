@@ -23,10 +23,11 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neuroarm.arms.jacobian import column, dls_from_columns, dls_step, norm, resolved_ik, scaled_to_limit, tool_columns
+from neuroarm.arms.jacobian import (column, dls_from_columns, dls_step, jacobian_columns, norm, resolved_ik,
+                                    scaled_to_limit, tool_columns)
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
-from neuroarm.tasks.actions_numpy import RESOLVING_IK
-from neuroarm.tasks import safety
+from neuroarm.tasks.actions_numpy import RESOLVING_IK, STRAIGHT_CLEAR
+from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
 
@@ -47,9 +48,8 @@ class ActionAdapter:
         """The action (size, ...) for network outputs ``y`` (size, ...) in (0, 1)."""
         raise NotImplementedError
 
-    def deltas(self, task, params: TaskParams, seen, action: jax.Array, bar=None) -> jax.Array:
-        """The active-joint changes (n_active, ...) rad the action asks for, from the reading ``seen``
-        (``bar``: the safety filter's :func:`~neuroarm.tasks.safety.barrier` of it, if computed)."""
+    def deltas(self, task, params: TaskParams, seen, action: jax.Array) -> jax.Array:
+        """The active-joint changes (n_active, ...) rad the action asks for, from the reading ``seen``."""
         raise NotImplementedError
 
 
@@ -59,7 +59,7 @@ class JointDeltas(ActionAdapter):
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_delta, y[-1:]])
 
-    def deltas(self, task, params, seen, action, bar=None):
+    def deltas(self, task, params, seen, action):
         return action[:-1]
 
 
@@ -83,7 +83,7 @@ class Cartesian(ActionAdapter):
     def from_unit(self, task, params, y):
         return jnp.concatenate([(2.0 * y[:-1] - 1.0) * params.max_cartesian, y[-1:]])
 
-    def deltas(self, task, params, seen, action, bar=None):
+    def deltas(self, task, params, seen, action):
         dx, dq_base, away = action[:-1], None, None
         if task.residual:
             e = seen.target - seen.tool
@@ -92,7 +92,7 @@ class Cartesian(ActionAdapter):
             base = RESIDUAL_BASES[task.residual_base]
             dx = dx * fade
             dx_base, dq_base = base.displacement(task, params, seen), base.joint_step(task, params, seen)
-            away = base.null_motion(task, params, seen, bar)
+            away = base.null_motion(task, params, seen)
             if dx_base is not None:
                 dx = dx + dx_base
         if away is None:
@@ -107,8 +107,8 @@ class Cartesian(ActionAdapter):
 
 class ResidualBase:
     """The step a ``cartesian`` residual corrects: a tool displacement (3, ...) m or active-joint
-    changes (n_active, ...) rad; the other is ``None``. ``needs_filter``: it reads the safety
-    filter's barrier (the task must have 0 < ``safety_margin`` < ``reach``)."""
+    changes (n_active, ...) rad; the other is ``None``. ``needs_filter``: it works from the safety
+    filter's margin (the task must have 0 < ``safety_margin`` < ``reach``)."""
 
     name: str
     needs_filter = False
@@ -123,9 +123,9 @@ class ResidualBase:
     def joint_step(self, task, params: TaskParams, state) -> jax.Array | None:
         return None
 
-    def null_motion(self, task, params: TaskParams, state, bar=None) -> jax.Array | None:
+    def null_motion(self, task, params: TaskParams, state) -> jax.Array | None:
         """Active-joint changes (n_active, ...) rad whose part in the tool Jacobian's null space is
-        added to the step (the arm's redundancy); ``bar``: the filter's barrier, if computed."""
+        added to the step (the arm's redundancy)."""
         return None
 
 
@@ -140,21 +140,33 @@ class Straight(ResidualBase):
 
 
 class StraightClear(Straight):
-    """The straight step, with the arm's redundancy turned to clearance: below a clearance of
-    ``reach``, the links also move up the filter's clearance gradient g (its largest joint
-    ``gain`` x ``max_delta`` at the margin, falling linearly to nothing at ``reach``), in the null
-    space of the tool Jacobian (damped least squares), so to first order the tool's step is the
-    straight one (redundancy resolution for obstacle avoidance, Maciejewski and Klein 1985); the sum
-    is then scaled to ``max_delta`` as every step. Needs the safety filter (its g)."""
+    """The straight step, with the arm's redundancy turned to clearance: the links also move up a
+    clearance field v = sum_i w_i grad d_i over the balls of each link's radius at
+    :data:`~neuroarm.tasks.scene.FIELD_POINTS` along it (:func:`~neuroarm.tasks.scene.link_point_gaps`:
+    every sphere, primitive and the floor), each weighted w_i = 1 at the safety margin falling linearly
+    to 0 at a gap of ``reach``; the motion's largest joint is ``gain`` x ``max_delta`` x max_i w_i (less
+    where v is below ``v_floor`` m/rad, so it fades to nothing instead of jumping). It is added in the
+    null space of the tool Jacobian (damped least squares), so to first order the tool's step is the
+    straight one (redundancy resolution for obstacle avoidance, Maciejewski and Klein 1985); the sum is
+    then scaled to ``max_delta`` as every step. A sum of smooth terms, not the gradient of the least
+    clearance, which jumps where two pairs tie: the same motion compiled, eager and in NumPy. Needs the
+    safety filter (its margin)."""
 
     name = "straight-clear"
     needs_filter = True
-    reach, gain = 0.08, 10.0  # m of clearance where the links begin to move away; the motion's scale
+    reach, gain, v_floor = STRAIGHT_CLEAR  # m of gap where a ball begins to push; the motion's scale; m/rad
 
-    def null_motion(self, task, params, state, bar=None):
-        c, _, g = safety.barrier(task, params, state) if bar is None else bar
-        w = jnp.clip((self.reach - c) / (self.reach - params.safety_margin), 0.0, 1.0)
-        return g * (self.gain * w * params.max_delta / jnp.maximum(jnp.max(jnp.abs(g), axis=0), 1e-12))
+    def null_motion(self, task, params, state):
+        gaps = lambda x: scene_core.link_point_gaps(task, params, x, state.obstacles, state.scene)  # noqa: E731
+        d = gaps(state.q)
+        if d is None:
+            return None
+        w = jnp.clip((self.reach - d) / (self.reach - params.safety_margin), 0.0, 1.0)
+        idx = task.arm.active_indices
+        v = jnp.stack([jnp.sum(jnp.where(w > 0.0, w * t, 0.0), axis=0) for t in jacobian_columns(gaps, state.q, idx)])
+        v = v * state.free[jnp.asarray(idx)]
+        scale = self.gain * params.max_delta * jnp.max(w, axis=0) / jnp.maximum(jnp.max(jnp.abs(v), axis=0), self.v_floor)
+        return v * scale
 
 
 class Cylindrical(ResidualBase):

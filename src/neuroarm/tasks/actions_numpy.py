@@ -4,7 +4,7 @@ The joint step an action asks for, with the same float32 operations in the same 
 simulator: joint deltas as they are; a Cartesian tool displacement turned into joint changes by
 damped least squares on the tool Jacobian
 (:func:`dls`; the Jacobian by the simulator's JVP rules, :mod:`neuroarm.arms.numpy_jacobian`), with its residual bases
-``straight``, ``cylindrical`` and ``resolving-ik`` (the re-solving IK's joint step, :func:`resolved_ik`). ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
+``straight``, ``straight-clear`` (its links' clearance field, :func:`null_motion`), ``cylindrical`` and ``resolving-ik`` (the re-solving IK's joint step, :func:`resolved_ik`). ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
 fields (the task itself, or an export's settings from ``io.json``). Layout: batch first, the
 feature axis (joint, xyz) last. NumPy only (copied into exports).
 """
@@ -16,10 +16,13 @@ from typing import NamedTuple
 import numpy as np
 
 from neuroarm.arms.numpy_fk import tool_position
-from neuroarm.arms.numpy_jacobian import tool_columns
+from neuroarm.arms.numpy_dual import value
+from neuroarm.arms.numpy_jacobian import tangents, tool_columns
+from neuroarm.tasks.scene_numpy import capsules_of, link_point_gaps
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
-BASES = ("straight", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
+BASES = ("straight", "straight-clear", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
+STRAIGHT_CLEAR = (0.08, 10.0, 1e-3)  # actions.StraightClear: reach (m of gap), gain, v_floor (m/rad)
 
 
 class ResolvingIKNumbers(NamedTuple):
@@ -112,22 +115,41 @@ def base_displacement(task, tool: np.ndarray, target: np.ndarray) -> np.ndarray:
     """The residual base's tool displacement (..., 3) m (``RESIDUAL_BASES[task.residual_base]``)."""
     if task.residual_base == "cylindrical":
         return cylindrical_step(tool, target, task.max_cartesian)
-    if task.residual_base != "straight":
+    if task.residual_base not in ("straight", "straight-clear"):
         raise ValueError(f"residual base {task.residual_base!r} has no NumPy twin; choose from {BASES}")
     e = target - tool
     return e * np.minimum(1.0, np.float32(task.max_cartesian) / np.maximum(norm(e), np.float32(1e-12)))[..., None]
 
 
-# actions.StraightClear (straight-clear) has no twin yet: its link motion follows the gradient of the smallest clearance, which jumps
-# where two pairs tie; the compiled step and this module's float32 rounding can break such a tie differently
+def null_motion(task, q: np.ndarray, free: np.ndarray, spheres: np.ndarray, scene: dict):
+    """The ``straight-clear`` base's link motion (..., n_active) rad (``StraightClear.null_motion``),
+    ``None`` with nothing to hit."""
+    gaps = link_point_gaps(task, capsules_of(task, q, duals=True), spheres, scene)
+    if not gaps:
+        return None
+    reach, gain, v_floor = STRAIGHT_CLEAR
+    idx = list(task.arm.active_indices)
+    like = f32(q)[..., 0]
+    span = np.float32(reach) - np.float32(task.safety_margin)
+    v, w_max = np.zeros(like.shape + (len(idx),), np.float32), None
+    for d in gaps:
+        w = np.clip((np.float32(reach) - np.asarray(value(d), np.float32)) / span, 0.0, 1.0).astype(np.float32)
+        v = v + np.where((w > 0)[..., None], w[..., None] * tangents(d, like, len(idx)), np.float32(0.0))
+        w_max = w if w_max is None else np.maximum(w_max, w)
+    v = v * free[..., idx]
+    md = np.float32(task.max_delta)
+    scale = np.float32(gain) * md * w_max / np.maximum(np.max(np.abs(v), axis=-1), np.float32(v_floor))
+    return v * scale[..., None]
 
 
-def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.ndarray, action: np.ndarray):
+def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.ndarray, action: np.ndarray,
+           spheres: np.ndarray | None = None, scene: dict | None = None):
     """The active-joint changes (..., n_active) rad a ``delta`` or ``cartesian`` action asks for at
-    pose ``q`` (..., J) with the tool at ``tool`` (before the clip to +-max_delta and the filter)."""
+    pose ``q`` (..., J) with the tool at ``tool`` (before the clip to +-max_delta and the filter);
+    ``spheres`` and ``scene``: what the ``straight-clear`` base keeps the links clear of."""
     if task.mode == "delta":
         return action[..., :-1]
-    dx, dq_base = action[..., :-1], None
+    dx, dq_base, away = action[..., :-1], None, None
     if task.residual:
         e = target - tool
         fade = np.minimum(1.0, norm(e) / np.float32(task.max_cartesian))[..., None] if task.residual_fade else 1.0
@@ -136,7 +158,11 @@ def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.n
             dq_base = base_joint_step(task, q, target, free)
         else:
             dx = dx + base_displacement(task, tool, target)
+        if task.residual_base == "straight-clear":
+            away = null_motion(task, q, free, spheres, scene)
     idx = task.arm.active_indices
     cols = [c * free[..., j, None] for c, j in zip(tool_columns(task.arm, q, idx), idx)]  # locked: a zero column
     dq = dls(cols, dx)
+    if away is not None:  # the links' motion with the tool's part taken out (its null-space part)
+        dq = dq + away - dls(cols, sum(c * away[..., k, None] for k, c in enumerate(cols)))
     return scaled_to_limit(dq if dq_base is None else dq + dq_base, task.max_delta)

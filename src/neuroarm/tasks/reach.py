@@ -138,7 +138,7 @@ class ReachTask:
         base = RESIDUAL_BASES[self.residual_base]
         if base.needs_filter and self.mode == "cartesian" and self.residual \
                 and not 0 < self.safety_margin < base.reach:
-            raise ValueError(f"residual_base {self.residual_base!r} reads the safety filter's clearance: it needs "
+            raise ValueError(f"residual_base {self.residual_base!r} weighs its clearance field from the safety margin: it needs "
                              f"0 < safety_margin < its reach {base.reach} m, got {self.safety_margin}")
         scene_core.check_slots(self.scene_slots)
         hittable = self.n_obstacles or scene_core.active(self)
@@ -284,7 +284,7 @@ class ReachTask:
         the reading ``seen``: the adapter's deltas, the clip to +-``max_delta`` and the safety filter
         (``bar``: its :func:`~neuroarm.tasks.safety.barrier`, if already computed)."""
         p = self.params if params is None else params
-        delta = jnp.clip(ACTIONS[self.mode].deltas(self, p, seen, action, bar), -p.max_delta, p.max_delta)
+        delta = jnp.clip(ACTIONS[self.mode].deltas(self, p, seen, action), -p.max_delta, p.max_delta)
         if self.safety_margin:
             delta = safety.safe_delta(self, p, seen, delta, bar)
         return delta

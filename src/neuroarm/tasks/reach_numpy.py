@@ -163,7 +163,7 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
     """The active-joint deltas (..., n_active) of a delta or cartesian action: the adapter, the clip,
     the safety filter (``ReachTask.command``)."""
     md = np.float32(task.max_delta)
-    delta = np.clip(deltas(task, state.q, state.tool, state.target, state.free, action), -md, md)
+    delta = np.clip(deltas(task, state.q, state.tool, state.target, state.free, action, state.spheres, state.scene), -md, md)
     if task.safety_margin:
         c, c_after, g = barrier(task, state) if bar is None else bar
         short = c - SAFETY_RATE * (c - np.float32(task.safety_margin)) - c_after - (g * delta).sum(axis=-1)

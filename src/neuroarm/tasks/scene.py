@@ -202,6 +202,39 @@ def clearance(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> ja
     return jnp.full(q.shape[1:], jnp.inf, q.dtype) if gap is None else gap
 
 
+FIELD_POINTS = (0.0, 0.25, 0.5, 0.75, 1.0)  # where along each link capsule link_point_gaps samples it
+
+
+def link_point_gaps(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> jax.Array | None:
+    """Signed distances (N, ...) m of balls of each link's radius at :data:`FIELD_POINTS` along its
+    capsule to every sphere, every primitive slot (padding slots +inf) and the floor (links but the
+    first); ``None`` with nothing to hit. Each is smooth in ``q`` while the ball is outside (a convex
+    body's distance is C1 outside it), unlike the least clearance, whose gradient jumps where two
+    links, two slots or a capsule's two ends tie (a link parallel to a table top)."""
+    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, L, ...), (L,)
+    pts = jnp.concatenate([p0s + t * (p1s - p0s) for t in FIELD_POINTS], axis=1)  # (3, S L, ...)
+    rad = jnp.tile(radii, len(FIELD_POINTS))
+    batch = q.shape[1:]
+    gaps = []
+    if task.n_obstacles:
+        balls = {"centre": jnp.moveaxis(spheres[:, :3], 0, 1)[:, None], "radius": spheres[None, :, 3]}
+        gaps.append(geometry.capsule_sphere(pts[:, :, None], pts[:, :, None], _per_link(rad, q), balls["centre"],
+                                            balls["radius"]).distance)
+    for kind, _ in task.scene_slots:
+        o = scene[kind]
+        g = {n: _feature_first(a, n, len(batch)) for n, a in o.items() if n != "mask"}
+        d = kind_distance(kind, pts[:, :, None], pts[:, :, None], _per_link(rad, q), g, exact_depth=False)
+        gaps.append(jnp.where(o["mask"][None], d, jnp.inf))
+    if task.floor_z is not None:
+        r = jnp.full_like(radii, task.floor_link_radius) if task.floor_link_radius is not None else radii
+        z = jnp.reshape(pts[2], (len(FIELD_POINTS), -1) + batch)[:, 1:]  # (S, L - 1, ...): not the first link
+        gaps.append(z - task.floor_z - jnp.reshape(r[1:], (1, -1) + (1,) * len(batch)))
+    if not gaps:
+        return None
+    return jnp.concatenate([jnp.reshape(jnp.broadcast_to(x, x.shape[:x.ndim - len(batch)] + batch), (-1,) + batch)
+                            for x in gaps])
+
+
 def hit_kind(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> jax.Array:
     """The kind code (...) int32 of a collision at pose ``q``: 0 none, else the first of
     ``obstacle``, ``floor``, ``self`` (:data:`KIND_CODES`) whose clearance is negative."""

@@ -228,6 +228,31 @@ def clearance(task, caps, spheres: np.ndarray, scene: dict):
     return np.full(spheres.shape[:-2], np.inf, np.float32) if gap is None else gap
 
 
+FIELD_POINTS = (0.0, 0.25, 0.5, 0.75, 1.0)  # neuroarm.tasks.scene.FIELD_POINTS
+
+
+def link_point_gaps(task, caps, spheres: np.ndarray, scene: dict) -> list:
+    """The signed distances (values or Duals, each (...)) of balls of each link's radius at
+    :data:`FIELD_POINTS` along the capsules ``caps`` to every sphere, primitive slot (padding +inf)
+    and the floor (links but the first): :func:`neuroarm.tasks.scene.link_point_gaps`, as a list."""
+    p0s, p1s, radii = caps
+    points = [(tuple(a[i] + np.float32(t) * (b[i] - a[i]) for i in range(3)), r, link)
+              for t in FIELD_POINTS for link, (a, b, r) in enumerate(zip(p0s, p1s, radii))]
+    gaps = []
+    for x, r, link in points:
+        w = tuple(_widen(c) for c in x)
+        if task.n_obstacles:
+            centre, rad = tuple(spheres[..., i] for i in range(3)), spheres[..., 3]
+            gaps += _slots(capsule_sphere(w, w, r, centre, rad)[0], spheres.shape[-2])
+        for kind, n in task.scene_slots:
+            o = scene[kind]
+            gaps += _slots(where(o["mask"], kind_distance(kind, w, w, r, _slot_params(o, slice(None))), np.inf), n)
+        if getattr(task, "floor_z", None) is not None and link > 0:
+            r_floor = task.floor_link_radius if task.floor_link_radius is not None else r
+            gaps.append(x[2] - task.floor_z - np.float32(r_floor))
+    return gaps
+
+
 def hit_kind(task, q: np.ndarray, spheres: np.ndarray, scene: dict) -> np.ndarray:
     """The kind code (...) int32 of a collision at pose ``q``: 0 none (:func:`neuroarm.tasks.scene.hit_kind`)."""
     kind = np.zeros(q.shape[:-1], np.int32)
