@@ -53,8 +53,9 @@ def test_residual_with_zero_output_reaches_a_free_target():
     task = _task(residual=True)
     s = task.reset(None, jnp.asarray([[0.55], [0.25], [0.45]], jnp.float32))
     zero = jnp.asarray([[0.0], [0.0], [0.0], [0.0]], jnp.float32)  # no correction, no stop
+    step = jax.jit(task.step)
     for _ in range(30):
-        s = task.step(s, zero)
+        s = step(s, zero)
     assert float(jnp.linalg.norm(s.tool - s.target)) < 1e-3
     assert task.action_size == 4
 
@@ -87,8 +88,9 @@ def test_cylindrical_residual_with_zero_output_reaches_report_targets_the_straig
         task = ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START, mode="cartesian",
                          residual=True, max_cartesian=0.10, residual_base=base)
         s = task.reset(None, targets)
+        step = jax.jit(task.step)
         for _ in range(30):
-            s = task.step(s, zero)
+            s = step(s, zero)
         final[base] = np.asarray(jnp.linalg.norm(s.tool - s.target, axis=0))
     assert np.all(final["straight"] > 0.10)
     assert np.all(final["cylindrical"] < 1e-3)
@@ -104,9 +106,10 @@ def test_ik_residual_base_with_zero_output_follows_the_ik_controller():
                      residual=True, max_cartesian=0.10, residual_base="ik")
     ik_task = ReachTask(ARM, 30, math.radians(5), ("joints", "relative_scaled"), REPORT_START)
     s, r = task.reset(None, targets), ik_task.reset(None, targets)
+    step = jax.jit(lambda x: task.step(x, jnp.zeros((4, 3), jnp.float32)))
+    ik_step = jax.jit(lambda x: ik_task.step(x, IKController()(ik_task, x)))
     for _ in range(30):
-        s = task.step(s, jnp.zeros((4, 3), jnp.float32))
-        r = ik_task.step(r, IKController()(ik_task, r))
+        s, r = step(s), ik_step(r)
     np.testing.assert_allclose(np.asarray(s.q), np.asarray(r.q), atol=2e-5)
     assert float(jnp.max(jnp.linalg.norm(s.tool - s.target, axis=0))) < 1e-3
 

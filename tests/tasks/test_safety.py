@@ -76,8 +76,9 @@ def test_the_filter_slows_an_approach_to_the_margin_and_never_lets_the_arm_hit()
         task = _obstacle_task(safety_margin=margin)
         s = task.reset(None, target, sphere)
         gaps = []
+        step = jax.jit(task.step)
         for _ in range(30):
-            s = task.step(s, push)
+            s = step(s, push)
             gaps.append(float(clearance_chain(ARM, s.q, s.obstacles, task.link_radius)[0]))
         if margin == 0.0:
             assert bool(s.collided[0]) and int(s.t[0]) < 30
@@ -96,10 +97,11 @@ def test_a_step_the_collision_check_flags_is_not_taken():
     s = task.reset(None, targets, o)
     dense = dataclasses.replace(task, collision_substeps=16, safety_margin=0.0)
     step = jax.jit(task.step)
+    dense_hits = jax.jit(lambda a, b: safety.collides_move(dense, dense.params, a, b, o, o))
     for _ in range(30):
         a = jnp.asarray(rng.uniform(-1, 1, (4, 40)) * np.array([[math.radians(5)]] * 3 + [[0.0]]), jnp.float32)
         s2 = step(s, a)
-        assert not bool(safety.collides_move(dense, dense.params, s.q, s2.q, o, o).any())
+        assert not bool(dense_hits(s.q, s2.q).any())
         s = s2
     assert not bool(s.collided.any())
 
@@ -111,9 +113,10 @@ def test_with_the_barrier_bypassed_the_hold_keeps_the_pose_and_counts_the_step(m
     monkeypatch.setattr(safety, "safe_delta", lambda task, params, seen, delta, bar=None: delta)
     free, safe = _obstacle_task(), _obstacle_task(safety_margin=0.01)
     s_free, s_safe = free.reset(None, target, sphere), safe.reset(None, target, sphere)
+    step_free, step_safe = jax.jit(free.step), jax.jit(safe.step)
     for _ in range(30):
         before = s_safe.q
-        s_free, s_safe = free.step(s_free, push), safe.step(s_safe, push)
+        s_free, s_safe = step_free(s_free, push), step_safe(s_safe, push)
         if bool(s_free.collided[0]):
             break
     assert bool(s_free.collided[0]) and int(s_safe.held[0]) == 1 and not bool(s_safe.collided[0])
@@ -128,20 +131,23 @@ def test_with_retries_a_flagged_step_is_shortened_to_the_longest_halving_the_che
     sphere, target, push = _push_at_sphere()
     monkeypatch.setattr(safety, "safe_delta", lambda task, params, seen, delta, bar=None: delta)
     task = _obstacle_task(safety_margin=0.01, filter_retries=3)
-    check = lambda a, b: bool(safety.collides_move(task, task.params, a, b, sphere, sphere)[0])  # noqa: E731
     dense = dataclasses.replace(task, collision_substeps=16, safety_margin=0.0, filter_retries=0)
+    # compiled once each (op by op, the 30 steps and their checks took most of a minute)
+    hits = jax.jit(lambda t, a, b: safety.collides_move(t, t.params, a, b, sphere, sphere)[0], static_argnums=0)
+    check = lambda a, b: bool(hits(task, a, b))  # noqa: E731
+    step = jax.jit(task.step)
     s = task.reset(None, target, sphere)
     shortened = held = 0
     for _ in range(30):
         before = s.q
-        s = task.step(s, push)
+        s = step(s, push)
         moved = float((s.q - before)[1, 0] / push[1, 0])
         full = before + task.expand(push[:3])
         passing = [f for f in (1.0, 0.5, 0.25, 0.125) if not check(before, before + (full - before) * f)]
         assert moved == pytest.approx(passing[0] if passing else 0.0, abs=1e-5)
         shortened += 0.0 < moved < 1.0
         held += moved == 0.0
-        assert not bool(safety.collides_move(dense, dense.params, before, s.q, sphere, sphere)[0])
+        assert not bool(hits(dense, before, s.q))
     assert shortened >= 1 and int(s.held[0]) == held and not bool(s.collided[0])
 
 
