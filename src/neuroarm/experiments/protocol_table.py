@@ -91,11 +91,12 @@ _SCENE_REACH = ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm;
          "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
          "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
          "of the other links; a step its check flags is halved up to 3 times, then held): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
-         "its distance) corrects a 10 cm straight step toward the target; 64 training scenarios, 1000 test "
+         "its distance) corrects a 10 cm straight step toward the target, to which the links add, in the tool's "
+         "null space, a motion up their clearance field (straight-clear); 64 training scenarios, 1000 test "
          "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
          inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
          n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
-         residual_base="straight", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
+         residual_base="straight-clear", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
          scene="table-boxes", self_collision=True, filter_retries=3)
 
 
