@@ -12,12 +12,14 @@ working directory, then the source checkout) it draws ``N_SCENARIOS`` scenarios 
 - the baseline: one OMPL RRT-Connect query per scenario (:mod:`neuroarm.baselines.ompl_planner`:
   solve + simplify, our check compiled beforehand), ``planning_s`` per query (mean and median).
 
-``controller_world`` names what the controller's task sees: ``scene-task``, the residual
-Cartesian controller of ``report-obstacles-improved`` (10 cm steps along the cylindrical base
-path, DLS to joint deltas, control barrier filter 1 cm) on the UR5 in a task with the scenario's
-primitives (every kind, floor and table included) and self-collision (:mod:`neuroarm.tasks.scene`,
-db318d3), its nearest primitive in ``obstacle_relative``. (Before db318d3 the workload timed a
-``spheres-stand-in``: the random boxes as bounding spheres, static primitives left out.)
+``controller_world`` names what the controller's task sees: ``scene-task``, scene-reach's residual
+Cartesian controller (its inputs, base step, DLS to joint deltas, safety filter with its halvings:
+the protocol's own settings; since 582cfcd the ``straight-clear`` base and 3 halvings, before it the
+cylindrical base of ``report-obstacles-improved`` without halvings) on the UR5 in a task with the
+scenario's primitives (every kind, floor and table included) and self-collision
+(:mod:`neuroarm.tasks.scene`, db318d3), its nearest primitive in ``obstacle_relative``. (Before
+db318d3 the workload timed a ``spheres-stand-in``: the random boxes as bounding spheres, static
+primitives left out.)
 
 Both sides model every link as a capsule of the scene's ``link_radius`` (the arm's own capsules
 dropped), as the scenario generator admits scenarios: with the UR5's own capsules (24a8845) the
@@ -39,6 +41,7 @@ from neuroarm.baselines.ompl_planner import SceneChecker, run_query, scenario_ob
 from neuroarm.bench_generation import best_time
 from neuroarm.controllers.mlp import MLP
 from neuroarm.evaluate.rollout import World, rollout
+from neuroarm.experiments.protocol_table import PROTOCOL_SPECS
 from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.scenes.generate import generate_scenarios
 from neuroarm.scenes.scenarios import as_arrays
@@ -55,11 +58,12 @@ OMPL_TIME_LIMIT_S = 5.0
 
 
 def scene_task(arm, scene: dict, link_radius: float) -> ReachTask:
-    """report-obstacles-improved's controller on ``arm`` in a task with the primitives of ``scene``
+    """scene-reach's controller on ``arm`` in a task with the primitives of ``scene``
     (:func:`neuroarm.tasks.scene.from_obstacle_set`) and self-collision (module docstring)."""
-    return ReachTask(arm, N_STEPS, math.radians(5.0), ("joints", "relative_scaled", "obstacle_relative"),
-                     mode="cartesian", residual=True, residual_base="cylindrical", max_cartesian=0.10,
-                     safety_margin=0.01, link_radius=link_radius, scene_slots=scene_core.slots_of(scene),
+    p = PROTOCOL_SPECS["scene-reach"]
+    return ReachTask(arm, N_STEPS, math.radians(p.max_delta_deg), p.inputs, mode=p.mode, residual=p.residual,
+                     residual_base=p.residual_base, max_cartesian=p.max_cartesian, safety_margin=p.safety_margin,
+                     filter_retries=p.filter_retries, link_radius=link_radius, scene_slots=scene_core.slots_of(scene),
                      self_collision=True)
 
 
@@ -81,8 +85,9 @@ def controller_times(scenarios, arm, repeats: int, link_radius: float) -> dict:
     ep = run(targets, scene)
     return {"controller_world": "scene-task", "per_episode_batched_s": batched,
             "per_episode_single_s": float(np.median(singles)), "episode_steps": N_STEPS,
-            "controller": f"MLP {task.obs_size}-20-{task.action_size} (random weights) + cylindrical base step + "
-                          "safety filter 1 cm", "random_net_collisions": int(np.asarray(ep.collided).sum())}
+            "controller": f"MLP {task.obs_size}-20-{task.action_size} (random weights) + {task.residual_base} base step + "
+                          f"safety filter {task.safety_margin * 100:g} cm, {task.filter_retries} halvings",
+            "random_net_collisions": int(np.asarray(ep.collided).sum())}
 
 
 def ompl_times(scenarios, arm, link_radius: float) -> dict:
