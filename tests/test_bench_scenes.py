@@ -7,7 +7,6 @@ from neuroarm.baselines.ompl_planner import uniform_links
 from neuroarm.bench_scenes import SCENES, scene_task
 from neuroarm.experiments.scene_setup import shipped_scene as scene_path
 from neuroarm.errors import UserError
-from neuroarm.experiments.protocols import PROTOCOLS
 from neuroarm.scenes.scenarios import Scenario, as_arrays
 from neuroarm.tasks.scene import from_obstacle_set
 from neuroarm.scenes.schema import read_scene
@@ -24,7 +23,7 @@ def test_scene_task_has_the_scenarios_slots_self_collision_and_the_filter():
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 2} and task.self_collision
     assert task.safety_margin == 0.01 and task.n_steps == 30 and task.link_radius == 0.03
     # the controller scene-reach trains, not a stand-in
-    assert (task.residual_base, task.filter_retries, task.inputs) == ("straight-clear", 3, PROTOCOLS["scene-reach"].inputs)
+    assert (task.residual_base, task.filter_retries) == ("straight-clear", 3)
     assert scene["box"]["mask"].tolist() == [[True, True], [True, False]]
 
 

@@ -239,3 +239,31 @@ def test_a_scene_given_to_a_task_without_scene_slots_is_refused_not_ignored():
         reach_numpy.reset(task, np.zeros(6), np.array([0.4, 0.0, 0.3]), scene=[box])
     state = reach_numpy.reset(task, np.zeros(6), np.array([0.4, 0.0, 0.3]), scene=[])  # nothing to ignore
     assert not state.collided
+
+
+def test_clearance_field_equals_the_simulator_with_spheres_a_floor_and_a_locked_joint():
+    """straight-clear's link motion (its clearance field, tasks/scene.py:link_point_gaps) in the NumPy
+    twin against the compiled ``StraightClear.null_motion``: thesis6 with two spheres near its links, a
+    floor with its own link radius and joint 2 locked, random poses. The motion is not zero in most
+    episodes, and the locked joint takes no part."""
+    from neuroarm.arms.kinematics import chain_points_jf
+    from neuroarm.tasks import actions_numpy
+    from neuroarm.tasks.actions import RESIDUAL_BASES
+
+    arm, rng = get_arm("thesis6"), np.random.default_rng(11)
+    task = ReachTask(arm=arm, n_obstacles=2, floor_z=-0.05, floor_link_radius=0.02, locked=(1,), mode="cartesian",
+                     residual=True, residual_base="straight-clear", safety_margin=0.01, link_radius=0.04)
+    q = np.stack([rng.uniform(lo * 0.7, hi * 0.7, E) for lo, hi in zip(arm.lower, arm.upper)], -1).astype(np.float32)
+    pts = np.asarray(chain_points_jf(arm, jnp.asarray(q.T)))  # (P, 3, E)
+    near = pts[rng.integers(1, pts.shape[0], (2, E)), :, np.arange(E)]  # (2, E, 3): a chain point per sphere
+    offset = rng.normal(size=(2, E, 3))
+    centre = near + offset / np.linalg.norm(offset, axis=-1, keepdims=True) * rng.uniform(0.1, 0.2, (2, E, 1))
+    spheres = np.concatenate([centre, np.full((2, E, 1), 0.05)], -1).astype(np.float32).transpose(1, 0, 2)  # (E, K, 4)
+    state = task.reset(None, jnp.zeros((3, E)), jnp.asarray(spheres.transpose(1, 2, 0)), jnp.asarray(q.T))
+    base = RESIDUAL_BASES["straight-clear"]
+    want = np.asarray(jax.jit(lambda s: base.null_motion(task, task.params, s))(state)).T  # (E, n_active)
+    got = actions_numpy.null_motion(task, q, np.asarray(state.free).T, spheres, {})
+    moving = np.abs(want).max(-1) > 0
+    assert moving.sum() >= E // 2
+    assert np.all(want[:, list(arm.active_indices).index(1)] == 0.0)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)

@@ -2,7 +2,7 @@
 (issue 8 part 4, issue 18 parts 1-2).
 
 Every controller kind: MLP and NEAT (a compiled genome); joint deltas, single-step angles,
-Cartesian damped least squares and its residual (straight, cylindrical and re-solving IK bases); sphere obstacles
+Cartesian damped least squares and its residual (straight, straight-clear, cylindrical and re-solving IK bases); sphere obstacles
 read as relative positions, range sensors or velocities; the safety filter; moving targets and
 spheres; locked joints; scenes (primitives of every kind, the floor, self-collision with the arm's own
 link capsules). The export is a directory:

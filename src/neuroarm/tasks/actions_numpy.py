@@ -123,7 +123,8 @@ def base_displacement(task, tool: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 def null_motion(task, q: np.ndarray, free: np.ndarray, spheres: np.ndarray, scene: dict):
     """The ``straight-clear`` base's link motion (..., n_active) rad (``StraightClear.null_motion``),
-    ``None`` with nothing to hit."""
+    ``None`` with nothing to hit. Not in the simulator's order: its sum over the balls is XLA's
+    reduction there, a running sum here (the step agrees to 1e-5 rad, tests/test_export_scene.py)."""
     gaps = link_point_gaps(task, capsules_of(task, q, duals=True), spheres, scene)
     if not gaps:
         return None
