@@ -10,18 +10,21 @@ import pytest
 from neuroarm.controllers import MLP
 from neuroarm.evaluate.rollout import rollout
 from neuroarm.experiments.protocols import get_protocol
-from neuroarm.tasks.params import SWITCHES, TUNABLE
+from neuroarm.tasks.params import SWITCH_ON, SWITCHES, TUNABLE
 
 
 def test_split_keeps_the_structure_and_the_switches():
     task = get_protocol("report-obstacles-improved").make_task()
     structure, params = task.split()
     assert params == task.params and set(TUNABLE) == {f.name for f in dataclasses.fields(params)}
-    assert structure.safety_margin == 1.0 and structure.inputs == task.inputs and structure.arm == task.arm
+    assert structure.safety_margin == SWITCH_ON["safety_margin"] and structure.inputs == task.inputs
+    assert structure.arm == task.arm
     other = dataclasses.replace(task, safety_margin=0.02, max_delta=0.05, stop_threshold=0.7)
     assert other.split()[0] == structure  # only the numbers differ: one structure
     off = dataclasses.replace(get_protocol("report-reach").make_task())
     assert {k: getattr(off.split()[0], k) for k in SWITCHES} == {k: 0.0 for k in SWITCHES}
+    scene = get_protocol("scene-reach").make_task()  # straight-clear: 0 < margin < 8 cm, the placeholder too
+    assert scene.split()[0].safety_margin == SWITCH_ON["safety_margin"] and scene.split()[1] == scene.params
 
 
 def _setup(name):

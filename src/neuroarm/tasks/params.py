@@ -45,5 +45,9 @@ class TaskParams:
 
 
 TUNABLE = tuple(f.name for f in dataclasses.fields(TaskParams))
-# numbers whose zero / non-zero switches a feature (kept in the structure as 0.0 or 1.0)
+# numbers whose zero / non-zero switches a feature (kept in the structure as 0.0 or SWITCH_ON's value)
 SWITCHES = ("safety_margin", "sensor_noise", "actuation_noise")
+# an "on" switch's placeholder: a margin of 5 cm passes every residual base's check (straight-clear's
+# 0 < margin < 8 cm) and differs from every protocol's own 1 cm, so a traced program that read the
+# placeholder instead of its argument would show (tests/tasks/test_params.py)
+SWITCH_ON = {"safety_margin": 0.05, "sensor_noise": 1.0, "actuation_noise": 1.0}

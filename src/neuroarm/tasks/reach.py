@@ -36,7 +36,7 @@ from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.actions import ACTIONS, RESIDUAL_BASES
 from neuroarm.tasks.changing import path_at, spheres_after
 from neuroarm.tasks.obstacles import collides_chain
-from neuroarm.tasks.params import SWITCHES, TUNABLE, TaskParams
+from neuroarm.tasks.params import SWITCH_ON, SWITCHES, TUNABLE, TaskParams
 from neuroarm.tasks.sizes import SENSOR_POINTS
 
 MODES = tuple(ACTIONS)
@@ -172,10 +172,10 @@ class ReachTask:
 
     def split(self) -> tuple[ReachTask, TaskParams]:
         """``(structure, params)``: the task with its numbers replaced by placeholders (the switches
-        kept as 0 or 1) and the numbers themselves. Tasks that differ only in their numbers share
+        kept as 0 or :data:`~neuroarm.tasks.params.SWITCH_ON`) and the numbers themselves. Tasks that differ only in their numbers share
         one structure, so a jitted function taking ``params`` as an argument compiles once for them."""
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
-        canon = {k: (float(bool(getattr(self, k))) if k in SWITCHES else defaults[k]) for k in TUNABLE}
+        canon = {k: ((SWITCH_ON[k] if getattr(self, k) else 0.0) if k in SWITCHES else defaults[k]) for k in TUNABLE}
         return dataclasses.replace(self, **canon), self.params
 
     @property
