@@ -134,8 +134,8 @@ class ReachTask:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if self.residual_base not in RESIDUAL_BASES:
             raise ValueError(f"residual_base must be one of {tuple(RESIDUAL_BASES)}, got {self.residual_base!r}")
-        RESIDUAL_BASES[self.residual_base].check(self.arm)
         base = RESIDUAL_BASES[self.residual_base]
+        base.check(self.arm)
         if base.needs_filter and self.mode == "cartesian" and self.residual \
                 and not 0 < self.safety_margin < base.reach:
             raise ValueError(f"residual_base {self.residual_base!r} weighs its clearance field from the safety margin: it needs "
