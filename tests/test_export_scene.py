@@ -267,3 +267,32 @@ def test_clearance_field_equals_the_simulator_with_spheres_a_floor_and_a_locked_
     assert moving.sum() >= E // 2
     assert np.all(want[:, list(arm.active_indices).index(1)] == 0.0)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
+
+
+def test_field_point_distances_are_a_zero_length_capsules_in_the_simulator_and_the_twin(monkeypatch):
+    """``link_point_gaps`` measures its balls with the closed-form point distances
+    (``geometry.kinds.point_distance``: the box without its piece search, the cylinder without its
+    golden section); they give what the capsule distances give a zero-length capsule, values and
+    derivatives, on thesis6 against every kind at random poses (inside and outside primitives); the
+    NumPy twin's balls equal the simulator's."""
+    from neuroarm.geometry.kinds import kind_distance
+
+    task, scenes, _, jax_scene, q = _setup("thesis6", seed=3)
+    spheres, x = jnp.zeros((0, 4, E)), jnp.asarray(q.T)
+    tangent = jnp.asarray(np.random.default_rng(4).normal(size=q.T.shape), jnp.float32)
+
+    def gaps_and_slope():
+        gaps = lambda y: scene_core.link_point_gaps(task, task.params, y, spheres, jax_scene)  # noqa: E731
+        return [np.asarray(a) for a in jax.jit(lambda y, t: jax.jvp(gaps, (y,), (t,)))(x, tangent)]
+
+    closed = gaps_and_slope()
+    monkeypatch.setattr(scene_core, "point_distance", lambda kind, p, r, g: kind_distance(kind, p, p, r, g, exact_depth=False))
+    segment = gaps_and_slope()
+    finite = np.isfinite(segment[0])
+    assert np.array_equal(finite, np.isfinite(closed[0])) and (segment[0][finite] < 0).sum() >= 10
+    np.testing.assert_allclose(closed[0][finite], segment[0][finite], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(closed[1][finite], segment[1][finite], rtol=0, atol=1e-5)
+    none = np.zeros((E, 0, 4), np.float32)
+    twin = scene_numpy.link_point_gaps(task, scene_numpy.capsules_of(task, q), none, scene_numpy.scene_arrays(task, scenes))
+    twin = np.sort(np.stack([np.broadcast_to(np.asarray(g), (E,)) for g in twin]), axis=0)  # its own order of balls
+    np.testing.assert_allclose(twin, np.sort(closed[0], axis=0), rtol=0, atol=1e-6)

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import jax
 
-from neuroarm.geometry.box import capsule_box
-from neuroarm.geometry.cylinder import capsule_cylinder, capsule_cylinder_clearance
+from neuroarm.geometry import vec as v
+from neuroarm.geometry.box import capsule_box, point_box
+from neuroarm.geometry.cylinder import capsule_cylinder, capsule_cylinder_clearance, point_cylinder
 from neuroarm.geometry.simple import capsule_capsule, capsule_halfspace, capsule_sphere
 
 
@@ -33,3 +34,17 @@ def kind_distance(kind: str, p0: jax.Array, p1: jax.Array, radius, params: dict,
             return capsule_cylinder_clearance(p0, p1, radius, g["centre"], g["axis"], g["radius"], g["half_length"])
         return capsule_cylinder(p0, p1, radius, g["centre"], g["axis"], g["radius"], g["half_length"]).distance
     raise ValueError(f"unknown primitive kind {kind!r}")
+
+
+def point_distance(kind: str, x: jax.Array, radius, params: dict) -> jax.Array:
+    """Signed distance (...) of balls (centres ``x`` (3, ...), ``radius``) to the primitives of
+    ``kind``: :func:`kind_distance` of a zero-length capsule (``exact_depth=False``), with the box
+    and the cylinder in closed form instead of their searches along a segment (a box's piece search
+    and a cylinder's 40-step golden section on a single point; same values)."""
+    g = params
+    if kind == "box":
+        return point_box(x, radius, g["centre"], g["rotation"], g["half_extents"])
+    if kind == "cylinder":
+        w = v.unit_or(v.unpack(g["axis"]), (0.0, 0.0, 1.0))
+        return point_cylinder(v.unpack(x), v.unpack(g["centre"]), w, g["radius"], g["half_length"])[0] - radius
+    return kind_distance(kind, x, x, radius, params)

@@ -238,6 +238,17 @@ def capsule_box(p0, p1, radius, c, rot, h, surface: bool = False):
     return dist, add(c, rotate(rot, core_b))
 
 
+def point_box(x, radius, c, rot, h):
+    """:func:`neuroarm.geometry.box.point_box`: balls at ``x`` against the box (rows ``rot``)."""
+    a = rotate_t(rot, sub(x, c))
+    f2 = sum(maximum(absolute(a[i]) - h[i], 0.0) ** 2 for i in range(3))
+    depth = None
+    for i in range(3):
+        d_i = minimum(h[i] - a[i], h[i] + a[i])
+        depth = d_i if depth is None else minimum(depth, d_i)
+    return where(_v(f2) <= 0.0, -depth, sqrt(maximum(f2, TINY))) - radius
+
+
 # ---- the cylinder (neuroarm.geometry.cylinder) ----
 
 def point_cylinder(x, c, w, radius, half):
@@ -298,6 +309,16 @@ def kind_distance(kind: str, a, b, radius, g: dict):
     if kind == "cylinder":
         return capsule_cylinder_clearance(a, b, radius, g["centre"], g["axis"], g["radius"], g["half_length"])
     raise ValueError(f"unknown primitive kind {kind!r}")
+
+
+def point_distance(kind: str, x, radius, g: dict):
+    """:func:`neuroarm.geometry.kinds.point_distance`: balls at ``x`` against the primitives of ``kind``."""
+    if kind == "box":
+        return point_box(x, radius, g["centre"], g["rotation"], g["half_extents"])
+    if kind == "cylinder":
+        w = unit_or(g["axis"], (0.0, 0.0, 1.0))
+        return point_cylinder(x, g["centre"], w, g["radius"], g["half_length"])[0] - radius
+    return kind_distance(kind, x, x, radius, g)
 
 
 def surface_point(kind: str, x, g: dict):

@@ -31,7 +31,7 @@ import numpy as np
 
 from neuroarm import geometry
 from neuroarm.arms.links import link_capsules, self_clearance
-from neuroarm.geometry.kinds import kind_distance
+from neuroarm.geometry.kinds import kind_distance, point_distance
 from neuroarm.scenes.scenarios import KINDS, obstacle_set
 from neuroarm.tasks.obstacles import _point_coordinates
 from neuroarm.tasks.sizes import has_surfaces  # noqa: F401  (the task core's name for it)
@@ -223,7 +223,7 @@ def link_point_gaps(task, params, q: jax.Array, spheres: jax.Array, scene: dict)
     for kind, _ in task.scene_slots:
         o = scene[kind]
         g = {n: _feature_first(a, n, len(batch)) for n, a in o.items() if n != "mask"}
-        d = kind_distance(kind, pts[:, :, None], pts[:, :, None], _per_link(rad, q), g, exact_depth=False)
+        d = point_distance(kind, pts[:, :, None], _per_link(rad, q), g)
         gaps.append(jnp.where(o["mask"][None], d, jnp.inf))
     if task.floor_z is not None:
         r = jnp.full_like(radii, task.floor_link_radius) if task.floor_link_radius is not None else radii

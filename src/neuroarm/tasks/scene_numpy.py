@@ -24,7 +24,7 @@ from neuroarm.arms.numpy_dual import Dual, least, maximum, minimum, seeded, sinc
 from neuroarm.arms.numpy_fk import chain_points
 from neuroarm.arms.numpy_fk import sincos as sincos_f32
 from neuroarm.arms.numpy_jacobian import chain_point_duals, tangents
-from neuroarm.geometry.numpy_primitives import capsule_capsule, capsule_sphere, kind_distance, surface_point
+from neuroarm.geometry.numpy_primitives import capsule_capsule, capsule_sphere, kind_distance, point_distance, surface_point
 from neuroarm.tasks.spheres_numpy import nearest, sphere_surfaces
 
 KIND_CODES = {"obstacle": 1, "floor": 2, "self": 3}  # neuroarm.tasks.scene.KIND_CODES
@@ -246,7 +246,7 @@ def link_point_gaps(task, caps, spheres: np.ndarray, scene: dict) -> list:
             gaps += _slots(capsule_sphere(w, w, r, centre, rad)[0], spheres.shape[-2])
         for kind, n in task.scene_slots:
             o = scene[kind]
-            gaps += _slots(where(o["mask"], kind_distance(kind, w, w, r, _slot_params(o, slice(None))), np.inf), n)
+            gaps += _slots(where(o["mask"], point_distance(kind, w, r, _slot_params(o, slice(None))), np.inf), n)
         if getattr(task, "floor_z", None) is not None and link > 0:
             r_floor = task.floor_link_radius if task.floor_link_radius is not None else r
             gaps.append(x[2] - task.floor_z - np.float32(r_floor))
