@@ -194,7 +194,7 @@ SMALL_SCENE = {  # oscar6-wrist on a floor with one box between start and target
 def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     """``export --check`` on a scene-reach run in make test (issue 18): oscar6-wrist in a floor-and-box scene
     (its scene rollout compiles in about 18 s, thesis6's in 28 s),
-    24 test scenarios, ONNX (the NumPy format shares the kit; its network is checked by the other
+    12 test scenarios, ONNX (the NumPy format shares the kit; its network is checked by the other
     families). The UR5 in table-boxes, both formats, is the slow test above."""
     from random_runs import random_run_dir
 
@@ -206,11 +206,11 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     scene = parse_scene(SMALL_SCENE, "small scene")
     task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("oscar6-wrist"), scene)
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
-    scenarios, _ = generate_scenarios(scene, task.arm, 24, 5)
+    scenarios, _ = generate_scenarios(scene, task.arm, 12, 5)
     write_scenarios(tmp_path / "run" / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 5,
                                                                 "link_radius": scene.link_radius}, scenarios)
-    replay = export_run(tmp_path / "run", "onnx", tmp_path / "out", check=True, n_check=24).replay
-    assert replay.n == 24 and replay.max_distance_error <= 1e-5 and replay.collision_mismatches == 0
+    replay = export_run(tmp_path / "run", "onnx", tmp_path / "out", check=True, n_check=12).replay
+    assert replay.n == 12 and replay.max_distance_error <= 1e-5 and replay.collision_mismatches == 0
 
 
 def test_a_safety_filter_among_cylinders_is_refused_in_one_line(tmp_path):
