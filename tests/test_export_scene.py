@@ -269,12 +269,13 @@ def test_clearance_field_equals_the_simulator_with_spheres_a_floor_and_a_locked_
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
 
 
-def test_field_point_distances_are_a_zero_length_capsules_in_the_simulator_and_the_twin(monkeypatch):
+def test_field_point_distances_are_zero_length_capsules_in_the_simulator_and_the_twin(monkeypatch):
     """``link_point_gaps`` measures its balls with the closed-form point distances
     (``geometry.kinds.point_distance``: the box without its piece search, the cylinder without its
-    golden section); they give what the capsule distances give a zero-length capsule, values and
-    derivatives, on thesis6 against every kind at random poses (inside and outside primitives); the
-    NumPy twin's balls equal the simulator's."""
+    golden section); assembled over links, slots and padding they give what the capsule distances
+    give zero-length capsules, values and derivatives, on thesis6 against every kind at random poses;
+    the NumPy twin's balls equal the simulator's. Centres inside a box or a cylinder:
+    tests/geometry/test_properties.py (test_point_distance_is_a_zero_length_capsules_...)."""
     from neuroarm.geometry.kinds import kind_distance
 
     task, scenes, _, jax_scene, q = _setup("thesis6", seed=3)

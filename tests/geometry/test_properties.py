@@ -149,3 +149,55 @@ def test_float32_jit_vmap_and_gradient(kind):
           - value_slope((p0 - h * tangent).T, p1.T, r, tangent.T)[0]) / (2 * h)
     assert np.all(np.isfinite(np.asarray(slope)))
     np.testing.assert_allclose(np.asarray(slope), np.asarray(fd), atol=1e-3)
+
+
+def _point_primitive(kind: str, rng) -> dict:
+    """One primitive of ``kind`` near the origin, sized so that a fair share of points in the
+    cube [-0.25, 0.25]^3 lie inside it (JAX layout: vectors (3,), the box's rotation (3, 3))."""
+    if kind == "box":
+        q = rng.normal(size=4)
+        return {"centre": rng.uniform(-0.05, 0.05, 3), "half_extents": np.array([0.15, 0.12, 0.1]),
+                "rotation": np.asarray(geometry.vec.quat_to_matrix(jnp.asarray(q / np.linalg.norm(q))))}
+    if kind == "cylinder":
+        return {"centre": rng.uniform(-0.05, 0.05, 3), "axis": rng.normal(size=3), "radius": np.float32(0.12),
+                "half_length": np.float32(0.15)}
+    if kind == "sphere":
+        return {"centre": rng.uniform(-0.05, 0.05, 3), "radius": np.float32(0.15)}
+    if kind == "capsule":
+        return {"p0": rng.uniform(-0.2, 0.0, 3), "p1": rng.uniform(0.0, 0.2, 3), "radius": np.float32(0.1)}
+    return {"point": rng.uniform(-0.05, 0.05, 3), "normal": rng.normal(size=3)}
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere", "capsule", "halfspace"])
+def test_point_distance_is_a_zero_length_capsules_and_the_twin_follows_it(kind):
+    """``point_distance`` (the clearance field's balls, tasks/scene.py:link_point_gaps) gives what
+    ``kind_distance`` gives a zero-length capsule on points inside (a fair share) and outside the
+    primitive: values bit for bit, forward-mode slopes bit for bit on the box (to 1 ulp on the
+    cylinder); the NumPy twin, on arrays and on Duals, follows it to float32 rounding."""
+    from neuroarm.arms.numpy_dual import Dual
+    from neuroarm.geometry import numpy_primitives as npp
+    from neuroarm.geometry.kinds import kind_distance, point_distance
+
+    rng = np.random.default_rng(5)
+    g = {k: np.asarray(a, np.float32) for k, a in _point_primitive(kind, rng).items()}
+    x = rng.uniform(-0.25, 0.25, (3, 2000)).astype(np.float32)
+    t = rng.normal(size=x.shape).astype(np.float32)
+    radius = np.float32(0.03)
+    jg = {k: jnp.asarray(a) for k, a in g.items()}
+
+    def slope(f):
+        return [np.asarray(a) for a in jax.jit(lambda y, u: jax.jvp(lambda z: f(z), (y,), (u,)))(x, t)]
+
+    closed = slope(lambda z: point_distance(kind, z, radius, jg))
+    segment = slope(lambda z: kind_distance(kind, z, z, radius, jg, exact_depth=False))
+    assert (closed[0] < -radius).sum() >= 100 and (closed[0] > 0).sum() >= 100  # centres inside and balls apart
+    np.testing.assert_array_equal(closed[0], segment[0])
+    # the cylinder's slopes: the same formula, fused by XLA into another program (1 ulp in a few)
+    np.testing.assert_allclose(closed[1], segment[1], rtol=0, atol=0 if kind == "box" else 1e-6)
+    tg = {k: (tuple(tuple(a[i, j] for j in range(3)) for i in range(3)) if k == "rotation"
+              else tuple(a) if a.ndim == 1 else a) for k, a in g.items()}
+    twin = npp.point_distance(kind, tuple(x), radius, tg)
+    np.testing.assert_allclose(np.asarray(twin), closed[0], rtol=0, atol=1e-6)
+    dual = npp.point_distance(kind, tuple(Dual(x[i], t[i][:, None]) for i in range(3)), radius, tg)
+    np.testing.assert_allclose(dual.v, closed[0], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(dual.d[:, 0], closed[1], rtol=1e-4, atol=1e-5)  # a ball grazing the surface amplifies rounding

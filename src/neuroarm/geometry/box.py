@@ -92,8 +92,9 @@ def _least_overlap(a: Vec, b: Vec, h: Vec) -> tuple[jax.Array, Vec]:
 
 def point_box(x: jax.Array, radius, centre: jax.Array, rotation: jax.Array, half_extents: jax.Array) -> jax.Array:
     """Signed distance (...) of balls (centres ``x`` (3, ...), ``radius``) to the box: what
-    :func:`capsule_box` gives a zero-length capsule, in closed form (the same float operations on
-    its value path: no piece search, no separating axes along the segment).
+    :func:`capsule_box` gives a zero-length capsule, in closed form (the same float operations and
+    tie rules, so the same values and derivatives: no piece search, no separating axes along the
+    segment).
 
     >>> round(float(point_box(jnp.array([0.5, 0.0, 0.0]), 0.1, jnp.zeros(3), jnp.eye(3), jnp.full(3, 0.2))), 6)
     0.2
@@ -104,10 +105,10 @@ def point_box(x: jax.Array, radius, centre: jax.Array, rotation: jax.Array, half
     c, h = v.unpack(centre), v.unpack(half_extents)
     a = v.rotate_t(rot, v.sub(v.unpack(x), c))
     f2 = sum(jnp.maximum(jnp.abs(a[i]) - h[i], 0.0) ** 2 for i in range(3))
-    depth = None  # the least overlap over the face normals +-e_i, as _least_overlap takes them
+    depth = None  # the least overlap over the face normals +-e_i, as _least_overlap takes them (first wins a tie)
     for i in range(3):
         d_i = jnp.minimum(h[i] - a[i], h[i] + a[i])
-        depth = d_i if depth is None else jnp.minimum(depth, d_i)
+        depth = d_i if depth is None else jnp.where(d_i < depth, d_i, depth)
     return jnp.where(f2 <= 0.0, -depth, jnp.sqrt(jnp.maximum(f2, v.TINY))) - radius
 
 

@@ -47,4 +47,4 @@ def point_distance(kind: str, x: jax.Array, radius, params: dict) -> jax.Array:
     if kind == "cylinder":
         w = v.unit_or(v.unpack(g["axis"]), (0.0, 0.0, 1.0))
         return point_cylinder(v.unpack(x), v.unpack(g["centre"]), w, g["radius"], g["half_length"])[0] - radius
-    return kind_distance(kind, x, x, radius, params)
+    return kind_distance(kind, x, x, radius, params, exact_depth=False)

@@ -245,7 +245,7 @@ def point_box(x, radius, c, rot, h):
     depth = None
     for i in range(3):
         d_i = minimum(h[i] - a[i], h[i] + a[i])
-        depth = d_i if depth is None else minimum(depth, d_i)
+        depth = d_i if depth is None else where(_v(d_i) < _v(depth), d_i, depth)
     return where(_v(f2) <= 0.0, -depth, sqrt(maximum(f2, TINY))) - radius
 
 
@@ -318,7 +318,7 @@ def point_distance(kind: str, x, radius, g: dict):
     if kind == "cylinder":
         w = unit_or(g["axis"], (0.0, 0.0, 1.0))
         return point_cylinder(x, g["centre"], w, g["radius"], g["half_length"])[0] - radius
-    return kind_distance(kind, x, x, radius, g)
+    return kind_distance(kind, x, x, radius, g)  # the twin's kind_distance is exact_depth=False's
 
 
 def surface_point(kind: str, x, g: dict):
