@@ -170,3 +170,13 @@ def test_a_kept_scenario_file_drawn_for_another_scene_is_refused(tmp_path):
     write_scenarios(path, {**head, "scene_sha256": scene_digest(scene)}, rows)  # by the seed-dependent generator
     with pytest.raises(UserError, match=f"drawn by generator 1, this one is {GENERATOR}"):
         check_drawn_as(path, expected)
+
+
+def test_the_tables_name_the_base_step_the_runs_train_on():
+    """The network and zeroed rows name scene-reach's own base step (straight-clear since 582cfcd), not a
+    base the runs no longer use: a table credits the work to what does it."""
+    from neuroarm.experiments.protocols import PROTOCOLS
+
+    base = PROTOCOLS["scene-reach"].make_task().residual_base
+    assert base == "straight-clear"
+    assert f"+ {base} base step +" in ROWS["network"] and ROWS["zeroed"].startswith(f"{base} base step")

@@ -26,6 +26,7 @@ from neuroarm.baselines.resolving_ik import ResolvingIK
 from neuroarm.evaluate import policy_trace, rollout_trace
 from neuroarm.evaluate.clearance import trace_clearances
 from neuroarm.evaluate.metrics import episode_metrics
+from neuroarm.experiments.protocol_table import PROTOCOL_SPECS
 from neuroarm.experiments.scene_setup import SceneSplit, file_split
 from neuroarm.reproduce.beyond.measure import ZeroNetwork, filtered_planner_task, load_net
 from neuroarm.reproduce.scenes.plan import get_budget, pairs, run_name, scenario_file
@@ -33,9 +34,10 @@ from neuroarm.reproduce.spec import run_dir
 from neuroarm.reproduce.stats import mean_std
 
 SUCCESS_M = 0.01  # within 1 cm of the target and no collision of any kind
-# the rows of every (arm, scene) table: key -> what does the work
-ROWS = {"network": "network + straight base step + safety filter",
-        "zeroed": "straight base step + safety filter (network zeroed)",
+# the rows of every (arm, scene) table: key -> what does the work (the base step is scene-reach's own)
+BASE_STEP = PROTOCOL_SPECS["scene-reach"].residual_base
+ROWS = {"network": f"network + {BASE_STEP} base step + safety filter",
+        "zeroed": f"{BASE_STEP} base step + safety filter (network zeroed)",
         "resolving_ik": "re-solving IK + safety filter",
         "potential_field": "attractive potential (Jacobian transpose, no repulsion) + safety filter",
         "ompl": "OMPL RRT-Connect (simplified path, ±5° steps)"}
