@@ -315,9 +315,8 @@ def point_distance(kind: str, x, radius, g: dict):
     """:func:`neuroarm.geometry.kinds.point_distance`: balls at ``x`` against the primitives of ``kind``."""
     if kind == "box":
         return point_box(x, radius, g["centre"], g["rotation"], g["half_extents"])
-    if kind == "cylinder":
-        w = unit_or(g["axis"], (0.0, 0.0, 1.0))
-        return point_cylinder(x, g["centre"], w, g["radius"], g["half_length"])[0] - radius
+    if kind == "cylinder":  # its closed form, as surface_point takes it
+        return surface_point(kind, x, g)[0] - radius
     return kind_distance(kind, x, x, radius, g)  # the twin's kind_distance is exact_depth=False's
 
 
