@@ -201,3 +201,29 @@ def test_point_distance_is_a_zero_length_capsules_and_the_twin_follows_it(kind):
     dual = npp.point_distance(kind, tuple(Dual(x[i], t[i][:, None]) for i in range(3)), radius, tg)
     np.testing.assert_allclose(dual.v, closed[0], rtol=0, atol=1e-6)
     np.testing.assert_allclose(dual.d[:, 0], closed[1], rtol=1e-4, atol=1e-5)  # a ball grazing the surface amplifies rounding
+
+
+@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere", "capsule", "halfspace"])
+def test_point_contact_is_a_zero_length_capsules_contact(kind):
+    """``point_contact`` (what the ``obstacle_relative`` input and the range sensors read,
+    tasks/scene_sensing.py) gives a zero-length capsule's distance and nearest surface point, on
+    points inside (a fair share) and outside the primitive: bit for bit on the box (its closed form,
+    the first face winning a tie) and the others; the cylinder's closed form against its capsule
+    search to float32 rounding."""
+    from neuroarm.geometry.kinds import point_contact
+
+    rng = np.random.default_rng(11)
+    g = {k: jnp.asarray(np.asarray(a, np.float32)) for k, a in _point_primitive(kind, rng).items()}
+    x = jnp.asarray(rng.uniform(-0.25, 0.25, (3, 2000)).astype(np.float32))
+    x = x.at[:, :3].set(jnp.asarray([[0.0, 0.05, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.05]]).T + g.get("centre", jnp.zeros(3))[:, None])
+    fn = {"box": lambda: geometry.capsule_box(x, x, 0.0, g["centre"], g["rotation"], g["half_extents"]),
+          "cylinder": lambda: geometry.capsule_cylinder(x, x, 0.0, g["centre"], g["axis"], g["radius"], g["half_length"]),
+          "sphere": lambda: geometry.capsule_sphere(x, x, 0.0, g["centre"], g["radius"]),
+          "capsule": lambda: geometry.capsule_capsule(x, x, 0.0, g["p0"], g["p1"], g["radius"]),
+          "halfspace": lambda: geometry.capsule_halfspace(x, x, 0.0, g["point"], g["normal"])}[kind]
+    ref = jax.jit(fn)()
+    dist, near = jax.jit(lambda: point_contact(kind, x, g))()
+    assert (np.asarray(dist) < 0).sum() >= 100 and (np.asarray(dist) > 0).sum() >= 100
+    tol = 0 if kind != "cylinder" else 1e-6
+    np.testing.assert_allclose(np.asarray(dist), np.asarray(ref.distance), rtol=0, atol=tol)
+    np.testing.assert_allclose(np.asarray(near), np.asarray(ref.point_b), rtol=0, atol=tol)

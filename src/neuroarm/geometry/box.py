@@ -101,15 +101,41 @@ def point_box(x: jax.Array, radius, centre: jax.Array, rotation: jax.Array, half
     >>> round(float(point_box(jnp.array([0.15, 0.0, 0.0]), 0.1, jnp.zeros(3), jnp.eye(3), jnp.full(3, 0.2))), 6)
     -0.15
     """
+    return point_box_contact(x, centre, rotation, half_extents)[0] - radius
+
+
+def point_box_contact(x: jax.Array, centre: jax.Array, rotation: jax.Array, half_extents: jax.Array
+                      ) -> tuple[jax.Array, jax.Array]:
+    """(signed distance (...), the box's nearest surface point (3, ...)) of points ``x`` (3, ...):
+    :func:`capsule_box`'s ``distance`` and ``point_b`` for a zero-length capsule of radius 0, in
+    closed form with the same float operations. Outside, the point clipped to the box; inside, the
+    point pushed out through the face of least overlap (the first axis wins a tie, as in
+    :func:`_least_overlap`).
+
+    >>> d, p = point_box_contact(jnp.array([0.15, 0.05, 0.0]), jnp.zeros(3), jnp.eye(3), jnp.full(3, 0.2))
+    >>> round(float(d), 6), [round(float(t), 6) for t in p]
+    (-0.05, [0.2, 0.05, 0.0])
+    """
     rot = v.unpack_rotation(rotation)
     c, h = v.unpack(centre), v.unpack(half_extents)
     a = v.rotate_t(rot, v.sub(v.unpack(x), c))
     f2 = sum(jnp.maximum(jnp.abs(a[i]) - h[i], 0.0) ** 2 for i in range(3))
-    depth = None  # the least overlap over the face normals +-e_i, as _least_overlap takes them (first wins a tie)
+    depth, axis, sign = None, None, None  # the least overlap over the face normals +-e_i (first wins a tie)
     for i in range(3):
-        d_i = jnp.minimum(h[i] - a[i], h[i] + a[i])
-        depth = d_i if depth is None else jnp.where(d_i < depth, d_i, depth)
-    return jnp.where(f2 <= 0.0, -depth, jnp.sqrt(jnp.maximum(f2, v.TINY))) - radius
+        plus, minus = h[i] - a[i], h[i] + a[i]  # move along +e_i / -e_i
+        d_i, s_i = jnp.minimum(plus, minus), jnp.where(plus <= minus, 1.0, -1.0)
+        if depth is None:
+            depth, axis, sign = d_i, jnp.zeros_like(d_i, jnp.int32), s_i
+        else:
+            better = d_i < depth
+            depth, axis, sign = jnp.where(better, d_i, depth), jnp.where(better, i, axis), jnp.where(better, s_i, sign)
+    inside = f2 <= 0.0
+    n_in = tuple(jnp.where(axis == i, sign, 0.0) for i in range(3))
+    core_b = v.where(inside, v.madd(a, depth, n_in), tuple(jnp.clip(a[i], -h[i], h[i]) for i in range(3)))
+    dist = jnp.where(inside, -depth, jnp.sqrt(jnp.maximum(f2, v.TINY)))
+    world = v.add(c, v.rotate(rot, core_b))
+    parts = jnp.broadcast_arrays(dist, *world)
+    return parts[0], jnp.stack(parts[1:])
 
 
 def capsule_box(p0: jax.Array, p1: jax.Array, radius, centre: jax.Array, rotation: jax.Array,

@@ -9,9 +9,10 @@
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 
 from neuroarm.geometry import vec as v
-from neuroarm.geometry.box import capsule_box, point_box
+from neuroarm.geometry.box import capsule_box, point_box_contact
 from neuroarm.geometry.cylinder import capsule_cylinder, capsule_cylinder_clearance, point_cylinder
 from neuroarm.geometry.simple import capsule_capsule, capsule_halfspace, capsule_sphere
 
@@ -41,10 +42,29 @@ def point_distance(kind: str, x: jax.Array, radius, params: dict) -> jax.Array:
     ``kind``: :func:`kind_distance` of a zero-length capsule (``exact_depth=False``), with the box
     and the cylinder in closed form instead of their searches along a segment (a box's piece search
     and a cylinder's 40-step golden section on a single point; same values)."""
+    if kind in ("box", "cylinder"):
+        return point_contact(kind, x, params)[0] - radius
+    return kind_distance(kind, x, x, radius, params, exact_depth=False)
+
+
+def point_contact(kind: str, x: jax.Array, params: dict) -> tuple[jax.Array, jax.Array]:
+    """(signed distance (...), the primitive's nearest surface point (3, ...)) of points ``x``
+    (3, ...): a zero-length capsule of radius 0, the box and the cylinder in closed form (the box's
+    values bit for bit those of :func:`capsule_box`)."""
     g = params
     if kind == "box":
-        return point_box(x, radius, g["centre"], g["rotation"], g["half_extents"])
+        return point_box_contact(x, g["centre"], g["rotation"], g["half_extents"])
     if kind == "cylinder":
         w = v.unit_or(v.unpack(g["axis"]), (0.0, 0.0, 1.0))
-        return point_cylinder(v.unpack(x), v.unpack(g["centre"]), w, g["radius"], g["half_length"])[0] - radius
-    return kind_distance(kind, x, x, radius, params, exact_depth=False)
+        dist, near, _ = point_cylinder(v.unpack(x), v.unpack(g["centre"]), w, g["radius"], g["half_length"])
+        parts = jnp.broadcast_arrays(dist, *near)
+        return parts[0], jnp.stack(parts[1:])
+    if kind == "halfspace":
+        c = capsule_halfspace(x, x, 0.0, g["point"], g["normal"])
+    elif kind == "sphere":
+        c = capsule_sphere(x, x, 0.0, g["centre"], g["radius"])
+    elif kind == "capsule":
+        c = capsule_capsule(x, x, 0.0, g["p0"], g["p1"], g["radius"])
+    else:
+        raise ValueError(f"unknown primitive kind {kind!r}")
+    return c.distance, c.point_b

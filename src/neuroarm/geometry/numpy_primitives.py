@@ -215,38 +215,42 @@ def _least_overlap(a, b, h):
     return best, best_u
 
 
-def capsule_box(p0, p1, radius, c, rot, h, surface: bool = False):
-    """Signed distance (and with ``surface`` the box's surface point) of capsule p0-p1 against the box
-    ``c``, rows ``rot`` of its rotation (columns: the box axes), half-extents ``h``."""
+def capsule_box(p0, p1, radius, c, rot, h):
+    """Signed distance of capsule p0-p1 against the box ``c``, rows ``rot`` of its rotation
+    (columns: the box axes), half-extents ``h``."""
     a, b = rotate_t(rot, sub(p0, c)), rotate_t(rot, sub(p1, c))
     d = sub(b, a)
-    t, f2 = _piece_minimum(a, d, h)
+    _, f2 = _piece_minimum(a, d, h)
     gap = sqrt(maximum(f2, TINY))
-    depth, n_in = _least_overlap(a, b, h)
+    depth, _ = _least_overlap(a, b, h)
     inside = _v(f2) <= 0.0
-    dist = where(inside, -depth, gap) - radius
-    if not surface:
-        return dist
-    s = madd(a, t, d)
-    q = tuple(clip(s[i], -h[i], h[i]) for i in range(3))
-    n_out = unit_or(sub(s, q), perpendicular(d))
-    sa, sb = dot(a, n_in), dot(b, n_in)
-    flat = np.abs(_v(sa) - _v(sb)) <= 1e-7 * (np.abs(_v(sa)) + np.abs(_v(sb)) + 1e-6)
-    deep = vwhere(flat, s, vwhere(_v(sa) < _v(sb), a, b))
-    del n_out  # the normal is not needed for the surface point
-    core_b = vwhere(inside, madd(deep, depth, n_in), q)
-    return dist, add(c, rotate(rot, core_b))
+    return where(inside, -depth, gap) - radius
 
 
 def point_box(x, radius, c, rot, h):
     """:func:`neuroarm.geometry.box.point_box`: balls at ``x`` against the box (rows ``rot``)."""
+    return point_box_contact(x, c, rot, h)[0] - radius
+
+
+def point_box_contact(x, c, rot, h):
+    """:func:`neuroarm.geometry.box.point_box_contact`: (signed distance, the box's nearest surface
+    point) of points ``x``; the distance also on Duals."""
     a = rotate_t(rot, sub(x, c))
     f2 = sum(maximum(absolute(a[i]) - h[i], 0.0) ** 2 for i in range(3))
-    depth = None
+    depth, axis, sign = None, None, None
     for i in range(3):
-        d_i = minimum(h[i] - a[i], h[i] + a[i])
-        depth = d_i if depth is None else where(_v(d_i) < _v(depth), d_i, depth)
-    return where(_v(f2) <= 0.0, -depth, sqrt(maximum(f2, TINY))) - radius
+        plus, minus = h[i] - a[i], h[i] + a[i]
+        d_i, s_i = minimum(plus, minus), np.where(_v(plus) <= _v(minus), 1.0, -1.0)
+        if depth is None:
+            depth, axis, sign = d_i, np.zeros(np.shape(_v(d_i)), np.int32), s_i
+        else:
+            better = _v(d_i) < _v(depth)
+            depth, axis, sign = where(better, d_i, depth), np.where(better, i, axis), np.where(better, s_i, sign)
+    inside = _v(f2) <= 0.0
+    dist = where(inside, -depth, sqrt(maximum(f2, TINY)))
+    n_in = tuple(np.where(axis == i, sign, 0.0).astype(np.float32) for i in range(3))
+    core_b = vwhere(inside, madd(a, depth, n_in), tuple(clip(a[i], -h[i], h[i]) for i in range(3)))
+    return dist, add(c, rotate(rot, core_b))
 
 
 # ---- the cylinder (neuroarm.geometry.cylinder) ----
@@ -322,8 +326,8 @@ def point_distance(kind: str, x, radius, g: dict):
 
 def surface_point(kind: str, x, g: dict):
     """(signed distance, nearest surface point) of point ``x`` to the primitives of ``kind``, as
-    :func:`neuroarm.tasks.scene_sensing._primitive_contact` takes them (a zero capsule; a cylinder
-    by its closed form)."""
+    :func:`neuroarm.geometry.kinds.point_contact` takes them (a zero capsule; a box and a cylinder
+    by their closed forms)."""
     if kind == "halfspace":
         return capsule_halfspace(x, x, 0.0, g["point"], g["normal"])
     if kind == "sphere":
@@ -331,6 +335,6 @@ def surface_point(kind: str, x, g: dict):
     if kind == "capsule":
         return capsule_capsule(x, x, 0.0, g["p0"], g["p1"], g["radius"])
     if kind == "box":
-        return capsule_box(x, x, 0.0, g["centre"], g["rotation"], g["half_extents"], surface=True)
+        return point_box_contact(x, g["centre"], g["rotation"], g["half_extents"])
     w = unit_or(g["axis"], (0.0, 0.0, 1.0))
     return point_cylinder(x, g["centre"], w, g["radius"], g["half_length"])

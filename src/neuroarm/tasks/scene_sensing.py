@@ -1,8 +1,8 @@
 """What the obstacle inputs read in a task with a scene (:mod:`neuroarm.tasks.scene`).
 
 A point query (a range sensor, the tool) against a primitive is a capsule of zero length and
-zero radius (:mod:`neuroarm.geometry`): its signed distance and the primitive's nearest surface
-point. The floor's nearest point lies straight below (or above) the query point.
+zero radius (:func:`neuroarm.geometry.kinds.point_contact`: the box and the cylinder in closed
+form): its signed distance and the primitive's nearest surface point. The floor's nearest point lies straight below (or above) the query point.
 
 - ``obstacle_sensors``: as among spheres (:mod:`neuroarm.tasks.obstacles`), each sensor reads the
   offset to the nearest surface point of the nearest sphere, primitive or floor: within
@@ -18,26 +18,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from neuroarm import geometry
-from neuroarm.geometry import vec
-from neuroarm.geometry.cylinder import point_cylinder
+from neuroarm.geometry.kinds import point_contact
 from neuroarm.tasks.obstacles import _point_coordinates
 
 FAR = 1.0  # m: the distance an episode with no primitive and no floor reads in obstacle_relative
-
-
-def _primitive_contact(kind: str, g: dict, x: jax.Array):
-    if kind == "halfspace":
-        return geometry.capsule_halfspace(x, x, 0.0, g["point"], g["normal"])
-    if kind == "sphere":
-        return geometry.capsule_sphere(x, x, 0.0, g["centre"], g["radius"])
-    if kind == "capsule":
-        return geometry.capsule_capsule(x, x, 0.0, g["p0"], g["p1"], g["radius"])
-    if kind == "box":
-        return geometry.capsule_box(x, x, 0.0, g["centre"], g["rotation"], g["half_extents"])
-    w = vec.unit_or(vec.unpack(g["axis"]), (0.0, 0.0, 1.0))  # a point: the closed form, no search
-    dist, near, _ = point_cylinder(vec.unpack(x), vec.unpack(g["centre"]), w, g["radius"], g["half_length"])
-    return geometry.Contact(dist, None, jnp.stack(jnp.broadcast_arrays(*near)), None)
 
 
 def _surfaces(task, p, scene: dict):
@@ -47,8 +31,8 @@ def _surfaces(task, p, scene: dict):
     for kind, n in task.scene_slots:
         o = scene[kind]
         for k in range(n):
-            c = _primitive_contact(kind, {name: a[k] for name, a in o.items() if name != "mask"}, x)
-            yield jnp.where(o["mask"][k], c.distance, jnp.inf), [c.point_b[i] - x[i] for i in range(3)]
+            dist, near = point_contact(kind, x, {name: a[k] for name, a in o.items() if name != "mask"})
+            yield jnp.where(o["mask"][k], dist, jnp.inf), [near[i] - x[i] for i in range(3)]
     if task.floor_z is not None:
         zero = jnp.zeros_like(x[2])
         yield x[2] - task.floor_z, [zero, zero, task.floor_z - x[2]]
