@@ -203,27 +203,48 @@ def test_point_distance_is_a_zero_length_capsules_and_the_twin_follows_it(kind):
     np.testing.assert_allclose(dual.d[:, 0], closed[1], rtol=1e-4, atol=1e-5)  # a ball grazing the surface amplifies rounding
 
 
-@pytest.mark.parametrize("kind", ["box", "cylinder", "sphere", "capsule", "halfspace"])
+@pytest.mark.parametrize("kind", ["box", "cube", "cylinder", "sphere", "capsule", "halfspace"])
 def test_point_contact_is_a_zero_length_capsules_contact(kind):
     """``point_contact`` (what the ``obstacle_relative`` input and the range sensors read,
     tasks/scene_sensing.py) gives a zero-length capsule's distance and nearest surface point, on
-    points inside (a fair share) and outside the primitive: bit for bit on the box (its closed form,
-    the first face winning a tie) and the others; the cylinder's closed form against its capsule
-    search to float32 rounding."""
+    points inside (a fair share) and outside the primitive. Op by op (eager) bit for bit; compiled,
+    with the points as an argument as in the task, distances bit for bit and points within an ulp
+    (XLA fuses the two programs differently). The cylinder's closed form against its capsule search
+    to float32 rounding. ``cube``: an unrotated cube with points where two or three faces tie (the
+    first axis wins, as in the capsule's separating-axis search). The NumPy twin's surface point
+    (exported controllers) follows the eager values (the box to 1e-7 m, the others to 1e-6 m)."""
+    from neuroarm.geometry import numpy_primitives as npp
     from neuroarm.geometry.kinds import point_contact
 
     rng = np.random.default_rng(11)
-    g = {k: jnp.asarray(np.asarray(a, np.float32)) for k, a in _point_primitive(kind, rng).items()}
-    x = jnp.asarray(rng.uniform(-0.25, 0.25, (3, 2000)).astype(np.float32))
-    x = x.at[:, :3].set(jnp.asarray([[0.0, 0.05, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.05]]).T + g.get("centre", jnp.zeros(3))[:, None])
-    fn = {"box": lambda: geometry.capsule_box(x, x, 0.0, g["centre"], g["rotation"], g["half_extents"]),
-          "cylinder": lambda: geometry.capsule_cylinder(x, x, 0.0, g["centre"], g["axis"], g["radius"], g["half_length"]),
-          "sphere": lambda: geometry.capsule_sphere(x, x, 0.0, g["centre"], g["radius"]),
-          "capsule": lambda: geometry.capsule_capsule(x, x, 0.0, g["p0"], g["p1"], g["radius"]),
-          "halfspace": lambda: geometry.capsule_halfspace(x, x, 0.0, g["point"], g["normal"])}[kind]
-    ref = jax.jit(fn)()
-    dist, near = jax.jit(lambda: point_contact(kind, x, g))()
-    assert (np.asarray(dist) < 0).sum() >= 100 and (np.asarray(dist) > 0).sum() >= 100
-    tol = 0 if kind != "cylinder" else 1e-6
-    np.testing.assert_allclose(np.asarray(dist), np.asarray(ref.distance), rtol=0, atol=tol)
-    np.testing.assert_allclose(np.asarray(near), np.asarray(ref.point_b), rtol=0, atol=tol)
+    if kind == "cube":
+        kind, raw = "box", {"centre": np.zeros(3), "half_extents": np.full(3, 0.12), "rotation": np.eye(3)}
+        grid = np.linspace(-0.2, 0.2, 9)
+        ties = np.stack(np.meshgrid(grid, grid, grid, indexing="ij")).reshape(3, -1)  # |x| = |y| and the like
+        x = np.concatenate([ties, rng.uniform(-0.25, 0.25, (3, 2000 - ties.shape[1]))], axis=1)
+    else:
+        raw = _point_primitive(kind, rng)
+        x = rng.uniform(-0.25, 0.25, (3, 2000))
+        x[:, :3] = np.asarray([[0.0, 0.05, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.05]]).T + raw.get("centre", np.zeros(3))[:, None]
+    g = {k: jnp.asarray(np.asarray(a, np.float32)) for k, a in raw.items()}
+    x = jnp.asarray(x.astype(np.float32))
+    fn = {"box": lambda y: geometry.capsule_box(y, y, 0.0, g["centre"], g["rotation"], g["half_extents"]),
+          "cylinder": lambda y: geometry.capsule_cylinder(y, y, 0.0, g["centre"], g["axis"], g["radius"], g["half_length"]),
+          "sphere": lambda y: geometry.capsule_sphere(y, y, 0.0, g["centre"], g["radius"]),
+          "capsule": lambda y: geometry.capsule_capsule(y, y, 0.0, g["p0"], g["p1"], g["radius"]),
+          "halfspace": lambda y: geometry.capsule_halfspace(y, y, 0.0, g["point"], g["normal"])}[kind]
+    exact = kind != "cylinder"
+    for mode, run in (("eager", lambda f: f(x)), ("compiled", lambda f: jax.jit(f)(x))):
+        ref = run(fn)
+        dist, near = run(lambda y: point_contact(kind, y, g))
+        assert (np.asarray(dist) < 0).sum() >= 100 and (np.asarray(dist) > 0).sum() >= 100
+        np.testing.assert_allclose(np.asarray(dist), np.asarray(ref.distance), rtol=0, atol=0 if exact else 1e-6)
+        point_tol = 1e-6 if not exact else 0 if mode == "eager" else 1e-7  # an ulp is 3e-8 at 0.25 m
+        np.testing.assert_allclose(np.asarray(near), np.asarray(ref.point_b), rtol=0, atol=point_tol)
+    eager_dist, eager_near = point_contact(kind, x, g)
+    tg = {k: (tuple(tuple(a[i, j] for j in range(3)) for i in range(3)) if k == "rotation"
+              else tuple(a) if a.ndim == 1 else a) for k, a in ((k, np.asarray(a)) for k, a in g.items())}
+    twin_dist, twin_near = npp.surface_point(kind, tuple(np.asarray(x)), tg)
+    twin_tol = 1e-7 if kind == "box" else 1e-6  # the export tests' tolerance; the box's closed form is tighter
+    np.testing.assert_allclose(np.asarray(twin_dist), np.asarray(eager_dist), rtol=0, atol=twin_tol)
+    np.testing.assert_allclose(np.stack(np.broadcast_arrays(*twin_near)), np.asarray(eager_near), rtol=0, atol=twin_tol)

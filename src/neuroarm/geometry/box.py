@@ -108,9 +108,10 @@ def point_box_contact(x: jax.Array, centre: jax.Array, rotation: jax.Array, half
                       ) -> tuple[jax.Array, jax.Array]:
     """(signed distance (...), the box's nearest surface point (3, ...)) of points ``x`` (3, ...):
     :func:`capsule_box`'s ``distance`` and ``point_b`` for a zero-length capsule of radius 0, in
-    closed form with the same float operations. Outside, the point clipped to the box; inside, the
-    point pushed out through the face of least overlap (the first axis wins a tie, as in
-    :func:`_least_overlap`).
+    closed form with the same float operations (bit for bit op by op; compiled, XLA fuses the two
+    programs differently and the point may differ by an ulp). Outside, the point clipped to the
+    box; inside, the point pushed out through the face of least overlap (the first axis wins a
+    tie, as in :func:`_least_overlap`).
 
     >>> d, p = point_box_contact(jnp.array([0.15, 0.05, 0.0]), jnp.zeros(3), jnp.eye(3), jnp.full(3, 0.2))
     >>> round(float(d), 6), [round(float(t), 6) for t in p]

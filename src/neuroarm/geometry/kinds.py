@@ -49,8 +49,8 @@ def point_distance(kind: str, x: jax.Array, radius, params: dict) -> jax.Array:
 
 def point_contact(kind: str, x: jax.Array, params: dict) -> tuple[jax.Array, jax.Array]:
     """(signed distance (...), the primitive's nearest surface point (3, ...)) of points ``x``
-    (3, ...): a zero-length capsule of radius 0, the box and the cylinder in closed form (the box's
-    values bit for bit those of :func:`capsule_box`)."""
+    (3, ...): a zero-length capsule of radius 0, the box and the cylinder in closed form. The box
+    takes :func:`capsule_box`'s operations: bit for bit op by op; compiled, the point within an ulp."""
     g = params
     if kind == "box":
         return point_box_contact(x, g["centre"], g["rotation"], g["half_extents"])

@@ -1,8 +1,9 @@
 """What the obstacle inputs read in a task with a scene (:mod:`neuroarm.tasks.scene`).
 
 A point query (a range sensor, the tool) against a primitive is a capsule of zero length and
-zero radius (:func:`neuroarm.geometry.kinds.point_contact`: the box and the cylinder in closed
-form): its signed distance and the primitive's nearest surface point. The floor's nearest point lies straight below (or above) the query point.
+zero radius (:func:`neuroarm.geometry.kinds.point_contact`: the box and the cylinder in
+closed form): its signed distance and the primitive's nearest surface point. The floor's
+nearest point lies straight below (or above) the query point.
 
 - ``obstacle_sensors``: as among spheres (:mod:`neuroarm.tasks.obstacles`), each sensor reads the
   offset to the nearest surface point of the nearest sphere, primitive or floor: within
