@@ -23,7 +23,7 @@ def test_scene_task_has_the_scenarios_slots_self_collision_and_the_filter():
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 2} and task.self_collision
     assert task.safety_margin == 0.01 and task.n_steps == 30 and task.link_radius == 0.03
     # the controller scene-reach trains, not a stand-in
-    assert (task.residual_base, task.filter_retries) == ("straight-clear", 3)
+    assert (task.residual_base, task.filter_retries, task.filter_slide) == ("straight-clear", 3, 3.0)
     assert scene["box"]["mask"].tolist() == [[True, True], [True, False]]
 
 

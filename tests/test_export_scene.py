@@ -111,14 +111,14 @@ def _step_fn(task):
 @pytest.mark.slow  # the scene step compiles for ~4 min (loaded machine)
 @pytest.mark.parametrize("base", ["straight", "straight-clear"])
 def test_task_steps_equal_the_simulator_step_by_step(base):
-    """A residual Cartesian controller behind the safety filter (as scene-reach: a flagged step halved up
-    to 3 times), random actions, on thesis6 in random scenes: pose, hit and hit kind after every step;
+    """A residual Cartesian controller behind the safety filter (as scene-reach: a cut step slides up to
+    3x, a flagged step is halved up to 3 times), random actions, on thesis6 in random scenes: pose, hit and hit kind after every step;
     on the straight base and on straight-clear (its links' clearance field, a second set of JVPs). No
     cylinder: its barrier gradient is equal only where its witness point is unique
     (test_barrier_gradient_equals_the_simulator)."""
     task, scenes, _, jax_scene, q = _setup("thesis6", seed=3, slots=SLOTS[:4], mode="cartesian", residual=True,
                                            residual_base=base, safety_margin=0.01, max_cartesian=0.1,
-                                           n_steps=8, filter_retries=3)
+                                           n_steps=8, filter_retries=3, filter_slide=3.0)
     rng = np.random.default_rng(4)
     q0 = np.broadcast_to(np.asarray(task.start_pose, np.float32), (E, task.arm.n_joints)).copy()
     target = rng.uniform(-0.5, 0.5, (E, 3)).astype(np.float32)

@@ -63,8 +63,8 @@ def scene_task(arm, scene: dict, link_radius: float) -> ReachTask:
     p = PROTOCOL_SPECS["scene-reach"]
     return ReachTask(arm, N_STEPS, math.radians(p.max_delta_deg), p.inputs, mode=p.mode, residual=p.residual,
                      residual_base=p.residual_base, max_cartesian=p.max_cartesian, safety_margin=p.safety_margin,
-                     filter_retries=p.filter_retries, link_radius=link_radius, scene_slots=scene_core.slots_of(scene),
-                     self_collision=True)
+                     filter_retries=p.filter_retries, filter_slide=p.filter_slide, link_radius=link_radius,
+                     scene_slots=scene_core.slots_of(scene), self_collision=True)
 
 
 def controller_times(scenarios, arm, repeats: int, link_radius: float) -> dict:

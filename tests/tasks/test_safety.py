@@ -241,3 +241,50 @@ def test_the_exported_filter_shortens_a_flagged_step_as_the_simulator():
     np.testing.assert_array_equal(held_np, np.asarray(held_jax))
     taken = np.round((q_np - q0)[:, 0] / step[:, 0], 4)[moving]
     assert set(taken) == {1.0, 0.5, 0.25, 0.125, 0.0}, sorted(set(taken))
+
+
+def test_slide_keeps_the_barriers_part_along_g_and_restores_the_pace_along_the_surface():
+    """``safety.slid``: where the barrier cuts a step (short > 0) the result keeps the corrected
+    step's part along g (the linear condition g . dq = g . delta + short holds as before) and
+    scales its part orthogonal to g by min(cap, max|delta| / max|corrected|) (at least 1); where it
+    does not cut, the step is the corrected one (= delta)."""
+    rng = np.random.default_rng(3)
+    g = jnp.asarray(rng.normal(size=(6, 500)), jnp.float32)
+    delta = jnp.asarray(rng.uniform(-0.09, 0.09, (6, 500)), jnp.float32)
+    short = jnp.asarray(rng.uniform(-0.05, 0.05, 500), jnp.float32)
+    cap = 3.0
+    out = np.asarray(safety.slid(delta, g, short, cap))
+    gn, dn, sn = np.asarray(g, np.float64), np.asarray(delta, np.float64), np.asarray(short, np.float64)
+    gg = (gn * gn).sum(0)
+    corrected = dn + gn * (np.maximum(sn, 0.0) / gg)
+    along = gn * ((gn * corrected).sum(0) / gg)
+    k = np.clip(np.abs(dn).max(0) / np.abs(corrected).max(0), 1.0, cap)
+    cut = sn > 0
+    assert cut.sum() > 100 and (~cut).sum() > 100 and (k[cut] > 1.0).sum() > 50
+    np.testing.assert_allclose((gn * out).sum(0)[cut], (gn * dn).sum(0)[cut] + sn[cut], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(out[:, cut] - along[:, cut], k[cut] * (corrected - along)[:, cut], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(out[:, ~cut], dn[:, ~cut], rtol=0, atol=1e-6)
+
+
+def test_filter_slide_needs_the_filter_and_a_factor_of_at_least_one():
+    with pytest.raises(ValueError, match="filter_slide"):
+        _obstacle_task(filter_slide=3.0)
+    with pytest.raises(ValueError, match="filter_slide"):
+        _obstacle_task(safety_margin=0.01, filter_slide=0.5)
+    assert _obstacle_task(safety_margin=0.01, filter_slide=3.0).filter_slide == 3.0
+
+
+def test_scene_reach_slides_and_its_twin_follows():
+    """scene-reach's filter slides (``filter_slide`` 3); the NumPy twin's command (exported
+    controllers) equals the simulator's filtered step with it on (``reach_numpy.command``)."""
+    from neuroarm.tasks import reach_numpy
+
+    assert get_protocol("scene-reach").make_task().filter_slide == 3.0
+    task = _obstacle_task(safety_margin=0.01, filter_slide=3.0)
+    rng = np.random.default_rng(4)
+    g = rng.normal(size=(40, task.arm.n_active)).astype(np.float32)
+    delta = rng.uniform(-0.08, 0.08, (40, task.arm.n_active)).astype(np.float32)
+    short = rng.uniform(-0.05, 0.05, 40).astype(np.float32)
+    jax_out = np.asarray(safety.slid(jnp.asarray(delta.T), jnp.asarray(g.T), jnp.asarray(short), 3.0)).T
+    twin = reach_numpy.slid(delta, g, short, 3.0)
+    np.testing.assert_allclose(twin, jax_out, rtol=0, atol=1e-6)

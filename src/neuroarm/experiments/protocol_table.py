@@ -56,6 +56,7 @@ class ProtocolSpec:
     scene: str | None = None  # a scene protocol: its default scene (examples/scenes/NAME.yaml; --scene replaces it)
     self_collision: bool = False  # the arm's links collide with each other (ReachTask.self_collision)
     filter_retries: int = 0  # the safety filter halves a flagged step up to this many times (ReachTask.filter_retries)
+    filter_slide: float = 0.0  # a step the barrier cuts keeps its pace along the surface, up to this factor (ReachTask.filter_slide)
 
     def start_for(self, arm: Arm) -> tuple[float, ...]:
         return tuple(arm.start_pose) if self.start is None else self.start
@@ -90,14 +91,15 @@ _SINGLE = dict(_THESIS, n_steps=1, inputs=("target_xy",), mode="absolute", **THE
 _SCENE_REACH = ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm; default ur5, its own collision capsules) in a "
          "scene file (--scene; default examples/scenes/table-boxes.yaml): floor, table, shelf, boxes, self-collision; "
          "a residual Cartesian controller behind the safety filter (every link 1 cm clear of every primitive and "
-         "of the other links; a step its check flags is halved up to 3 times, then held): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
+         "of the other links; a step it cuts keeps up to 3x its pace along the surface; a step its check flags is "
+         "halved up to 3 times, then held): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
          "its distance) corrects a 10 cm straight step toward the target, to which the links add, in the tool's "
          "null space, a motion up their clearance field (straight-clear); 64 training scenarios, 1000 test "
          "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
          inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
          n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,
          residual_base="straight-clear", safety_margin=0.01, max_cartesian=0.10, default_evals=3_000,
-         scene="table-boxes", self_collision=True, filter_retries=3)
+         scene="table-boxes", self_collision=True, filter_retries=3, filter_slide=3.0)
 
 
 PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (

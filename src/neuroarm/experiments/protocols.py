@@ -113,7 +113,7 @@ class Protocol(ProtocolSpec):
                          moving_obstacles=self.world == "moving-spheres", sensor_noise=self.sensor_noise,
                          actuation_noise=self.actuation_noise, floor_z=self.floor_z,
                          floor_link_radius=self.floor_link_radius, self_collision=self.self_collision,
-                         filter_retries=self.filter_retries, **extra)
+                         filter_retries=self.filter_retries, filter_slide=self.filter_slide, **extra)
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles

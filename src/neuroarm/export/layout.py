@@ -34,7 +34,8 @@ TWIN_FIELDS = frozenset({
     "n_steps", "max_delta", "inputs", "start", "stop_threshold", "mode", "locked", "n_obstacles", "link_radius",
     "sensor_range", "sensor_points", "collision_substeps", "max_cartesian", "residual", "residual_base",
     "safety_margin", "residual_fade", "run_full", "moving_obstacles", "sensor_noise", "actuation_noise",
-    "floor_z", "floor_link_radius", "scene_slots", "self_collision", "filter_retries"})
+    "floor_z", "floor_link_radius", "scene_slots", "self_collision", "filter_retries",
+    "filter_slide"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,10 +183,12 @@ def io_layout(rc: RunController) -> dict:
                       "link_radius_m": task.link_radius},
         "safety_filter": None if not task.safety_margin else {
             "margin_m": task.safety_margin, "rate": SAFETY_RATE, "collision_substeps": task.collision_substeps,
-            "retries": task.filter_retries,
+            "retries": task.filter_retries, "slide": task.filter_slide,
             "meaning": "the step changes least so that the linearised clearance keeps c' + g.dq >= c - rate (c - "
-                       "margin); a step the collision check still flags is halved up to `retries` times, and the "
-                       "longest part it passes is taken; one it never passes is held"},
+                       "margin); with `slide` > 0 a step so cut has its part orthogonal to g scaled back toward the "
+                       "asked step's largest joint, by at most `slide`; a step the collision check still flags is "
+                       "halved up to `retries` times, and the longest part it passes is taken; one it never passes is "
+                       "held"},
         "units": {"length": "m", "angle": "rad"},
         "arm_model": arm_dict(task.arm),
         "task": task_to_dict(task),

@@ -92,7 +92,8 @@ class ReachTask:
     radius against the floor; None: their capsule radii), ``self_collision``; ``filter_retries`` (the
     safety filter among fixed obstacles halves a step its collision check flags up to this many
     times and takes the longest part that passes, :func:`~neuroarm.tasks.safety.filtered`; 0: it
-    holds the pose). In a task with a scene
+    holds the pose), ``filter_slide`` (0: off; else >= 1, the most a step the barrier cuts has its part
+    along the surface scaled back up, :func:`~neuroarm.tasks.safety.slid`). In a task with a scene
     a move that collides with anything is not taken: the episode ends at the pose before it.
 
     Numbers (:class:`~neuroarm.tasks.params.TaskParams`, ``task.params``): ``max_delta`` (rad, 5
@@ -128,6 +129,7 @@ class ReachTask:
     floor_link_radius: float | None = None
     self_collision: bool = False
     filter_retries: int = 0
+    filter_slide: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in ACTIONS:
@@ -158,6 +160,9 @@ class ReachTask:
         if self.filter_retries < 0 or (self.filter_retries and (not self.safety_margin or self.moving_obstacles)):
             raise ValueError(f"filter_retries must be >= 0 and needs the safety filter (safety_margin > 0) among "
                              f"fixed obstacles, got {self.filter_retries}")
+        if self.filter_slide and (self.filter_slide < 1 or not self.safety_margin):
+            raise ValueError(f"filter_slide must be 0 or >= 1 and needs the safety filter (safety_margin > 0), "
+                             f"got {self.filter_slide}")
         if self.moving_obstacles and not self.n_obstacles:
             raise ValueError("moving_obstacles needs n_obstacles > 0")
         if self.n_steps < 1:

@@ -18,7 +18,8 @@ does), or among moving spheres, where holding still can be hit, steps straight u
 With ``filter_retries`` = n > 0 (fixed obstacles) a flagged step is first halved up to n times and
 the longest part the check passes is taken: the barrier is linear and a full step near a corner
 or an edge can overshoot it, and a held step is asked for again from the same pose, so a
-controller that is a function of the state would hold there for good.
+controller that is a function of the state would hold there for good. With ``filter_slide`` > 0
+a step the barrier cuts keeps its pace along the surface (:func:`slid`).
 
 In a task with a scene (:mod:`neuroarm.tasks.scene`: primitives, a floor, self-collision) c is the
 smallest clearance to anything, so the barrier covers every kind, and the check records which kind
@@ -63,8 +64,23 @@ def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> ja
     ``bar``: :func:`barrier` of ``seen`` if already computed. Locked joints take no part."""
     c, c_after, g = barrier(task, params, seen) if bar is None else bar
     short = c - SAFETY_RATE * (c - params.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
+    if task.filter_slide:
+        return scaled_to_limit(slid(delta, g, short, task.filter_slide), params.max_delta)
     return scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)),
                            params.max_delta)
+
+
+def slid(delta: jax.Array, g: jax.Array, short: jax.Array, cap: float) -> jax.Array:
+    """The barrier's step with ``filter_slide`` = ``cap``: where the barrier cuts ``delta`` (``short`` > 0),
+    the corrected step's part along the surface (orthogonal to ``g``) is scaled back up toward the asked
+    step's largest joint, by at most ``cap``; its part along ``g``, which the barrier set, is kept, so
+    the linearised condition holds as before. A link pressed on an obstacle then slides along it at the
+    asked pace instead of crawling with what the projection left (docs/protocols.md, scene-reach)."""
+    gg = jnp.maximum((g * g).sum(axis=0), 1e-12)
+    out = delta + g * (jnp.maximum(short, 0.0) / gg)
+    along = g * ((g * out).sum(axis=0) / gg)
+    k = jnp.clip(jnp.max(jnp.abs(delta), axis=0) / jnp.maximum(jnp.max(jnp.abs(out), axis=0), 1e-12), 1.0, cap)
+    return along + k * (out - along)  # k = 1 where nothing was cut (out = delta)
 
 
 def escape(task, params: TaskParams, q: jax.Array, g: jax.Array, free: jax.Array, lower: jax.Array,
