@@ -280,6 +280,7 @@ def test_scene_reach_slides_and_its_twin_follows():
     from neuroarm.tasks import reach_numpy
 
     assert get_protocol("scene-reach").make_task().filter_slide == 3.0
+    assert get_protocol("scene-reach-ik").make_task().filter_slide == 0.0  # its figures were measured without it
     task = _obstacle_task(safety_margin=0.01, filter_slide=3.0)
     rng = np.random.default_rng(4)
     g = rng.normal(size=(40, task.arm.n_active)).astype(np.float32)

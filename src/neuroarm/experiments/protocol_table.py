@@ -185,12 +185,12 @@ PROTOCOL_SPECS: dict[str, ProtocolSpec] = {p.name: p for p in (
              n_train=256, n_test=1000, objective="report-improved", default_evals=150_000),
     _SCENE_REACH,
     dataclasses.replace(
-        _SCENE_REACH, name="scene-reach-ik", residual_base="resolving-ik", objective="scene",
+        _SCENE_REACH, name="scene-reach-ik", residual_base="resolving-ik", objective="scene", filter_slide=0.0,
         description="scene-reach with the re-solving IK's joint step as the base the network corrects (10 "
                     "damped-least-squares iterations from the current pose each step, the move to that solution "
                     "within +-5 deg a joint) instead of the straight tool step, and a cost that counts misses "
                     "(distance + 10 cm per episode beyond 1 cm + 0.03 x the detour + 1 m per collision); the "
-                    "same inputs, filter, scenarios and budget"),
+                    "same inputs, scenarios and budget, and the filter without scene-reach's slide"),
     ProtocolSpec("toy-reach", "two-link planar arm, 10 targets, 10 steps of up to 15 deg, 5-8-3 net (tests)",
              arm="planar2", n_steps=10, inputs=("joints", "relative"), start=(0.0, 90 * DEG), hidden=(8,),
              targets="toy", n_train=10, n_test=100, max_delta_deg=15.0),
