@@ -271,21 +271,37 @@ def test_filter_slide_needs_the_filter_and_a_factor_of_at_least_one():
         _obstacle_task(filter_slide=3.0)
     with pytest.raises(ValueError, match="filter_slide"):
         _obstacle_task(safety_margin=0.01, filter_slide=0.5)
+    with pytest.raises(ValueError, match="filter_slide"):
+        _obstacle_task(safety_margin=0.01, filter_slide=float("nan"))
     assert _obstacle_task(safety_margin=0.01, filter_slide=3.0).filter_slide == 3.0
 
 
 def test_scene_reach_slides_and_its_twin_follows():
-    """scene-reach's filter slides (``filter_slide`` 3); the NumPy twin's command (exported
-    controllers) equals the simulator's filtered step with it on (``reach_numpy.command``)."""
+    """scene-reach's filter slides (``filter_slide`` 3, scene-reach-ik's not); the exported twin's
+    ``reach_numpy.command`` equals ``ReachTask.command`` with the slide on, random poses with a sphere
+    near the tool and random 5-degree steps, and the slide changes a fair share of those steps."""
+    from neuroarm.arms.kinematics import tool_position
     from neuroarm.tasks import reach_numpy
 
     assert get_protocol("scene-reach").make_task().filter_slide == 3.0
     assert get_protocol("scene-reach-ik").make_task().filter_slide == 0.0  # its figures were measured without it
-    task = _obstacle_task(safety_margin=0.01, filter_slide=3.0)
     rng = np.random.default_rng(4)
-    g = rng.normal(size=(40, task.arm.n_active)).astype(np.float32)
-    delta = rng.uniform(-0.08, 0.08, (40, task.arm.n_active)).astype(np.float32)
-    short = rng.uniform(-0.05, 0.05, 40).astype(np.float32)
-    jax_out = np.asarray(safety.slid(jnp.asarray(delta.T), jnp.asarray(g.T), jnp.asarray(short), 3.0)).T
-    twin = reach_numpy.slid(delta, g, short, 3.0)
-    np.testing.assert_allclose(twin, jax_out, rtol=0, atol=1e-6)
+    e = 300
+    q0 = np.zeros((e, 6), np.float32)
+    q0[:, :3] = rng.uniform(np.radians([-90, -60, -120]), np.radians([90, 30, -30]), (e, 3))
+    end = np.asarray(tool_position(ARM, jnp.asarray(q0)))
+    spheres = np.concatenate([end + rng.uniform(-0.08, 0.08, (e, 3)), rng.uniform(0.01, 0.04, (e, 1))], 1)
+    spheres = spheres[:, None, :].astype(np.float32)
+    target = np.full((e, 3), [0.6, 0.0, 0.3], np.float32)
+    n = ARM.n_active
+    action = np.concatenate([rng.uniform(-1, 1, (e, n)) * np.radians(5), np.zeros((e, 1))], 1).astype(np.float32)
+    steps = {}
+    for cap in (0.0, 3.0):
+        task = _obstacle_task(safety_margin=0.01, filter_slide=cap)
+        state = task.reset(None, jnp.asarray(target.T), jnp.asarray(np.transpose(spheres, (1, 2, 0))), jnp.asarray(q0.T))
+        ours = reach_numpy.reset(task, q0, target, spheres)
+        jax_step = np.asarray(task.command(state, jnp.asarray(action.T))).T
+        np.testing.assert_allclose(reach_numpy.command(task, ours, action), jax_step, rtol=0, atol=1e-6)
+        steps[cap] = jax_step
+    changed = np.abs(steps[3.0] - steps[0.0]).max(axis=1) > 1e-4
+    assert 30 <= changed.sum() < e

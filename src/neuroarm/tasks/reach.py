@@ -160,7 +160,7 @@ class ReachTask:
         if self.filter_retries < 0 or (self.filter_retries and (not self.safety_margin or self.moving_obstacles)):
             raise ValueError(f"filter_retries must be >= 0 and needs the safety filter (safety_margin > 0) among "
                              f"fixed obstacles, got {self.filter_retries}")
-        if self.filter_slide and (self.filter_slide < 1 or not self.safety_margin):
+        if self.filter_slide and (not self.filter_slide >= 1 or not self.safety_margin):  # NaN fails too
             raise ValueError(f"filter_slide must be 0 or >= 1 and needs the safety filter (safety_margin > 0), "
                              f"got {self.filter_slide}")
         if self.moving_obstacles and not self.n_obstacles:
