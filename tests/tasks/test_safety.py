@@ -253,7 +253,8 @@ def test_slide_keeps_the_barriers_part_along_g_and_restores_the_pace_along_the_s
     delta = jnp.asarray(rng.uniform(-0.09, 0.09, (6, 500)), jnp.float32)
     short = jnp.asarray(rng.uniform(-0.05, 0.05, 500), jnp.float32)
     cap = 3.0
-    out = np.asarray(safety.slid(delta, g, short, cap))
+    corrected32 = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))  # safe_delta's
+    out = np.asarray(safety.slid(delta, corrected32, g, cap))
     gn, dn, sn = np.asarray(g, np.float64), np.asarray(delta, np.float64), np.asarray(short, np.float64)
     gg = (gn * gn).sum(0)
     corrected = dn + gn * (np.maximum(sn, 0.0) / gg)

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 
 from neuroarm.geometry import vec as v
-from neuroarm.geometry.box import capsule_box, point_box_contact
+from neuroarm.geometry.box import capsule_box, point_box, point_box_contact
 from neuroarm.geometry.cylinder import capsule_cylinder, capsule_cylinder_clearance, point_cylinder
 from neuroarm.geometry.simple import capsule_capsule, capsule_halfspace, capsule_sphere
 
@@ -42,7 +42,9 @@ def point_distance(kind: str, x: jax.Array, radius, params: dict) -> jax.Array:
     ``kind``: :func:`kind_distance` of a zero-length capsule (``exact_depth=False``), with the box
     and the cylinder in closed form instead of their searches along a segment (a box's piece search
     and a cylinder's 40-step golden section on a single point; same values)."""
-    if kind in ("box", "cylinder"):
+    if kind == "box":
+        return point_box(x, radius, params["centre"], params["rotation"], params["half_extents"])
+    if kind == "cylinder":  # its closed form, as point_contact takes it
         return point_contact(kind, x, params)[0] - radius
     return kind_distance(kind, x, x, radius, params, exact_depth=False)
 

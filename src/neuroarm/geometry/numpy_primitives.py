@@ -230,22 +230,20 @@ def capsule_box(p0, p1, radius, c, rot, h):
 def point_box(x, radius, c, rot, h):
     """:func:`neuroarm.geometry.box.point_box`: balls at ``x`` against the box (rows ``rot``); on
     arrays or Duals (the clearance field's gradient)."""
-    f2, depth, _, _, _ = _point_box_parts(x, c, rot, h)
-    return where(_v(f2) <= 0.0, -depth, sqrt(maximum(f2, TINY))) - radius
+    return _point_box_parts(x, c, rot, h)[0] - radius
 
 
 def point_box_contact(x, c, rot, h):
     """:func:`neuroarm.geometry.box.point_box_contact`: (signed distance, the box's nearest surface
     point) of points ``x``."""
-    f2, depth, axis, sign, a = _point_box_parts(x, c, rot, h)
-    inside = _v(f2) <= 0.0
+    dist, inside, depth, axis, sign, a = _point_box_parts(x, c, rot, h)
     n_in = tuple(np.where(axis == i, sign, 0.0).astype(np.float32) for i in range(3))
     core_b = vwhere(inside, madd(a, depth, n_in), tuple(clip(a[i], -h[i], h[i]) for i in range(3)))
-    return where(inside, -depth, sqrt(maximum(f2, TINY))), add(c, rotate(rot, core_b))
+    return dist, add(c, rotate(rot, core_b))
 
 
 def _point_box_parts(x, c, rot, h):
-    """(f^2 outside, least face overlap, its axis, its sign, x in the box frame) of points ``x``."""
+    """(signed distance, inside, least face overlap, its axis, its sign, x in the box frame) of points ``x``."""
     a = rotate_t(rot, sub(x, c))
     f2 = sum(maximum(absolute(a[i]) - h[i], 0.0) ** 2 for i in range(3))
     depth, axis, sign = None, None, None
@@ -257,7 +255,8 @@ def _point_box_parts(x, c, rot, h):
         else:
             better = _v(d_i) < _v(depth)
             depth, axis, sign = where(better, d_i, depth), np.where(better, i, axis), np.where(better, s_i, sign)
-    return f2, depth, axis, sign, a
+    inside = _v(f2) <= 0.0
+    return where(inside, -depth, sqrt(maximum(f2, TINY))), inside, depth, axis, sign, a
 
 
 # ---- the cylinder (neuroarm.geometry.cylinder) ----

@@ -167,19 +167,19 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
     if task.safety_margin:
         c, c_after, g = barrier(task, state) if bar is None else bar
         short = c - SAFETY_RATE * (c - np.float32(task.safety_margin)) - c_after - (g * delta).sum(axis=-1)
+        step = np.maximum(short, 0.0) / np.maximum((g * g).sum(axis=-1), np.float32(1e-12))
+        out = delta + g * step[..., None]
         cap = getattr(task, "filter_slide", 0.0)  # a kit exported before filter_slide has none
         if cap:
-            return scaled_to_limit(slid(delta, g, short, cap), task.max_delta)
-        step = np.maximum(short, 0.0) / np.maximum((g * g).sum(axis=-1), np.float32(1e-12))
-        delta = scaled_to_limit(delta + g * step[..., None], task.max_delta)
+            out = slid(delta, out, g, cap)
+        delta = scaled_to_limit(out, task.max_delta)
     return delta
 
 
-def slid(delta: np.ndarray, g: np.ndarray, short: np.ndarray, cap: float) -> np.ndarray:
-    """The barrier's step with ``filter_slide`` = ``cap`` (safety.slid): where the barrier cuts
+def slid(delta: np.ndarray, out: np.ndarray, g: np.ndarray, cap: float) -> np.ndarray:
+    """The barrier's step ``out`` with ``filter_slide`` = ``cap`` (safety.slid): where the barrier cut
     ``delta`` (..., n_active), its part orthogonal to ``g`` is scaled back toward the asked pace."""
     gg = np.maximum((g * g).sum(axis=-1), np.float32(1e-12))
-    out = delta + g * (np.maximum(short, 0.0) / gg)[..., None]
     along = g * ((g * out).sum(axis=-1) / gg)[..., None]
     k = np.clip(np.max(np.abs(delta), axis=-1) / np.maximum(np.max(np.abs(out), axis=-1), np.float32(1e-12)),
                 np.float32(1.0), np.float32(cap))

@@ -64,20 +64,20 @@ def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> ja
     ``bar``: :func:`barrier` of ``seen`` if already computed. Locked joints take no part."""
     c, c_after, g = barrier(task, params, seen) if bar is None else bar
     short = c - SAFETY_RATE * (c - params.safety_margin) - c_after - (g * delta).sum(axis=0)  # > 0: closes too fast
+    out = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))
     if task.filter_slide:
-        return scaled_to_limit(slid(delta, g, short, task.filter_slide), params.max_delta)
-    return scaled_to_limit(delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12)),
-                           params.max_delta)
+        out = slid(delta, out, g, task.filter_slide)
+    return scaled_to_limit(out, params.max_delta)
 
 
-def slid(delta: jax.Array, g: jax.Array, short: jax.Array, cap: float) -> jax.Array:
-    """The barrier's step with ``filter_slide`` = ``cap``: where the barrier cuts ``delta`` (``short`` > 0),
-    the corrected step's part along the surface (orthogonal to ``g``) is scaled back up toward the asked
-    step's largest joint, by at most ``cap``; its part along ``g``, which the barrier set, is kept, so
-    the linearised condition holds as before. A link pressed on an obstacle then slides along it at the
-    asked pace instead of crawling with what the projection left (docs/protocols.md, scene-reach)."""
+def slid(delta: jax.Array, out: jax.Array, g: jax.Array, cap: float) -> jax.Array:
+    """The barrier's step ``out`` (``delta`` corrected, :func:`safe_delta`) with ``filter_slide`` =
+    ``cap``: where the barrier cut ``delta``, the corrected step's part along the surface (orthogonal
+    to ``g``) is scaled back up toward the asked step's largest joint, by at most ``cap``; its part
+    along ``g``, which the barrier set, is kept, so the linearised condition holds as before. A link
+    pressed on an obstacle then slides along it at the asked pace instead of crawling with what the
+    projection left (docs/protocols.md, scene-reach)."""
     gg = jnp.maximum((g * g).sum(axis=0), 1e-12)
-    out = delta + g * (jnp.maximum(short, 0.0) / gg)
     along = g * ((g * out).sum(axis=0) / gg)
     k = jnp.clip(jnp.max(jnp.abs(delta), axis=0) / jnp.maximum(jnp.max(jnp.abs(out), axis=0), 1e-12), 1.0, cap)
     return along + k * (out - along)  # k = 1 where nothing was cut (out = delta)
