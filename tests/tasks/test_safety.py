@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from neuroarm.arms import get_arm
+from neuroarm.arms.jacobian import scaled_to_limit
 from neuroarm.arms.kinematics import chain_points_jf
 from neuroarm.experiments.protocols import REPORT_START, get_protocol
 from neuroarm.tasks import ReachTask, safety
@@ -245,26 +246,33 @@ def test_the_exported_filter_shortens_a_flagged_step_as_the_simulator():
 
 def test_slide_keeps_the_barriers_part_along_g_and_restores_the_pace_along_the_surface():
     """``safety.slid``: where the barrier cuts a step (short > 0) the result keeps the corrected
-    step's part along g (the linear condition g . dq = g . delta + short holds as before) and
-    scales its part orthogonal to g by min(cap, max|delta| / max|corrected|) (at least 1); where it
-    does not cut, the step is the corrected one (= delta)."""
+    step's part along g and scales its part orthogonal to g by k = min(cap, max|delta| /
+    max|corrected|, each joint's room to max|delta|) (at least 1), against a float64 reference; no
+    joint then moves past the asked step's largest, so the final scaling to max_delta leaves the
+    linear condition g . dq = g . delta + short as it was; where it does not cut, the step is delta
+    bit for bit."""
     rng = np.random.default_rng(3)
-    g = jnp.asarray(rng.normal(size=(6, 500)), jnp.float32)
-    delta = jnp.asarray(rng.uniform(-0.09, 0.09, (6, 500)), jnp.float32)
-    short = jnp.asarray(rng.uniform(-0.05, 0.05, 500), jnp.float32)
+    md = float(np.deg2rad(5.0))
+    g = jnp.asarray(rng.normal(size=(6, 2000)), jnp.float32)
+    delta = jnp.asarray(rng.uniform(-md, md, (6, 2000)), jnp.float32)
+    short = jnp.asarray(rng.uniform(-0.05, 0.05, 2000), jnp.float32)
     cap = 3.0
     corrected32 = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))  # safe_delta's
-    out = np.asarray(safety.slid(delta, corrected32, g, cap))
+    out32 = safety.slid(delta, corrected32, g, cap)
+    out, final = np.asarray(out32), np.asarray(scaled_to_limit(out32, md))
     gn, dn, sn = np.asarray(g, np.float64), np.asarray(delta, np.float64), np.asarray(short, np.float64)
     gg = (gn * gn).sum(0)
     corrected = dn + gn * (np.maximum(sn, 0.0) / gg)
     along = gn * ((gn * corrected).sum(0) / gg)
-    k = np.clip(np.abs(dn).max(0) / np.abs(corrected).max(0), 1.0, cap)
-    cut = sn > 0
-    assert cut.sum() > 100 and (~cut).sum() > 100 and (k[cut] > 1.0).sum() > 50
-    np.testing.assert_allclose((gn * out).sum(0)[cut], (gn * dn).sum(0)[cut] + sn[cut], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(out[:, cut] - along[:, cut], k[cut] * (corrected - along)[:, cut], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(out[:, ~cut], dn[:, ~cut], rtol=0, atol=1e-6)
+    orth, pace = corrected - along, np.abs(dn).max(0)
+    room = ((pace - np.sign(orth) * along) / np.abs(orth)).min(0)
+    k = np.clip(np.minimum(pace / np.abs(corrected).max(0), room), 1.0, cap)
+    cut, slides = sn > 0, k > 1.0 + 1e-4
+    assert cut.sum() > 500 and (~cut).sum() > 500 and slides.sum() > 200 and (slides & (room < pace / np.abs(corrected).max(0))).sum() > 50
+    np.testing.assert_allclose(out[:, cut] - along[:, cut], k[cut] * orth[:, cut], rtol=0, atol=1e-5)
+    assert (np.abs(out[:, slides]).max(0) <= pace[slides] + 1e-6).all()
+    np.testing.assert_allclose((gn * final).sum(0)[slides], (gn * dn).sum(0)[slides] + sn[slides], rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(out[:, ~cut], np.asarray(delta)[:, ~cut])
 
 
 def test_filter_slide_needs_the_filter_and_a_factor_of_at_least_one():

@@ -178,12 +178,18 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
 
 def slid(delta: np.ndarray, out: np.ndarray, g: np.ndarray, cap: float) -> np.ndarray:
     """The barrier's step ``out`` with ``filter_slide`` = ``cap`` (safety.slid): where the barrier cut
-    ``delta`` (..., n_active), its part orthogonal to ``g`` is scaled back toward the asked pace."""
-    gg = np.maximum((g * g).sum(axis=-1), np.float32(1e-12))
+    ``delta`` (..., n_active), its part orthogonal to ``g`` is scaled back toward the asked pace, no
+    joint past the asked step's largest joint."""
+    tiny, cap = np.float32(1e-12), np.float32(cap)
+    gg = np.maximum((g * g).sum(axis=-1), tiny)
     along = g * ((g * out).sum(axis=-1) / gg)[..., None]
-    k = np.clip(np.max(np.abs(delta), axis=-1) / np.maximum(np.max(np.abs(out), axis=-1), np.float32(1e-12)),
-                np.float32(1.0), np.float32(cap))
-    return along + k[..., None] * (out - along)
+    orth = out - along
+    pace = np.max(np.abs(delta), axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(np.abs(orth) > tiny, (pace[..., None] - np.sign(orth) * along) / np.maximum(np.abs(orth), tiny), cap)
+    k = np.clip(np.minimum(pace / np.maximum(np.max(np.abs(out), axis=-1), tiny), np.min(room, axis=-1)),
+                np.float32(1.0), cap)
+    return np.where((k > 1.0)[..., None], along + k[..., None] * orth, out)
 
 
 def hit_at(task, q: np.ndarray, spheres: np.ndarray) -> np.ndarray:

@@ -73,14 +73,20 @@ def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> ja
 def slid(delta: jax.Array, out: jax.Array, g: jax.Array, cap: float) -> jax.Array:
     """The barrier's step ``out`` (``delta`` corrected, :func:`safe_delta`) with ``filter_slide`` =
     ``cap``: where the barrier cut ``delta``, the corrected step's part along the surface (orthogonal
-    to ``g``) is scaled back up toward the asked step's largest joint, by at most ``cap``; its part
-    along ``g``, which the barrier set, is kept, so the linearised condition holds as before. A link
-    pressed on an obstacle then slides along it at the asked pace instead of crawling with what the
-    projection left (docs/protocols.md, scene-reach)."""
+    to ``g``) is scaled back up toward the asked step's largest joint, by at most ``cap`` and no
+    further than keeps every joint within that largest joint; its part along ``g``, which the barrier
+    set, is kept, and the step's final scaling to ``max_delta`` has nothing left to shorten, so the
+    linearised condition holds as without the slide. A link pressed on an obstacle then slides along
+    it at the asked pace instead of crawling with what the projection left (docs/protocols.md,
+    scene-reach). A step the barrier did not cut is returned as it is."""
     gg = jnp.maximum((g * g).sum(axis=0), 1e-12)
     along = g * ((g * out).sum(axis=0) / gg)
-    k = jnp.clip(jnp.max(jnp.abs(delta), axis=0) / jnp.maximum(jnp.max(jnp.abs(out), axis=0), 1e-12), 1.0, cap)
-    return along + k * (out - along)  # k = 1 where nothing was cut (out = delta)
+    orth = out - along
+    pace = jnp.max(jnp.abs(delta), axis=0)
+    # each joint's room: the k at which |along_j + k orth_j| reaches the pace
+    room = jnp.where(jnp.abs(orth) > 1e-12, (pace - jnp.sign(orth) * along) / jnp.maximum(jnp.abs(orth), 1e-12), cap)
+    k = jnp.clip(jnp.minimum(pace / jnp.maximum(jnp.max(jnp.abs(out), axis=0), 1e-12), jnp.min(room, axis=0)), 1.0, cap)
+    return jnp.where(k > 1.0, along + k * orth, out)  # k = 1 where nothing was cut (out = delta)
 
 
 def escape(task, params: TaskParams, q: jax.Array, g: jax.Array, free: jax.Array, lower: jax.Array,
