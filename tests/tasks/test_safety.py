@@ -273,6 +273,12 @@ def test_slide_keeps_the_barriers_part_along_g_and_restores_the_pace_along_the_s
     assert (np.abs(out[:, slides]).max(0) <= pace[slides] + 1e-6).all()
     np.testing.assert_allclose((gn * final).sum(0)[slides], (gn * dn).sum(0)[slides] + sn[slides], rtol=0, atol=1e-5)
     np.testing.assert_array_equal(out[:, ~cut], np.asarray(delta)[:, ~cut])
+    # a smaller cap binds (k = cap on many of these steps; 3 never does)
+    small = np.clip(np.minimum(pace / np.abs(corrected).max(0), room), 1.0, 1.05)
+    capped = cut & (small >= 1.05)
+    assert capped.sum() > 50, capped.sum()
+    out_small = np.asarray(safety.slid(delta, corrected32, g, 1.05))
+    np.testing.assert_allclose(out_small[:, cut] - along[:, cut], small[cut] * orth[:, cut], rtol=0, atol=1e-5)
 
 
 def test_filter_slide_needs_the_filter_and_a_factor_of_at_least_one():

@@ -185,8 +185,10 @@ def io_layout(rc: RunController) -> dict:
             "margin_m": task.safety_margin, "rate": SAFETY_RATE, "collision_substeps": task.collision_substeps,
             "retries": task.filter_retries, "slide": task.filter_slide,
             "meaning": "the step changes least so that the linearised clearance keeps c' + g.dq >= c - rate (c - "
-                       "margin); with `slide` > 0 a step so cut has its part orthogonal to g scaled back toward the "
-                       "asked step's largest joint, by at most `slide`; a step the collision check still flags is "
+                       "margin); with `slide` > 0 a step so cut (dq != asked) has its part orthogonal to g scaled by k = "
+                       "min(`slide`, max|asked| / max|dq|, min_j (max|asked| - sign(o_j) a_j) / |o_j|), at least 1 "
+                       "(a: the part along g, kept; o: the part orthogonal to g; no joint then passes the asked "
+                       "step's largest joint); a step the collision check still flags is "
                        "halved up to `retries` times, and the longest part it passes is taken; one it never passes is "
                        "held"},
         "units": {"length": "m", "angle": "rad"},

@@ -178,8 +178,8 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
 
 def slid(delta: np.ndarray, out: np.ndarray, g: np.ndarray, cap: float) -> np.ndarray:
     """The barrier's step ``out`` with ``filter_slide`` = ``cap`` (safety.slid): where the barrier cut
-    ``delta`` (..., n_active), its part orthogonal to ``g`` is scaled back toward the asked pace, no
-    joint past the asked step's largest joint."""
+    ``delta`` (..., n_active), its part orthogonal to ``g`` is scaled by k = min(cap, max|delta| /
+    max|out|, each joint's room to max|delta|), at least 1; an uncut step is returned as it is."""
     tiny, cap = np.float32(1e-12), np.float32(cap)
     gg = np.maximum((g * g).sum(axis=-1), tiny)
     along = g * ((g * out).sum(axis=-1) / gg)[..., None]

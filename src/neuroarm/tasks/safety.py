@@ -73,12 +73,13 @@ def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> ja
 def slid(delta: jax.Array, out: jax.Array, g: jax.Array, cap: float) -> jax.Array:
     """The barrier's step ``out`` (``delta`` corrected, :func:`safe_delta`) with ``filter_slide`` =
     ``cap``: where the barrier cut ``delta``, the corrected step's part along the surface (orthogonal
-    to ``g``) is scaled back up toward the asked step's largest joint, by at most ``cap`` and no
-    further than keeps every joint within that largest joint; its part along ``g``, which the barrier
-    set, is kept, and the step's final scaling to ``max_delta`` has nothing left to shorten, so the
-    linearised condition holds as without the slide. A link pressed on an obstacle then slides along
-    it at the asked pace instead of crawling with what the projection left (docs/protocols.md,
-    scene-reach). A step the barrier did not cut is returned as it is."""
+    to ``g``) is scaled up by k = min(``cap``, max|delta| / max|out|, each joint's room), at least 1:
+    back toward the asked step's largest joint, and no further than keeps every joint within that
+    largest joint (the room), so the step's final scaling to ``max_delta`` has nothing left to shorten.
+    Its part along ``g``, which the barrier set, is kept, so the linearised condition holds as without
+    the slide. A link pressed on an obstacle then slides along it at about the asked pace instead of
+    crawling with what the projection left (docs/protocols.md, scene-reach). A step the barrier did
+    not cut (out = delta, so the ratio is 1) is returned as it is."""
     gg = jnp.maximum((g * g).sum(axis=0), 1e-12)
     along = g * ((g * out).sum(axis=0) / gg)
     orth = out - along
