@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+from cli_probe import run_in_process
 from neuroarm.reproduce.stats import rank_sum
 
 SWEEP = """
@@ -33,8 +34,8 @@ def finished(out) -> dict[str, tuple[int, bytes]]:
 
 
 def kill_and_resume(tmp_path, *extra) -> subprocess.CompletedProcess:
-    """Start the sweep, SIGKILL it once a run has finished, run it again; check that no finished
-    run was redone and that the table covers every run."""
+    """Start the sweep, SIGKILL it once a run has finished, run it again (without ``extra``, in this
+    process); check that no finished run was redone and that the table covers every run."""
     path, out = tmp_path / "sweep.yaml", tmp_path / "out"
     path.write_text(SWEEP)
     proc = subprocess.Popen(sweep_cmd(path, "--out", out, *extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -49,7 +50,10 @@ def kill_and_resume(tmp_path, *extra) -> subprocess.CompletedProcess:
     before = finished(out)
     assert 1 <= len(before) < N_RUNS, "the kill must land mid-sweep"
 
-    rerun = subprocess.run(sweep_cmd(path, "--out", out, *extra), capture_output=True, text=True, timeout=300)
+    if extra:  # --ray: a fresh driver, as a user's
+        rerun = subprocess.run(sweep_cmd(path, "--out", out, *extra), capture_output=True, text=True, timeout=300)
+    else:  # the same command in this interpreter (tests/cli_probe.py): one JAX import fewer than a fresh one
+        rerun = run_in_process("sweep", path, "--out", out)
     assert rerun.returncode == 0, rerun.stderr
     after = finished(out)
     assert len(after) == N_RUNS

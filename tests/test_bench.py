@@ -64,10 +64,24 @@ def test_agreement_check_fails_loudly_beyond_its_tolerance_or_on_a_different_sto
         check_agreement("w", d, s, np.full((2, 3), np.nan), s, REPORT_REACH_TOL_M)
 
 
-def test_neat_report_workload_counts_episode_steps_and_agrees():
+def test_neat_report_workload_counts_episode_steps_and_agrees(monkeypatch):
+    """The workload on the first 30 of the 150 genomes it grows: its baseline, neat-python's activate
+    loop, is Python per genome, target and step (~10 s for all 150); counting the episode steps and
+    the agreement check are the same code for any number of genomes."""
+    import neuroarm.bench as bench
+
+    grown, asked = bench.neat_genomes, []
+
+    def first_30(n, *args, **kwargs):
+        asked.append(n)
+        config, genomes = grown(n, *args, **kwargs)
+        return config, genomes[:30]
+
+    monkeypatch.setattr(bench, "neat_genomes", first_30)
     r = bench_neat_report(repeats=1)
+    assert asked == [150]  # the workload's population
     assert r["max_abs_diff_m"] <= r["tolerance_m"] == NEAT_REPORT_TOL_M
-    assert 0 < r["episode_steps"] < r["step_slots"] == 150 * 168 * 30
+    assert 0 < r["episode_steps"] < r["step_slots"] == 30 * 168 * 30
     assert r["value"] > 0 and r["baseline_value"] > 0
 
 

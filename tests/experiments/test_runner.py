@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from cli_probe import run_in_process
 
 from neuroarm.errors import UserError
 from neuroarm.experiments.checkpoint import load_checkpoint, save_checkpoint
@@ -55,10 +56,18 @@ def _evolve_cmd(out: Path, evals: int) -> list[str]:
             "--no-progress", "--no-report"]
 
 
+def _evolve_here(cmd: list[str]) -> None:
+    """The command of ``_evolve_cmd`` in this interpreter (tests/cli_probe.py), which runs one host
+    device as the subprocesses do (tests/conftest.py): one JAX import fewer. Only the run that is
+    killed needs a process of its own."""
+    proc = run_in_process(*cmd[3:])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
 def test_resume_after_sigkill_gives_identical_result(tmp_path):
-    evals = 60000  # ~6000 toy generations: seconds of work, so the kill (after generation 400) lands mid-run
+    evals = 24000  # 2400 toy generations (12 chunks of 200): seconds of work, so the kill (after generation 400) lands mid-run
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
-    subprocess.run(_evolve_cmd(tmp_path / "full", evals), check=True, env=env, capture_output=True)
+    _evolve_here(_evolve_cmd(tmp_path / "full", evals))
     proc = subprocess.Popen(_evolve_cmd(tmp_path / "killed", evals), env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     ckpt = tmp_path / "killed" / "checkpoint.npz"
@@ -73,7 +82,7 @@ def test_resume_after_sigkill_gives_identical_result(tmp_path):
     gen_at_kill = load_checkpoint(ckpt)["generation"]
     assert 0 < gen_at_kill < evals // 10
     assert not (tmp_path / "killed" / "summary.json").exists()
-    subprocess.run(_evolve_cmd(tmp_path / "killed", evals) + ["--resume"], check=True, env=env, capture_output=True)
+    _evolve_here(_evolve_cmd(tmp_path / "killed", evals) + ["--resume"])
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
     resumed = json.loads((tmp_path / "killed" / "summary.json").read_text())
     for key in ("best_train_cost", "train_mean_distance_m", "test_mean_distance_m", "evals"):
@@ -87,7 +96,7 @@ def test_resume_after_sigkill_gives_identical_result(tmp_path):
 
 def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=1"}
-    cmd = _evolve_cmd(tmp_path / "run", 100000)
+    cmd = _evolve_cmd(tmp_path / "run", 30000)  # 3000 generations, 15 chunks of 200: SIGTERM lands after chunk 2
     cmd[cmd.index("--checkpoint-every") + 1] = "1000"  # only the SIGTERM handler may write one
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     metrics = tmp_path / "run" / "metrics.jsonl"
@@ -102,10 +111,10 @@ def test_sigterm_checkpoints_and_resume_finishes(tmp_path):
     # the handler stores the last generation boundary: a signal that lands after a chunk's lines
     # are written but before the chunk is committed leaves the checkpoint one chunk behind them,
     # and the resume truncates metrics.jsonl back to it (the line count below)
-    assert 0 < gen <= len(metrics.read_text().splitlines()) and gen < 10000
-    subprocess.run(cmd + ["--resume"], check=True, env=env, capture_output=True)
-    assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 10000
-    assert len(metrics.read_text().splitlines()) == 10000
+    assert 0 < gen <= len(metrics.read_text().splitlines()) and gen < 3000
+    _evolve_here(cmd + ["--resume"])
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["generations"] == 3000
+    assert len(metrics.read_text().splitlines()) == 3000
 
 
 @pytest.mark.slow  # 50 s, the longest test: make test keeps the CMA-ES SIGTERM and SIGKILL resumes and NEAT's exact dump/load

@@ -29,8 +29,10 @@ def world():
 
 
 @pytest.fixture(scope="module")
-def data(world):
-    return scripted_dataset(world, 150, seed=1), scripted_dataset(world, 50, seed=2)
+def train(world):
+    """150 scripted training episodes (the slow test below draws its 50 test episodes itself: a second
+    compiled shape that make test's tests do not use)."""
+    return scripted_dataset(world, 150, seed=1)
 
 
 def test_episodes_lie_on_the_floor_sector_apart():
@@ -49,23 +51,21 @@ def test_probabilities_equal_the_mlp():
     np.testing.assert_allclose(np.asarray(ours.sum(axis=0)), 1.0, atol=1e-6)
 
 
-def test_scripted_data_set_has_four_ordered_pairs_per_episode(data):
-    train, _ = data
+def test_scripted_data_set_has_four_ordered_pairs_per_episode(train):
     assert train["x"].shape == (600, 12) and train["y"].tolist()[:8] == [0, 1, 2, 3, 0, 1, 2, 3]
     assert (train["outcome"] == 0).all()  # an accurate mover completes every scripted episode
     # fingers (last two inputs) open before the grasp, closed on the object after it
     assert (train["x"][train["y"] <= 1, 10:] == 0).all() and (train["x"][train["y"] >= 2, 10:] > 1.0).all()
 
 
-def test_label_cost_is_the_mse_to_one_hot(data):
-    train, _ = data
+def test_label_cost_is_the_mse_to_one_hot(train):
     theta = jnp.zeros((1, SUPERVISOR.n_params))  # uniform softmax: (3 * 0.25^2 + 0.75^2) / 4
     assert float(label_cost(SUPERVISOR, train["x"], train["y"])(theta)[0]) == pytest.approx(0.1875, rel=1e-6)
 
 
 @pytest.mark.slow  # trains to a threshold (6000 evaluations, ~60 s); the pipeline test below runs every stage
-def test_cma_es_learns_the_supervisor_and_episodes_add_up(world, data):
-    train, test = data
+def test_cma_es_learns_the_supervisor_and_episodes_add_up(world, train):
+    test = scripted_dataset(world, 50, seed=2)
     res = minimize(label_cost(SUPERVISOR, train["x"], train["y"]), SUPERVISOR.n_params, 6000, seed=0, progress=False)
     assert res.best_cost < 0.01 and res.history[-1]["best_so_far"] == pytest.approx(res.best_cost)
     assert accuracy(SUPERVISOR, res.best_x, test["x"], test["y"]) >= 0.98

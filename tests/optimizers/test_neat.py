@@ -24,23 +24,40 @@ def xor_costs(search):
     return costs
 
 
-def solve_xor(seed, generations=100):
+def evolve_xor(seed, generations=100):
+    """(generations NEAT took to solve XOR, or None, the population)."""
     search = NeatPopulation(2, 1, pop_size=150, seed=seed, weight_init_stdev=1.0)
     costs = xor_costs(search)
     for g in range(generations):
         stats = search.generation(costs)
         if stats["best"] < 0.1:  # all four outputs within ~0.16 of their targets
-            return g + 1
-    return None
+            return g + 1, search
+    return None, search
 
 
-def test_neat_solves_xor_for_most_seeds():
+def solve_xor(seed, generations=100):
+    return evolve_xor(seed, generations)[0]
+
+
+@pytest.mark.slow  # up to five runs of 100 generations (~25 s alone, 66 s in make test); make test's check
+def test_neat_solves_xor_for_most_seeds():  # that NEAT solves XOR is test_neat_solves_xor_on_one_seed below
     solved = []  # at least 3 of seeds 0-4 solve; the seeds after the count is settled are not run
     for seed in range(5):
         solved.append(solve_xor(seed))
         if sum(s is not None for s in solved) >= 3 or sum(s is None for s in solved) > 2:
             break
     assert sum(s is not None for s in solved) >= 3, solved
+
+
+def test_neat_solves_xor_on_one_seed():
+    """Seed 0 solves XOR within 100 generations (measured: 35), and its best genome has a hidden node,
+    which XOR needs from sigmoid nodes: NEAT's search grows the structure that solves it. Not the rate
+    over seeds (seeds 2 and 3 fail at 100 generations): that is the slow test above."""
+    generations, search = evolve_xor(0)
+    assert generations is not None
+    best = search.best_genome
+    assert xor_costs(search)([best])[0] < 0.1
+    assert set(best.nodes) - set(search.config.genome_config.output_keys), "no hidden node"
 
 
 def test_dump_and_load_resume_exactly():

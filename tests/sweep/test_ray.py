@@ -47,7 +47,10 @@ def ray_head(ray_token):
     cmd = [str(Path(sys.executable).parent / "ray"), "start", "--head", "--block", "--node-ip-address=127.0.0.1",
            "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}",
            *(f"--{name}={port}" for name, port in ports.items())]
-    env = {**os.environ, "RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S": "0"}  # stop at once (default: 30 s drain)
+    # stop at once (default: 30 s drain); workers at the tests' own priority: at Ray's default nice 15 they
+    # starve behind make test's other worker (measured beside two busy processes: the first test below
+    # took 239 s with nice-15 workers, 26 s with nice-0 ones and its local run in this process)
+    env = {**os.environ, "RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S": "0", "RAY_worker_niceness": "0"}
     with log.open("w") as fh:
         head = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env)
     deadline = time.monotonic() + 60
@@ -74,20 +77,23 @@ def _one_run_sweep(tmp_path) -> Path:
 def test_ray_sweep_runs_what_the_local_sweep_runs(ray_head, tmp_path):
     """A run dispatched to the cluster writes the summary the same run writes locally (the fast
     check of the Ray path in make test; the kill-and-resume logic it shares with the local sweep is
-    checked by tests/sweep/test_run.py::test_local_sweep_resumes_after_a_kill)."""
+    checked by tests/sweep/test_run.py::test_local_sweep_resumes_after_a_kill). The local sweep runs
+    in this process (``run_sweep``, what ``neuroarm sweep`` without --ray calls): one interpreter
+    fewer to start; the command line is the Ray sweep's."""
+    from neuroarm.sweep import run_sweep
+
     path = _one_run_sweep(tmp_path)
     ray = subprocess.run(sweep_cmd(path, "--out", tmp_path / "ray", "--ray", ray_head), capture_output=True,
                          text=True, timeout=300)
     assert ray.returncode == 0, ray.stderr[-2000:]
     assert "1 run now" in ray.stdout and "[1/1]" in ray.stderr
-    local = subprocess.run(sweep_cmd(path, "--out", tmp_path / "local"), capture_output=True, text=True, timeout=300)
-    assert local.returncode == 0, local.stderr[-2000:]
+    assert run_sweep(path, tmp_path / "local", progress=False)["ran"] == 1
     ours, ref = (json.loads(next((tmp_path / d / "runs").glob("*/*/summary.json")).read_text()) for d in ("ray", "local"))
     for key in ("best_train_cost", "train_mean_distance_m", "test_mean_distance_m", "evals"):
         assert ours[key] == ref[key], key
 
 
-@pytest.mark.slow  # ~3 min on 2 cores: Ray starts its workers twice; see the test above for make test's check
+@pytest.mark.slow  # Ray starts its workers twice (25 s alone on 2 cores); see the test above for make test's check
 def test_ray_sweep_resumes_after_a_kill(ray_head, tmp_path):
     rerun = kill_and_resume(tmp_path, "--ray", ray_head)
     assert "[4/4]" in rerun.stderr
