@@ -50,8 +50,11 @@ def test_existing_directory_needs_resume_or_overwrite(tmp_path):
         run_evolution(EvolveConfig(**{**TOY, "evals": 200, "seed": 1}), tmp_path, resume=True, progress=False)
 
 
+CLI = [sys.executable, "-m", "neuroarm.cli"]
+
+
 def _evolve_cmd(out: Path, evals: int) -> list[str]:
-    return [sys.executable, "-m", "neuroarm.cli", "evolve", "--protocol", "toy-reach", "--evals", str(evals),
+    return [*CLI, "evolve", "--protocol", "toy-reach", "--evals", str(evals),
             "--seed", "3", "--popsize", "10", "--sigma0", "0.5", "--checkpoint-every", "0", "--out", str(out),
             "--no-progress", "--no-report"]
 
@@ -60,7 +63,8 @@ def _evolve_here(cmd: list[str]) -> None:
     """The command of ``_evolve_cmd`` in this interpreter (tests/cli_probe.py), which runs one host
     device as the subprocesses do (tests/conftest.py): one JAX import fewer. Only the run that is
     killed needs a process of its own."""
-    proc = run_in_process(*cmd[3:])
+    assert cmd[:len(CLI)] == CLI, cmd
+    proc = run_in_process(*cmd[len(CLI):])
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 

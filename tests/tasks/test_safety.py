@@ -265,16 +265,16 @@ def test_slide_keeps_the_barriers_part_along_g_and_restores_the_pace_along_the_s
     corrected = dn + gn * (np.maximum(sn, 0.0) / gg)
     along = gn * ((gn * corrected).sum(0) / gg)
     orth, pace = corrected - along, np.abs(dn).max(0)
-    room = ((pace - np.sign(orth) * along) / np.abs(orth)).min(0)
-    k = np.clip(np.minimum(pace / np.abs(corrected).max(0), room), 1.0, cap)
+    room, ratio = ((pace - np.sign(orth) * along) / np.abs(orth)).min(0), pace / np.abs(corrected).max(0)
+    k = np.clip(np.minimum(ratio, room), 1.0, cap)
     cut, slides = sn > 0, k > 1.0 + 1e-4
-    assert cut.sum() > 500 and (~cut).sum() > 500 and slides.sum() > 200 and (slides & (room < pace / np.abs(corrected).max(0))).sum() > 50
+    assert cut.sum() > 500 and (~cut).sum() > 500 and slides.sum() > 200 and (slides & (room < ratio)).sum() > 50
     np.testing.assert_allclose(out[:, cut] - along[:, cut], k[cut] * orth[:, cut], rtol=0, atol=1e-5)
     assert (np.abs(out[:, slides]).max(0) <= pace[slides] + 1e-6).all()
     np.testing.assert_allclose((gn * final).sum(0)[slides], (gn * dn).sum(0)[slides] + sn[slides], rtol=0, atol=1e-5)
     np.testing.assert_array_equal(out[:, ~cut], np.asarray(delta)[:, ~cut])
     # a smaller cap binds (k = cap on many of these steps; 3 never does)
-    small = np.clip(np.minimum(pace / np.abs(corrected).max(0), room), 1.0, 1.05)
+    small = np.clip(np.minimum(ratio, room), 1.0, 1.05)
     capped = cut & (small >= 1.05)
     assert capped.sum() > 50, capped.sum()
     out_small = np.asarray(safety.slid(delta, corrected32, g, 1.05))
