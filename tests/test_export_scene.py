@@ -185,7 +185,7 @@ def test_check_passes_for_a_scene_reach_run(scene_run, tmp_path, fmt):
 SMALL_SCENE = {  # oscar6-wrist on a floor with one box between start and target: compiles in seconds, not minutes
     "name": "small", "link_radius": 0.03, "target_clearance": 0.01,
     "static": [{"kind": "halfspace", "point": [0.0, 0.0, -0.3], "normal": [0.0, 0.0, 1.0]}],
-    "target": {"regions": [{"centre": [0.45, 0.3, 0.3], "size": [0.2, 0.3, 0.2]}]},
+    "target": {"regions": [{"centre": [0.45, 0.3, 0.3], "size": [0.2, 0.3, 0.2]}], "approach": [1.0, 0.0, -1.0]},
     "random": [{"kind": "box", "count": [1, 1], "size_min": [0.04, 0.04, 0.04], "size_max": [0.08, 0.08, 0.08],
                 "along": [0.4, 0.6], "lateral": 0.05}],
 }
@@ -206,6 +206,7 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     scene = parse_scene(SMALL_SCENE, "small scene")
     task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("oscar6-wrist"), scene)
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
+    assert task.approach is not None  # the kit's base turns the tool toward it, as the simulator's
     scenarios, _ = generate_scenarios(scene, task.arm, 12, 5)
     write_scenarios(tmp_path / "run" / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 5,
                                                                 "link_radius": scene.link_radius}, scenarios)

@@ -48,6 +48,7 @@ from neuroarm.experiments.target_families import (ARM_SWEEP, ARM_TARGET_FAMILIES
                                                   midpoint_obstacles, protocol_obstacles, report_band_targets,
                                                   report_obstacle_targets, report_targets, thesis_targets, toy_targets)
 from neuroarm.experiments.scene_setup import load_scene, task_slots
+from neuroarm.scenes.mount import in_arm_frame
 from neuroarm.scenes.schema import Scene
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
@@ -105,7 +106,9 @@ class Protocol(ProtocolSpec):
         extra = {}
         if self.scene is not None:
             scene = scene or load_scene(self)
-            extra = dict(scene_slots=task_slots(scene), link_radius=scene.link_radius)
+            arm = arm or get_arm(self.arm)
+            approach = in_arm_frame(scene, arm.name).target.approach_unit() if self.residual_base == "straight-clear" else None
+            extra = dict(scene_slots=task_slots(scene), link_radius=scene.link_radius, approach=approach)
         return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
                          max_cartesian=self.max_cartesian, residual_base=self.residual_base,

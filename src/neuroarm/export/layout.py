@@ -35,7 +35,7 @@ TWIN_FIELDS = frozenset({
     "sensor_range", "sensor_points", "collision_substeps", "max_cartesian", "residual", "residual_base",
     "safety_margin", "residual_fade", "run_full", "moving_obstacles", "sensor_noise", "actuation_noise",
     "floor_z", "floor_link_radius", "scene_slots", "self_collision", "filter_retries",
-    "filter_slide"})
+    "filter_slide", "approach"})
 
 
 @dataclasses.dataclass(frozen=True)

@@ -61,5 +61,8 @@ def in_arm_frame(scene: Scene, arm_name: str) -> Scene:
     turn = rpy_to_quat((0.0, 0.0, -yaw))  # Rz(-yaw): scene orientations seen from the base
     origin = np.asarray(base.xyz, np.float64)
     move = lambda parts: [_moved(p, rot, origin, turn, base.yaw_deg) for p in parts]  # noqa: E731
+    target = {"regions": move(scene.target.regions)}
+    if scene.target.approach is not None:  # a direction
+        target["approach"] = tuple(float(x) for x in rot.T @ np.asarray(scene.target.approach, np.float64))
     return scene.model_copy(update={"static": move(scene.static), "random": move(scene.random), "bases": {},
-                                    "target": scene.target.model_copy(update={"regions": move(scene.target.regions)})})
+                                    "target": scene.target.model_copy(update=target)})

@@ -117,8 +117,10 @@ class Header(_Strict):
 
 def scene_digest(scene) -> str:
     """sha256 of the parsed scene (a :class:`neuroarm.scenes.schema.Scene`, its ``bases`` included):
-    equal for two files that differ only in comments, layout or how a value is spelled."""
-    return hashlib.sha256(scene.model_dump_json().encode()).hexdigest()
+    equal for two files that differ only in comments, layout or how a value is spelled. A scene without
+    ``target.approach`` keeps the digest it had before that key existed (its scenario files stay valid)."""
+    exclude = {"target": {"approach"}} if scene.target.approach is None else None
+    return hashlib.sha256(scene.model_dump_json(exclude=exclude).encode()).hexdigest()
 
 
 @dataclasses.dataclass(frozen=True)

@@ -152,6 +152,23 @@ class Region(_Extents):
 
 class TargetSpec(_Strict):
     regions: list[Region] = Field(min_length=1)  # each drawn with equal probability
+    # the direction the tool should point at its targets (its approach axis, the tool frame's z), scene
+    # frame, any length but zero: into a shelf's compartments, say. The straight-clear base turns the tool
+    # toward it in the null space of the reach (neuroarm.tasks.actions.approach_motion); None: no preference
+    approach: Optional[Triple] = None
+
+    @model_validator(mode="after")
+    def _approach(self):
+        if self.approach is not None:
+            _nonzero(self.approach)
+        return self
+
+    def approach_unit(self) -> tuple[float, float, float] | None:
+        """``approach`` scaled to unit length (None where it is not set)."""
+        if self.approach is None:
+            return None
+        a = np.asarray(self.approach, np.float64)
+        return tuple(float(x) for x in a / np.linalg.norm(a))
 
 
 class _Placed(_Strict):

@@ -26,7 +26,8 @@ import jax.numpy as jnp
 from neuroarm.arms.jacobian import (column, dls_from_columns, dls_step, jacobian_columns, norm, resolved_ik,
                                     scaled_to_limit, tool_columns)
 from neuroarm.arms.oscar_ik import check_oscar_wrist, delta_to_nearest
-from neuroarm.tasks.actions_numpy import RESOLVING_IK, STRAIGHT_CLEAR
+from neuroarm.arms.kinematics import chain_frames
+from neuroarm.tasks.actions_numpy import APPROACH, RESOLVING_IK, STRAIGHT_CLEAR
 from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.params import TaskParams
 from neuroarm.tasks.sizes import ACTION_SIZES
@@ -157,6 +158,13 @@ class StraightClear(Straight):
     reach, gain, v_floor = STRAIGHT_CLEAR  # m of gap where a ball begins to push; the motion's scale; m/rad
 
     def null_motion(self, task, params, state):
+        clear = self.clearance_motion(task, params, state)
+        if task.approach is None:
+            return clear
+        turn = approach_motion(task, params, state.q, state.free)
+        return turn if clear is None else clear + turn
+
+    def clearance_motion(self, task, params, state):
         gaps = lambda x: scene_core.link_point_gaps(task, params, x, state.obstacles, state.scene)  # noqa: E731
         d = gaps(state.q)
         if d is None:
@@ -167,6 +175,28 @@ class StraightClear(Straight):
         v = v * state.free[jnp.asarray(idx)]
         scale = self.gain * params.max_delta * jnp.max(w, axis=0) / jnp.maximum(jnp.max(jnp.abs(v), axis=0), self.v_floor)
         return v * scale
+
+
+def approach_alignment(task, q: jax.Array) -> jax.Array:
+    """c = z . a (...): the cosine between the tool frame's z axis (its approach axis) at joint-first
+    ``q`` (J, ...) and the task's ``approach`` direction (arm base frame, unit)."""
+    _, r = chain_frames(task.arm, q, task.arm.tool_frame)
+    return sum(r[k][2] * a for k, a in enumerate(task.approach))
+
+
+def approach_motion(task, params, q: jax.Array, free: jax.Array) -> jax.Array:
+    """The joint motion (n_active, ...) rad that turns the tool's approach axis toward ``task.approach``:
+    up the gradient g of :func:`approach_alignment` c (one JVP per joint), its largest joint ``gain`` x
+    ``max_delta`` x min(1, 1 - c) (:data:`~neuroarm.tasks.actions_numpy.APPROACH`; less where g is below
+    ``g_floor``, as at the aligned pose, where the motion is 0). The straight-clear base adds it to its
+    clearance field, in the null space of the tool Jacobian, so the tool's step stays the straight one to
+    first order: a secondary task, as the clearance is (Siciliano and Slotine 1991)."""
+    gain, g_floor = APPROACH
+    idx = task.arm.active_indices
+    g = jnp.stack(jacobian_columns(lambda x: approach_alignment(task, x), q, idx)) * free[jnp.asarray(idx)]
+    c = approach_alignment(task, q)
+    scale = gain * params.max_delta * jnp.clip(1.0 - c, 0.0, 1.0) / jnp.maximum(jnp.max(jnp.abs(g), axis=0), g_floor)
+    return g * scale
 
 
 class Cylindrical(ResidualBase):

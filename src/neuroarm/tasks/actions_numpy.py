@@ -4,7 +4,8 @@ The joint step an action asks for, with the same float32 operations in the same 
 simulator: joint deltas as they are; a Cartesian tool displacement turned into joint changes by
 damped least squares on the tool Jacobian
 (:func:`dls`; the Jacobian by the simulator's JVP rules, :mod:`neuroarm.arms.numpy_jacobian`), with its residual bases
-``straight``, ``straight-clear`` (its links' clearance field, :func:`null_motion`), ``cylindrical`` and ``resolving-ik`` (the re-solving IK's joint step, :func:`resolved_ik`). ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
+``straight``, ``straight-clear`` (its links' clearance field, :func:`null_motion`, and the turn toward
+the task's ``approach``, :func:`approach_motion`), ``cylindrical`` and ``resolving-ik`` (the re-solving IK's joint step, :func:`resolved_ik`). ``task``: anything with the :class:`~neuroarm.tasks.ReachTask`
 fields (the task itself, or an export's settings from ``io.json``). Layout: batch first, the
 feature axis (joint, xyz) last. NumPy only (copied into exports).
 """
@@ -15,14 +16,16 @@ from typing import NamedTuple
 
 import numpy as np
 
+from neuroarm.arms.dh_chain import chain_frames
 from neuroarm.arms.numpy_fk import tool_position
-from neuroarm.arms.numpy_dual import value
+from neuroarm.arms.numpy_dual import seeded, sincos, value
 from neuroarm.arms.numpy_jacobian import tangents, tool_columns
 from neuroarm.tasks.scene_numpy import capsules_of, link_point_gaps
 
 DLS_DAMPING = 0.02  # m: lambda of damped least squares (neuroarm.arms.jacobian.DLS_DAMPING)
 BASES = ("straight", "straight-clear", "cylindrical", "resolving-ik")  # residual bases with a NumPy twin (the "ik" base has none)
 STRAIGHT_CLEAR = (0.08, 10.0, 1e-3)  # actions.StraightClear: reach (m of gap), gain, v_floor (m/rad)
+APPROACH = (2.0, 1e-3)  # actions.approach_motion: gain, g_floor (1/rad)
 
 
 class ResolvingIKNumbers(NamedTuple):
@@ -143,6 +146,20 @@ def null_motion(task, q: np.ndarray, free: np.ndarray, spheres: np.ndarray, scen
     return v * scale[..., None]
 
 
+def approach_motion(task, q: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """The ``straight-clear`` base's turn of the tool's approach axis toward ``task.approach``
+    (..., n_active) rad (``actions.approach_motion``: the gradient of z . a by the simulator's JVP rules)."""
+    gain, g_floor = APPROACH
+    qf, idx = f32(q), list(task.arm.active_indices)
+    _, r = chain_frames(task.arm, seeded(qf, idx), task.arm.tool_frame, sincos)
+    c = sum(r[k][2] * a for k, a in enumerate(task.approach))
+    g = tangents(c, qf[..., 0], len(idx)) * free[..., idx]
+    md = np.float32(task.max_delta)
+    scale = (np.float32(gain) * md * np.clip(np.float32(1.0) - np.asarray(value(c), np.float32), 0.0, 1.0)
+             / np.maximum(np.max(np.abs(g), axis=-1), np.float32(g_floor)))
+    return g * scale[..., None]
+
+
 def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.ndarray, action: np.ndarray,
            spheres: np.ndarray | None = None, scene: dict | None = None):
     """The active-joint changes (..., n_active) rad a ``delta`` or ``cartesian`` action asks for at
@@ -161,6 +178,9 @@ def deltas(task, q: np.ndarray, tool: np.ndarray, target: np.ndarray, free: np.n
             dx = dx + base_displacement(task, tool, target)
         if task.residual_base == "straight-clear":
             away = null_motion(task, q, free, spheres, scene)
+            if getattr(task, "approach", None) is not None:  # a kit exported before approach has none
+                turn = approach_motion(task, q, free)
+                away = turn if away is None else away + turn
     idx = task.arm.active_indices
     cols = [c * free[..., j, None] for c, j in zip(tool_columns(task.arm, q, idx), idx)]  # locked: a zero column
     dq = dls(cols, dx)

@@ -93,7 +93,9 @@ class ReachTask:
     safety filter among fixed obstacles halves a step its collision check flags up to this many
     times and takes the longest part that passes, :func:`~neuroarm.tasks.safety.filtered`; 0: it
     holds the pose), ``filter_slide`` (0: off; else >= 1, the most a step the barrier cuts has its part
-    along the surface scaled back up, :func:`~neuroarm.tasks.safety.slid`). In a task with a scene
+    along the surface scaled back up, :func:`~neuroarm.tasks.safety.slid`), ``approach`` (None, or the
+    unit direction, base frame, the straight-clear base turns the tool's approach axis toward in its
+    null space, :func:`~neuroarm.tasks.actions.approach_motion`; a scene's ``target.approach``). In a task with a scene
     a move that collides with anything is not taken: the episode ends at the pose before it.
 
     Numbers (:class:`~neuroarm.tasks.params.TaskParams`, ``task.params``): ``max_delta`` (rad, 5
@@ -130,6 +132,7 @@ class ReachTask:
     self_collision: bool = False
     filter_retries: int = 0
     filter_slide: float = 0.0
+    approach: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ACTIONS:
@@ -160,6 +163,11 @@ class ReachTask:
         if self.filter_retries < 0 or (self.filter_retries and (not self.safety_margin or self.moving_obstacles)):
             raise ValueError(f"filter_retries must be >= 0 and needs the safety filter (safety_margin > 0) among "
                              f"fixed obstacles, got {self.filter_retries}")
+        if self.approach is not None and (len(self.approach) != 3 or not abs(math.hypot(*self.approach) - 1.0) <= 1e-6
+                                          or self.residual_base != "straight-clear" or not self.residual):
+            raise ValueError(f"approach must be a unit 3-vector and needs the residual straight-clear base (it turns "
+                             f"the tool in that base's null space), got {self.approach} with residual_base "
+                             f"{self.residual_base!r}, residual {self.residual}")
         if self.filter_slide and (not self.filter_slide >= 1 or not self.safety_margin):  # NaN fails too
             raise ValueError(f"filter_slide must be 0 or >= 1 and needs the safety filter (safety_margin > 0), "
                              f"got {self.filter_slide}")
