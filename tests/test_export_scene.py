@@ -206,7 +206,9 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     scene = parse_scene(SMALL_SCENE, "small scene")
     task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("oscar6-wrist"), scene)
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
-    assert task.approach is not None  # the kit's base turns the tool toward it, as the simulator's
+    # the kit runs the turn's code path (oscar6-wrist has no null space, so little of the turn survives the
+    # projection); its numbers are checked on the Panda in tests/tasks/test_approach.py
+    assert task.approach is not None
     scenarios, _ = generate_scenarios(scene, task.arm, 12, 5)
     write_scenarios(tmp_path / "run" / "scenarios-test.jsonl", {"scene": scene.name, "arm": task.arm.name, "seed": 5,
                                                                 "link_radius": scene.link_radius}, scenarios)

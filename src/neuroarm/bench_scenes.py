@@ -45,6 +45,7 @@ from neuroarm.experiments.protocol_table import PROTOCOL_SPECS
 from neuroarm.experiments.scene_setup import shipped_scene
 from neuroarm.scenes.generate import generate_scenarios
 from neuroarm.scenes.scenarios import as_arrays
+from neuroarm.scenes.mount import in_arm_frame
 from neuroarm.scenes.schema import read_scene
 from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.reach import ReachTask
@@ -57,21 +58,22 @@ N_STEPS = 30
 OMPL_TIME_LIMIT_S = 5.0
 
 
-def scene_task(arm, scene: dict, link_radius: float) -> ReachTask:
+def scene_task(arm, scene: dict, link_radius: float, approach=None) -> ReachTask:
     """scene-reach's controller on ``arm`` in a task with the primitives of ``scene``
-    (:func:`neuroarm.tasks.scene.from_obstacle_set`) and self-collision (module docstring)."""
+    (:func:`neuroarm.tasks.scene.from_obstacle_set`), self-collision (module docstring) and the scene
+    file's approach direction in the arm's base frame (``approach``, None: none)."""
     p = PROTOCOL_SPECS["scene-reach"]
     return ReachTask(arm, N_STEPS, math.radians(p.max_delta_deg), p.inputs, mode=p.mode, residual=p.residual,
                      residual_base=p.residual_base, max_cartesian=p.max_cartesian, safety_margin=p.safety_margin,
                      filter_retries=p.filter_retries, filter_slide=p.filter_slide, link_radius=link_radius,
-                     scene_slots=scene_core.slots_of(scene), self_collision=True)
+                     scene_slots=scene_core.slots_of(scene), self_collision=True, approach=approach)
 
 
-def controller_times(scenarios, arm, repeats: int, link_radius: float) -> dict:
+def controller_times(scenarios, arm, repeats: int, link_radius: float, approach=None) -> dict:
     """Per-episode wall time of the scene-task controller, batched over all scenarios and single."""
     _, obstacles = as_arrays(scenarios)
     scene = scene_core.from_obstacle_set(obstacles)  # kind -> episode-first arrays
-    task = scene_task(arm, scene, link_radius)
+    task = scene_task(arm, scene, link_radius, approach)
     mlp = MLP(task.obs_size, (20,), task.action_size)
     theta = jax.random.normal(jax.random.PRNGKey(0), (1, mlp.n_params)) * 0.5
     targets = jnp.asarray([s.target for s in scenarios], jnp.float32)
@@ -112,7 +114,7 @@ def bench_scenes(repeats: int = 3) -> dict:
     for name in SCENES:
         scene = read_scene(shipped_scene(name))
         scenarios, _ = generate_scenarios(scene, arm, N_SCENARIOS, SEED)
-        ours = controller_times(scenarios, arm, repeats, scene.link_radius)
+        ours = controller_times(scenarios, arm, repeats, scene.link_radius, in_arm_frame(scene, ARM).target.approach_unit())
         base = ompl_times(scenarios, arm, scene.link_radius)
         per_scene[name] = {**ours, **{f"ompl_{k}": v for k, v in base.items()},
                            "ratio": base["planning_s_mean"] / ours["per_episode_single_s"]}

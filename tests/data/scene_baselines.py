@@ -85,7 +85,8 @@ def zeroed_bases(arm_name: str, scene_name: str, test: Path, bases: list[str]) -
     for spec in bases:
         base, _, retries = spec.partition(":")
         t0 = time.perf_counter()
-        r = policy_figures(dataclasses.replace(task, residual_base=base, filter_retries=int(retries or 0)),
+        turn = task.approach if base == "straight-clear" else None  # only straight-clear follows a scene's approach
+        r = policy_figures(dataclasses.replace(task, residual_base=base, filter_retries=int(retries or 0), approach=turn),
                            ZeroNetwork(), split)
         r.pop("per_episode")
         r["wall_s"] = time.perf_counter() - t0

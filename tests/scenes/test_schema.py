@@ -32,7 +32,8 @@ EVERY_KEY = {
         {"kind": "cylinder", "centre": [1, 0, 0], "axis": [0, 1, 0], "radius": 0.1, "half_length": 0.2},
         {"kind": "sphere", "centre": [1, 0, 0], "radius": 0.1},
     ],
-    "target": {"regions": [{**REGION, "rpy_deg": [0, 0, 10]}, {"centre": [0, 0, 0], "half_extents": [0.1, 0.1, 0.1]}]},
+    "target": {"regions": [{**REGION, "rpy_deg": [0, 0, 10]}, {"centre": [0, 0, 0], "half_extents": [0.1, 0.1, 0.1]}],
+               "approach": [-1, 0, 0]},
     "random": [
         {"kind": "box", "count": [1, 3], "size_min": [0.04] * 3, "size_max": [0.1] * 3, "along": [0.3, 0.7],
          "lateral": 0.05, "yaw_deg": [-45, 45]},
@@ -118,6 +119,7 @@ def _with(path, value):
     (("max_tries",), 0, r"field 'max_tries'"),
     (("target",), ..., r"field 'target'.*required"),
     (("target", "regions"), [], r"field 'target\.regions'"),
+    (("target", "approach"), [0, 0, 0], r"field 'target\.approach'.*non-zero"),
     (("target", "regions", 0, "size"), ..., r"field 'target\.regions\[0\]'.*exactly one"),
     (("random", 0, "count"), [3, 1], r"field 'random\[0\]'.*count: low 3 above high 1"),
     (("random", 0, "count"), [1, 9], r"field 'random\[0\]\.count\[1\]'"),

@@ -67,7 +67,8 @@ def test_aligned_tool_does_not_turn():
 
 
 @pytest.mark.parametrize("fields", [dict(approach=(1.0, 1.0, 0.0)), dict(approach=(1.0, 0.0)),
-                                    dict(approach=(1.0, 0.0, 0.0), residual_base="straight")])
+                                    dict(approach=(1.0, 0.0, 0.0), residual_base="straight"),
+                                    dict(approach=(1.0, 0.0, 0.0), residual=False, mode="delta", safety_margin=0.0)])
 def test_a_task_refuses_an_approach_it_cannot_follow(fields):
     arm = get_arm("ur5")
     base = dict(n_obstacles=1, mode="cartesian", residual=True, residual_base="straight-clear", safety_margin=0.01)
@@ -95,7 +96,7 @@ def test_the_shelf_scene_gives_each_arm_its_direction_in_its_own_base_frame():
 def test_a_zero_approach_is_refused_naming_the_key():
     from neuroarm.scenes.schema import parse_scene
 
-    with pytest.raises(UserError, match=r"target\.approach|target"):
+    with pytest.raises(UserError, match=r"field 'target\.approach': must be a non-zero vector"):
         parse_scene({"target": {"regions": [{"centre": [0.4, 0, 0.3], "size": [0.1, 0.1, 0.1]}],
                                 "approach": [0.0, 0.0, 0.0]}}, "scene")
 
@@ -146,3 +147,23 @@ def test_the_cartesian_step_with_the_turn_equals_its_twin_and_keeps_the_tools_st
     a, b = moved(want), moved(plain)
     cos = np.sum(a * b, -1) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
     assert np.median(cos) > 0.99
+
+
+def test_the_baselines_tasks_drop_the_turn_and_an_opposite_direction_is_refused():
+    """The re-solving IK and potential-field rows take a shelf task in joint-delta mode behind its filter: without the residual base
+    they cannot follow the direction, so their tasks carry none (before, building them raised). A
+    direction opposite to the tool's axis in the start pose (both arms start pointing down) gives the
+    turn no gradient: make_task says so instead of training an arm that never turns."""
+    from neuroarm.experiments.protocols import PROTOCOLS
+    from neuroarm.reproduce.beyond.measure import filtered_planner_task
+    from neuroarm.scenes.schema import read_scene
+
+    shelf = read_scene("examples/scenes/shelf.yaml")
+    task = PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=shelf)
+    assert filtered_planner_task(task).approach is None  # the scene tables' planner rows (reproduce/scenes/measure.py)
+    up = shelf.model_copy(update={"target": shelf.target.model_copy(update={"approach": (0.0, 0.0, 1.0)})})
+    for arm in ("ur5", "panda"):
+        with pytest.raises(UserError, match="opposite to the tool's axis"):
+            PROTOCOLS["scene-reach"].make_task(get_arm(arm), scene=up)
+    tilted = shelf.model_copy(update={"target": shelf.target.model_copy(update={"approach": (0.05, 0.0, 1.0)})})
+    assert PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=tilted).approach is not None

@@ -94,7 +94,8 @@ _SCENE_REACH = ProtocolSpec("scene-reach", "beyond both studies: any arm (--arm;
          "of the other links; a step it cuts keeps up to 3x its pace along the surface; a step its check flags is "
          "halved up to 3 times, then held): the network (joints, target - tool in 10 cm, nearest primitive point - tool and "
          "its distance) corrects a 10 cm straight step toward the target, to which the links add, in the tool's "
-         "null space, a motion up their clearance field (straight-clear); 64 training scenarios, 1000 test "
+         "null space, a motion up their clearance field and, where the scene names an approach direction, a turn of the "
+         "tool toward it (straight-clear); 64 training scenarios, 1000 test "
          "scenarios of the scene drawn with another seed", arm="ur5", n_steps=30,
          inputs=("joints", "relative_scaled", "obstacle_relative"), start=None, hidden=(20,), targets="scene",
          n_train=64, n_test=1000, objective="report-improved", mode="cartesian", residual=True,

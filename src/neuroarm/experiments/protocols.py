@@ -49,6 +49,7 @@ from neuroarm.experiments.target_families import (ARM_SWEEP, ARM_TARGET_FAMILIES
                                                   report_obstacle_targets, report_targets, thesis_targets, toy_targets)
 from neuroarm.experiments.scene_setup import load_scene, task_slots
 from neuroarm.scenes.mount import in_arm_frame
+from neuroarm.tasks.actions_numpy import approach_cosine
 from neuroarm.scenes.schema import Scene
 from neuroarm.tasks import ReachTask
 from neuroarm.tasks.worlds import failed_joints, moving_spheres, tracking_paths
@@ -109,7 +110,7 @@ class Protocol(ProtocolSpec):
             arm = arm or get_arm(self.arm)
             approach = in_arm_frame(scene, arm.name).target.approach_unit() if self.residual_base == "straight-clear" else None
             extra = dict(scene_slots=task_slots(scene), link_radius=scene.link_radius, approach=approach)
-        return ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
+        task = ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
                          max_cartesian=self.max_cartesian, residual_base=self.residual_base,
                          safety_margin=self.safety_margin, residual_fade=self.residual_fade, run_full=self.run_full,
@@ -117,6 +118,11 @@ class Protocol(ProtocolSpec):
                          actuation_noise=self.actuation_noise, floor_z=self.floor_z,
                          floor_link_radius=self.floor_link_radius, self_collision=self.self_collision,
                          filter_retries=self.filter_retries, filter_slide=self.filter_slide, **extra)
+        if task.approach is not None and approach_cosine(task.arm, task.start_pose, task.approach) < -1 + 1e-6:
+            raise UserError(f"scene {scene.name!r}: target.approach {list(scene.target.approach)} is opposite to the tool's "
+                            f"axis in {task.arm.name}'s start pose: the turn toward it has no gradient there and would "
+                            f"never begin; tilt it by a degree or more")
+        return task
 
     def obstacles_for(self, targets: np.ndarray, arm: Arm | None = None, start=None) -> np.ndarray | None:
         """The protocol's obstacles for ``targets`` (E, 1, 4), or ``None`` without obstacles

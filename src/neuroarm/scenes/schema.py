@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from neuroarm.arms.schema import Number, Triple
 from neuroarm.errors import UserError
@@ -155,13 +155,7 @@ class TargetSpec(_Strict):
     # the direction the tool should point at its targets (its approach axis, the tool frame's z), scene
     # frame, any length but zero: into a shelf's compartments, say. The straight-clear base turns the tool
     # toward it in the null space of the reach (neuroarm.tasks.actions.approach_motion); None: no preference
-    approach: Optional[Triple] = None
-
-    @model_validator(mode="after")
-    def _approach(self):
-        if self.approach is not None:
-            _nonzero(self.approach)
-        return self
+    approach: Optional[Annotated[Triple, AfterValidator(_nonzero)]] = None
 
     def approach_unit(self) -> tuple[float, float, float] | None:
         """``approach`` scaled to unit length (None where it is not set)."""

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from neuroarm.arms.dh_chain import chain_frames
-from neuroarm.arms.numpy_fk import tool_position
+from neuroarm.arms.numpy_fk import sincos as np_sincos, tool_position
 from neuroarm.arms.numpy_dual import seeded, sincos, value
 from neuroarm.arms.numpy_jacobian import tangents, tool_columns
 from neuroarm.tasks.scene_numpy import capsules_of, link_point_gaps
@@ -144,6 +144,12 @@ def null_motion(task, q: np.ndarray, free: np.ndarray, spheres: np.ndarray, scen
     md = np.float32(task.max_delta)
     scale = np.float32(gain) * md * w_max / np.maximum(np.max(np.abs(v), axis=-1), np.float32(v_floor))
     return v * scale[..., None]
+
+
+def approach_cosine(arm, q, direction) -> np.ndarray:
+    """z . a (...): the tool frame's z axis at joint-last ``q`` (..., J) against the unit ``direction``."""
+    _, r = chain_frames(arm, [x for x in np.moveaxis(f32(q), -1, 0)], arm.tool_frame, np_sincos)
+    return np.asarray(sum(r[k][2] * a for k, a in enumerate(direction)), np.float32)
 
 
 def approach_motion(task, q: np.ndarray, free: np.ndarray) -> np.ndarray:

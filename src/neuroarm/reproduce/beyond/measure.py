@@ -74,14 +74,16 @@ def cached(out: Path, part: str, compute) -> dict:
 
 def delta_task(task):
     """The baselines' task: the same world in joint-delta mode (the IK and potential-field
-    controllers output joint deltas), without the networks' Cartesian residual and safety filter."""
-    return dataclasses.replace(task, mode="delta", residual=False, safety_margin=0.0)
+    controllers output joint deltas), without the networks' Cartesian residual and safety filter
+    (and the residual base's turn toward a scene's approach direction, which only that base follows)."""
+    return dataclasses.replace(task, mode="delta", residual=False, safety_margin=0.0, approach=None)
 
 
 def filtered_planner_task(task):
     """The path planner's task behind the networks' safety filter: the same world and filter
-    (margin, barrier on where the spheres will be, hold or escape step) in joint-delta mode."""
-    return dataclasses.replace(task, mode="delta", residual=False)
+    (margin, barrier on where the spheres will be, hold or escape step) in joint-delta mode (without
+    the residual base's turn toward a scene's approach direction: the planner's joint deltas are its own)."""
+    return dataclasses.replace(task, mode="delta", residual=False, approach=None)
 
 
 @dataclasses.dataclass(frozen=True)
