@@ -19,7 +19,6 @@ static:
 bases:                             # the Panda's start tool points along its +x, the UR5's along -x: turn it to face the scene
   panda: {yaw_deg: 180}
 target:
-  approach: [-1.0, 0.0, 0.0]         # the tool points into the compartments (towards the back board)
   regions:                           # in the compartments: 6-7 cm from every board, 0.05-0.18 m behind the front
     - {centre: [-0.665, -0.20, 0.17], size: [0.13, 0.24, 0.18]}
     - {centre: [-0.665, 0.20, 0.17], size: [0.13, 0.24, 0.18]}

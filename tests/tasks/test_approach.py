@@ -76,21 +76,33 @@ def test_a_task_refuses_an_approach_it_cannot_follow(fields):
         ReachTask(arm=arm, **{**base, **fields})
 
 
+def _shelf(approach):
+    """shelf.yaml with ``target.approach`` set (the shipped file sets none), through the scene schema."""
+    import yaml
+
+    from neuroarm.scenes.schema import parse_scene
+
+    data = yaml.safe_load(open("examples/scenes/shelf.yaml"))
+    data["target"]["approach"] = list(approach)
+    return parse_scene(data, "shelf with an approach")
+
+
 def test_the_shelf_scene_gives_each_arm_its_direction_in_its_own_base_frame():
-    """shelf.yaml's approach [-1, 0, 0] (into the compartments): the UR5 stands unturned, the Panda is
+    """shelf.yaml with approach [-1, 0, 0] (into the compartments): the UR5 stands unturned, the Panda is
     turned 180 degrees (its ``bases`` entry), so its direction is +x; the re-solving IK variant of the
-    protocol has no straight-clear base to follow it; a scene without the key gives none."""
+    protocol has no straight-clear base to follow it; a scene without the key (the shipped files) gives none."""
     from neuroarm.experiments.protocols import PROTOCOLS
     from neuroarm.scenes.schema import read_scene
 
-    shelf = read_scene("examples/scenes/shelf.yaml")
+    shelf = _shelf((-1.0, 0.0, 0.0))
     ur5 = PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=shelf)
     panda = PROTOCOLS["scene-reach"].make_task(get_arm("panda"), scene=shelf)
     np.testing.assert_allclose(ur5.approach, (-1.0, 0.0, 0.0), atol=1e-12)
     np.testing.assert_allclose(panda.approach, (1.0, 0.0, 0.0), atol=1e-12)
     assert PROTOCOLS["scene-reach-ik"].make_task(get_arm("ur5"), scene=shelf).approach is None
-    tb = read_scene("examples/scenes/table-boxes.yaml")
-    assert PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=tb).approach is None
+    for name in ("table-boxes", "shelf"):
+        shipped = read_scene(f"examples/scenes/{name}.yaml")
+        assert PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=shipped).approach is None
 
 
 def test_a_zero_approach_is_refused_naming_the_key():
@@ -102,13 +114,15 @@ def test_a_zero_approach_is_refused_naming_the_key():
 
 
 def test_a_scene_without_approach_keeps_its_digest():
-    """Scenario files record the digest of their scene; table-boxes.yaml's is the one recorded before the
-    key existed (by the tree before it), so its kept scenario files stay valid."""
+    """Scenario files record the digest of their scene; the shipped scenes' are the ones recorded before the
+    key existed (by the tree before it), so their kept scenario files stay valid."""
     from neuroarm.scenes.scenarios import scene_digest
     from neuroarm.scenes.schema import read_scene
 
     tb = read_scene("examples/scenes/table-boxes.yaml")
     assert scene_digest(tb) == "32f2180b1f20c2cd18440e9f251437d33f8cea2cd3d87bdad9ac1f56a6d92130"
+    assert scene_digest(read_scene("examples/scenes/shelf.yaml")) == \
+        "521d10e06612005226c3e573bc6b14c3d420ccfb8dd3c89a90b1af604f543e05"
     turned = tb.model_copy(update={"target": tb.target.model_copy(update={"approach": (0.0, 0.0, -1.0)})})
     assert scene_digest(turned) != scene_digest(tb)
 
@@ -156,14 +170,12 @@ def test_the_baselines_tasks_drop_the_turn_and_an_opposite_direction_is_refused(
     turn no gradient: make_task says so instead of training an arm that never turns."""
     from neuroarm.experiments.protocols import PROTOCOLS
     from neuroarm.reproduce.beyond.measure import filtered_planner_task
-    from neuroarm.scenes.schema import read_scene
 
-    shelf = read_scene("examples/scenes/shelf.yaml")
-    task = PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=shelf)
-    assert filtered_planner_task(task).approach is None  # the scene tables' planner rows (reproduce/scenes/measure.py)
-    up = shelf.model_copy(update={"target": shelf.target.model_copy(update={"approach": (0.0, 0.0, 1.0)})})
+    task = PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=_shelf((-1.0, 0.0, 0.0)))
+    assert task.approach is not None and filtered_planner_task(task).approach is None  # the scene tables' planner rows (reproduce/scenes/measure.py)
+    up = _shelf((0.0, 0.0, 1.0))
     for arm in ("ur5", "panda"):
         with pytest.raises(UserError, match="opposite to the tool's axis"):
             PROTOCOLS["scene-reach"].make_task(get_arm(arm), scene=up)
-    tilted = shelf.model_copy(update={"target": shelf.target.model_copy(update={"approach": (0.05, 0.0, 1.0)})})
+    tilted = _shelf((0.05, 0.0, 1.0))
     assert PROTOCOLS["scene-reach"].make_task(get_arm("ur5"), scene=tilted).approach is not None
