@@ -189,8 +189,9 @@ def approach_motion(task, params, q: jax.Array, free: jax.Array) -> jax.Array:
     up the gradient g of :func:`approach_alignment` c (one JVP per joint), its largest joint ``gain`` x
     ``max_delta`` x min(1, 1 - c) (:data:`~neuroarm.tasks.actions_numpy.APPROACH`; less where g is below
     ``g_floor``, as at the aligned pose, where the motion is 0). The straight-clear base adds it to its
-    clearance field, in the null space of the tool Jacobian, so the tool's step stays the straight one to
-    first order: a secondary task, as the clearance is (Siciliano and Slotine 1991)."""
+    clearance field, in the null space of the tool Jacobian, so to first order the tool's step keeps the
+    straight one's direction (the whole step is then scaled to ``max_delta``, so the turn can shorten it): a
+    secondary task, as the clearance is (Siciliano and Slotine 1991)."""
     gain, g_floor = APPROACH
     idx = task.arm.active_indices
     g = jnp.stack(jacobian_columns(lambda x: approach_alignment(task, x), q, idx)) * free[jnp.asarray(idx)]
