@@ -34,8 +34,9 @@ def finished(out) -> dict[str, tuple[int, bytes]]:
 
 
 def kill_and_resume(tmp_path, *extra) -> subprocess.CompletedProcess:
-    """Start the sweep, SIGKILL it once a run has finished, run it again (without ``extra``, in this
-    process); check that no finished run was redone and that the table covers every run."""
+    """Start the sweep, SIGKILL it once a run has finished, run it again (in this process, unless
+    ``extra`` is given: then a fresh driver); check that no finished run was redone and that the table
+    covers every run."""
     path, out = tmp_path / "sweep.yaml", tmp_path / "out"
     path.write_text(SWEEP)
     proc = subprocess.Popen(sweep_cmd(path, "--out", out, *extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE,

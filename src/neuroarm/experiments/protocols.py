@@ -104,13 +104,12 @@ class Protocol(ProtocolSpec):
     def make_task(self, arm: Arm | None = None, locked: tuple[int, ...] = (), scene: Scene | None = None) -> ReachTask:
         """The protocol's task on ``arm`` (default the protocol's); a scene protocol's with the slots
         and link radius of ``scene`` (default its shipped scene; :mod:`neuroarm.experiments.scene_setup`)."""
-        extra = {}
+        extra, arm = {}, arm or get_arm(self.arm)
         if self.scene is not None:
             scene = scene or load_scene(self)
-            arm = arm or get_arm(self.arm)
             approach = in_arm_frame(scene, arm.name).target.approach_unit() if self.residual_base == "straight-clear" else None
             extra = dict(scene_slots=task_slots(scene), link_radius=scene.link_radius, approach=approach)
-        task = ReachTask(arm or get_arm(self.arm), self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
+        task = ReachTask(arm, self.n_steps, self.max_delta_deg * DEG, self.inputs, self.start,
                          mode=self.mode, locked=locked, n_obstacles=self.n_obstacles, residual=self.residual,
                          max_cartesian=self.max_cartesian, residual_base=self.residual_base,
                          safety_margin=self.safety_margin, residual_fade=self.residual_fade, run_full=self.run_full,

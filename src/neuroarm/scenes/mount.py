@@ -20,7 +20,7 @@ from neuroarm.errors import UserError
 from neuroarm.scenes.schema import Scene, rpy_to_quat
 
 _POINTS = ("point", "centre", "p0", "p1")  # the fields that are positions, in any part
-_DIRECTIONS = ("normal", "axis")
+_DIRECTIONS = ("normal", "axis", "approach")  # approach: the target spec's, optional
 
 
 def _quat_mul(a, b) -> tuple[float, ...]:
@@ -31,14 +31,14 @@ def _quat_mul(a, b) -> tuple[float, ...]:
 
 
 def _moved(part, rot: np.ndarray, origin: np.ndarray, turn: tuple[float, ...], yaw_deg: float):
-    """``part`` (a primitive, region or random rule) in the base frame: positions, directions,
+    """``part`` (a primitive, region, random rule or the target spec) in the base frame: positions, directions,
     orientations and a random box's yaw span (``rot`` = Rz(yaw), ``turn`` its inverse as a quaternion)."""
     update = {}
     for name in _POINTS:
         if hasattr(part, name):
             update[name] = tuple(float(x) for x in rot.T @ (np.asarray(getattr(part, name), np.float64) - origin))
     for name in _DIRECTIONS:
-        if hasattr(part, name):
+        if getattr(part, name, None) is not None:
             update[name] = tuple(float(x) for x in rot.T @ np.asarray(getattr(part, name), np.float64))
     if hasattr(part, "quat_wxyz"):  # a box or a region: its orientation, as a quaternion
         update.update(quat_wxyz=_quat_mul(turn, part.quaternion()), rpy_deg=None, rpy_rad=None)
@@ -61,8 +61,7 @@ def in_arm_frame(scene: Scene, arm_name: str) -> Scene:
     turn = rpy_to_quat((0.0, 0.0, -yaw))  # Rz(-yaw): scene orientations seen from the base
     origin = np.asarray(base.xyz, np.float64)
     move = lambda parts: [_moved(p, rot, origin, turn, base.yaw_deg) for p in parts]  # noqa: E731
-    target = {"regions": move(scene.target.regions)}
-    if scene.target.approach is not None:  # a direction
-        target["approach"] = tuple(float(x) for x in rot.T @ np.asarray(scene.target.approach, np.float64))
+    target = _moved(scene.target, rot, origin, turn, base.yaw_deg)  # its approach direction
+    target = target.model_copy(update={"regions": move(scene.target.regions)})
     return scene.model_copy(update={"static": move(scene.static), "random": move(scene.random), "bases": {},
-                                    "target": scene.target.model_copy(update=target)})
+                                    "target": target})

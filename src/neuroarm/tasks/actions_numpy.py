@@ -148,7 +148,7 @@ def null_motion(task, q: np.ndarray, free: np.ndarray, spheres: np.ndarray, scen
 
 def approach_cosine(arm, q, direction) -> np.ndarray:
     """z . a (...): the tool frame's z axis at joint-last ``q`` (..., J) against the unit ``direction``."""
-    _, r = chain_frames(arm, [x for x in np.moveaxis(f32(q), -1, 0)], arm.tool_frame, np_sincos)
+    _, r = chain_frames(arm, np.moveaxis(f32(q), -1, 0), arm.tool_frame, np_sincos)  # indexable by joint
     return np.asarray(sum(r[k][2] * a for k, a in enumerate(direction)), np.float32)
 
 
