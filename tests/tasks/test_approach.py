@@ -152,7 +152,10 @@ def test_the_cartesian_step_with_the_turn_equals_its_twin_and_keeps_the_tools_st
     got = actions_numpy.deltas(task, q, np.asarray(state.tool).T, target, np.asarray(state.free).T, action,
                                spheres, {})
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-5)
-    plain = np.asarray(step(dataclasses.replace(task, approach=None), state, jnp.asarray(action.T))).T
+    # the step without the turn from the twin (its field and step are checked against the simulator's in
+    # tests/test_export_scene.py), not from a second compilation of the Panda's whole step (about 45 s of make test)
+    plain = actions_numpy.deltas(dataclasses.replace(task, approach=None), q, np.asarray(state.tool).T, target,
+                                 np.asarray(state.free).T, action, spheres, {})
     assert np.abs(want - plain).max() > 1e-3  # the turn moves the joints
     from neuroarm.arms.numpy_jacobian import tool_columns
     cols = tool_columns(arm, q, arm.active_indices)
