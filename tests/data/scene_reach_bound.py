@@ -119,28 +119,35 @@ def main(arm_name: str, path: str, out: str, run: str | None = None) -> dict:
             gaps[a:b] = np.min(np.stack([v.min(axis=0) for v in per.values()]), axis=0).reshape(b - a, k)
         return gaps
 
-    def nearest(poses, err):
+    def nearest(poses, err):  # each scenario's nearest candidate: (distance (n,), pose (n, J))
         ok = (err <= 0.01) & (clearance(poses) >= 0.0)
-        return np.where(ok, np.abs(poses - start).max(-1), np.inf).min(axis=1)
+        d = np.where(ok, np.abs(poses - start).max(-1), np.inf)
+        return d.min(axis=1), poses[np.arange(n), d.argmin(axis=1)]
 
-    raw = nearest(qs, pe)
-    best = np.minimum(raw, nearest(pulled, pulled_err))
+    raw, raw_pose = nearest(qs, pe)
+    best, pose = nearest(pulled, pulled_err)
+    pose = np.where((raw < best)[:, None], raw_pose, pose)
+    best = np.minimum(raw, best)
     deg = np.degrees(best)
     result = {"arm": arm_name, "scenarios": str(path), "n": n, "budget_deg": math.degrees(budget),
               "restarts": R, "run": run, "no_pose_found": int(np.isinf(best).sum()),
               "out_of_reach": float(np.mean(best > budget + 1e-9)),
               "out_of_reach_raw_ik": float(np.mean(raw > budget + 1e-9)),
               "median_nearest_deg": float(np.median(deg[np.isfinite(deg)])),
-              "nearest_deg": [round(float(x), 3) for x in deg]}
+              "nearest_deg": [round(float(x), 3) for x in deg],
+              "nearest_pose_rad": [[round(float(x), 5) for x in p] for p in pose]}
+    far = best > budget + 1e-9
+    # which joint would have to turn farthest, in the scenarios out of reach (joint index: count)
+    result["out_of_reach_by_joint"] = {int(j): int(c) for j, c in zip(*np.unique(np.abs(pose - start)[far].argmax(-1),
+                                                                                return_counts=True))}
     if success is not None:
-        far = best > budget + 1e-9
         result["network_success"] = float(success.mean())
         result["network_successes_called_out_of_reach"] = int((success & far).sum())
         result["network_failures_out_of_reach"] = int((~success & far).sum())
         result["network_failures"] = int((~success).sum())
         result["bound_on_success"] = float(1.0 - np.mean(far & ~success))
     Path(out).write_text(json.dumps(result, indent=1) + "\n")
-    print(json.dumps({k: v for k, v in result.items() if k != "nearest_deg"}), flush=True)
+    print(json.dumps({k: v for k, v in result.items() if not k.startswith("nearest_")}), flush=True)
     return result
 
 
