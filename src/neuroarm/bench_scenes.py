@@ -65,7 +65,8 @@ def scene_task(arm, scene: dict, link_radius: float, approach=None) -> ReachTask
     p = PROTOCOL_SPECS["scene-reach"]
     return ReachTask(arm, N_STEPS, math.radians(p.max_delta_deg), p.inputs, mode=p.mode, residual=p.residual,
                      residual_base=p.residual_base, max_cartesian=p.max_cartesian, safety_margin=p.safety_margin,
-                     filter_retries=p.filter_retries, filter_slide=p.filter_slide, link_radius=link_radius,
+                     filter_retries=p.filter_retries, filter_slide=p.filter_slide, filter_links=p.filter_links,
+                     link_radius=link_radius,
                      scene_slots=scene_core.slots_of(scene), self_collision=True, approach=approach)
 
 

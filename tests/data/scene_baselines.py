@@ -5,7 +5,8 @@
     python tests/data/scene_baselines.py RUN TEST.jsonl OUT.json none          # OMPL and the pairing only
     python tests/data/scene_baselines.py --zeroed-ik ARM TEST.jsonl           # scene-reach-ik with the output zero
     python tests/data/scene_baselines.py --zeroed-base ARM SCENE TEST.jsonl straight:0,straight:3,straight-clear:3
-        # scene-reach's network zeroed on another residual base and filter_retries (BASE:RETRIES)
+        # scene-reach's network zeroed on another residual base and filter_retries (BASE:RETRIES), and
+        # filter_links (BASE:RETRIES:LINKS, e.g. straight-clear:3:3; default the protocol's)
 
 Rows through :func:`neuroarm.reproduce.scenes.measure.policy_figures` (the same task, filter and
 scenarios as the run), OMPL on the first 100 scenarios (5 s a query), and the network's per-episode
@@ -71,7 +72,8 @@ def zeroed_ik(arm_name: str, test: Path) -> dict:
 
 
 def zeroed_bases(arm_name: str, scene_name: str, test: Path, bases: list[str]) -> dict:
-    """scene-reach's task with its network zeroed, on each ``BASE:RETRIES`` (residual base, filter_retries)."""
+    """scene-reach's task with its network zeroed, on each ``BASE:RETRIES[:LINKS]`` (residual base, filter_retries,
+    filter_links: the protocol's where not given)."""
     import dataclasses
 
     from neuroarm.arms import get_arm
@@ -83,10 +85,12 @@ def zeroed_bases(arm_name: str, scene_name: str, test: Path, bases: list[str]) -
     task = PROTOCOLS["scene-reach"].make_task(get_arm(arm_name), scene=read_scene(f"examples/scenes/{scene_name}.yaml"))
     split, out = test_split(test, task), {}
     for spec in bases:
-        base, _, retries = spec.partition(":")
+        base, _, rest = spec.partition(":")
+        retries, _, links = rest.partition(":")
         t0 = time.perf_counter()
         turn = task.approach if base == "straight-clear" else None  # only straight-clear follows a scene's approach
-        r = policy_figures(dataclasses.replace(task, residual_base=base, filter_retries=int(retries or 0), approach=turn),
+        r = policy_figures(dataclasses.replace(task, residual_base=base, filter_retries=int(retries or 0), approach=turn,
+                                               filter_links=int(links) if links else task.filter_links),
                            ZeroNetwork(), split)
         r.pop("per_episode")
         r["wall_s"] = time.perf_counter() - t0

@@ -320,3 +320,81 @@ def test_scene_reach_slides_and_its_twin_follows():
         steps[cap] = jax_step
     changed = np.abs(steps[3.0] - steps[0.0]).max(axis=1) > 1e-4
     assert 30 <= changed.sum() < e
+
+
+def test_hildreth_is_the_projection_onto_the_half_spaces():
+    """One constraint: one sweep is the closed-form projection; four in R^6: after enough sweeps, the
+    quadratic programme's solution (scipy's SLSQP on the same problem), 12 random problems at once
+    (the batch axis)."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(3)
+    t, n, m = 12, 6, 4
+    x, g, b = rng.normal(size=(n, t)), rng.normal(size=(n, m, t)), rng.normal(size=(m, t)) * 0.5
+    one = np.asarray(safety.hildreth(jnp.asarray(x, jnp.float32), jnp.asarray(g[:, :1], jnp.float32),
+                                     jnp.asarray(b[:1], jnp.float32), 1))
+    short = np.maximum(b[0] - (g[:, 0] * x).sum(0), 0.0) / (g[:, 0] ** 2).sum(0)
+    np.testing.assert_allclose(one, x + g[:, 0] * short, rtol=0, atol=1e-5)
+    got = np.asarray(safety.hildreth(jnp.asarray(x, jnp.float32), jnp.asarray(g, jnp.float32),
+                                     jnp.asarray(b, jnp.float32), 300))
+    for k in range(t):
+        ref = minimize(lambda y: 0.5 * np.sum((y - x[:, k]) ** 2), x[:, k], jac=lambda y: y - x[:, k], method="SLSQP",
+                       constraints=[{"type": "ineq", "fun": lambda y: g[:, :, k].T @ y - b[:, k],
+                                     "jac": lambda y: g[:, :, k].T}], options={"ftol": 1e-14, "maxiter": 500})
+        assert ref.success
+        np.testing.assert_allclose(got[:, k], ref.x, rtol=0, atol=1e-3)
+    assert np.all(np.einsum("nmt,nt->mt", g, got) >= b - 1e-4)  # every half-space holds
+
+
+def test_every_links_barrier_holds_and_the_twin_follows():
+    """``filter_links``: thesis6 in random scenes (a half-space, spheres, self-collision), each asked step 15 degrees
+    toward its nearest obstacle. The rows' least is the least clearance; the twin's rows and their
+    gradients are the simulator's (``scene.link_rows`` and its JVPs); the exported twin's
+    ``reach_numpy.link_barrier`` equals the simulator's ``safety.link_barrier``; with enough sweeps every
+    link's linearised condition holds (rows at or above the margin), where the asked step broke it."""
+    from test_export_scene import _setup
+
+    from neuroarm.arms.jacobian import jacobian_columns
+    from neuroarm.tasks import reach_numpy, scene_numpy
+    from neuroarm.tasks import scene as scene_core
+
+    # sphere primitives, not boxes: the same per-link rows, compiled in a fraction of the time (make test)
+    task, scenes, _, jax_scene, q = _setup("thesis6", seed=5, slots=(("halfspace", 1), ("sphere", 2)), safety_margin=0.01,
+                                           filter_links=3)
+    e = q.shape[0]
+    ours = reach_numpy.reset(task, q, np.zeros((e, 3), np.float32), scene=scenes)
+    c, g = scene_numpy.link_barrier_rows(task, q, ours.spheres, ours.scene)  # (E, M), (E, M, n)
+    assert c.shape[1] == task.arm.n_links + 1  # a row per link (the half-space is a primitive), self-collision
+    np.testing.assert_allclose(c.min(axis=1), scene_numpy.clearance(task, scene_numpy.capsules_of(task, q), ours.spheres,
+                                                                    ours.scene), rtol=0, atol=1e-6)
+    near = g[np.arange(e), c.argmin(axis=1)]
+    # 15 degrees (the barrier takes any asked step; the filter scales its result to 5): more rows to break
+    delta = (-3 * task.max_delta * near / np.maximum(np.abs(near).max(axis=1, keepdims=True), 1e-9)).astype(np.float32)
+    state = task.reset(None, jnp.zeros((3, e)), q0=jnp.asarray(q.T), scene=jax_scene)
+
+    def simulator(s, d):  # the rows, their gradients and the filter's step, one compilation
+        rows = lambda x: scene_core.link_rows(task, task.params, x, s.obstacles, s.scene)  # noqa: E731
+        return rows(s.q), jnp.stack(jacobian_columns(rows, s.q, task.arm.active_indices)), \
+            safety.link_barrier(task, task.params, s, d)
+
+    c_j, g_j, want = (np.asarray(x) for x in jax.jit(simulator)(state, jnp.asarray(delta.T)))
+    np.testing.assert_allclose(c, c_j.T, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(g, np.transpose(g_j, (2, 1, 0)), rtol=0, atol=1e-5)
+    want = want.T
+    np.testing.assert_allclose(reach_numpy.link_barrier(task, ours, delta, 3), want, rtol=0, atol=1e-5)
+    out = reach_numpy.link_barrier(task, ours, delta, 60)
+    b, above = -0.5 * (c - 0.01), c >= 0.01
+    before = (np.einsum("emn,en->em", g, delta) < b - 1e-5) & above  # rows the asked step breaks
+    assert before.any(axis=1).sum() >= 8
+    assert not ((np.einsum("emn,en->em", g, out) < b - 1e-5) & above).any()
+
+
+def test_filter_links_needs_the_filter_in_a_scene():
+    with pytest.raises(ValueError, match="filter_links"):
+        ReachTask(ARM, n_obstacles=1, safety_margin=0.01, filter_links=3)  # spheres only: not a scene
+    with pytest.raises(ValueError, match="filter_links"):
+        ReachTask(ARM, self_collision=True, safety_margin=0.01, filter_links=-1)
+    with pytest.raises(ValueError, match="filter_links"):
+        ReachTask(ARM, self_collision=True, filter_links=3)  # no safety margin
+    assert ReachTask(ARM, self_collision=True, safety_margin=0.01, filter_links=3).filter_links == 3
+    assert get_protocol("scene-reach").make_task().filter_links == 0  # not the protocol's yet: its networks are not trained with it

@@ -57,6 +57,7 @@ class ProtocolSpec:
     self_collision: bool = False  # the arm's links collide with each other (ReachTask.self_collision)
     filter_retries: int = 0  # the safety filter halves a flagged step up to this many times (ReachTask.filter_retries)
     filter_slide: float = 0.0  # a step the barrier cuts keeps its pace along the surface, up to this factor (ReachTask.filter_slide)
+    filter_links: int = 0  # sweeps with which the filter keeps every link's barrier condition (ReachTask.filter_links)
 
     def start_for(self, arm: Arm) -> tuple[float, ...]:
         return tuple(arm.start_pose) if self.start is None else self.start

@@ -116,7 +116,8 @@ class Protocol(ProtocolSpec):
                          moving_obstacles=self.world == "moving-spheres", sensor_noise=self.sensor_noise,
                          actuation_noise=self.actuation_noise, floor_z=self.floor_z,
                          floor_link_radius=self.floor_link_radius, self_collision=self.self_collision,
-                         filter_retries=self.filter_retries, filter_slide=self.filter_slide, **extra)
+                         filter_retries=self.filter_retries, filter_slide=self.filter_slide,
+                         filter_links=self.filter_links, **extra)
         if task.approach is not None and approach_cosine(task.arm, task.start_pose, task.approach) < -1 + 1e-6:
             raise UserError(f"scene {scene.name!r}: target.approach {list(scene.target.approach)} is opposite to the tool's "
                             f"axis in {task.arm.name}'s start pose: the turn toward it has no gradient there and would "

@@ -42,6 +42,7 @@ class Task:
     ``link_radius`` (m), ``sensor_range`` (m), ``sensor_points``, ``collision_substeps``,
     ``max_cartesian`` (m), ``residual``, ``residual_base``, ``residual_fade``, ``safety_margin`` (m),
     ``run_full``, ``moving_obstacles``, ``filter_retries``, ``filter_slide`` (0 in a kit exported before it),
+    ``filter_links`` (0 in a kit exported before it),
     ``approach`` (None, or the unit direction the straight-clear base turns the tool toward; absent in a kit
     exported before it)."""
 

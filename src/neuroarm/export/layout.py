@@ -35,7 +35,7 @@ TWIN_FIELDS = frozenset({
     "sensor_range", "sensor_points", "collision_substeps", "max_cartesian", "residual", "residual_base",
     "safety_margin", "residual_fade", "run_full", "moving_obstacles", "sensor_noise", "actuation_noise",
     "floor_z", "floor_link_radius", "scene_slots", "self_collision", "filter_retries",
-    "filter_slide", "approach"})
+    "filter_slide", "approach", "filter_links"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,12 +183,15 @@ def io_layout(rc: RunController) -> dict:
                       "link_radius_m": task.link_radius},
         "safety_filter": None if not task.safety_margin else {
             "margin_m": task.safety_margin, "rate": SAFETY_RATE, "collision_substeps": task.collision_substeps,
-            "retries": task.filter_retries, "slide": task.filter_slide,
+            "retries": task.filter_retries, "slide": task.filter_slide, "links": task.filter_links,
             "meaning": "the step changes least so that the linearised clearance keeps c' + g.dq >= c - rate (c - "
                        "margin); with `slide` > 0 a step so cut (dq != asked) has its part orthogonal to g scaled by k = "
                        "min(`slide`, max|asked| / max|dq|, min_j (max|asked| - sign(o_j) a_j) / |o_j|), at least 1 "
                        "(a: the part along g, kept; o: the part orthogonal to g; no joint then passes the asked "
-                       "step's largest joint); a step the collision check still flags is "
+                       "step's largest joint); with `links` > 0 the step (scaled to max_delta) is then moved toward the least "
+                       "change for which every link's own constraint g_m.dq >= -rate (c_m - margin) holds (one per "
+                       "link's least clearance, the floor, self-collision; rows with |g_m|^2 < 1e-8 skipped), by "
+                       "`links` sweeps of Hildreth's method, and scaled to max_delta again; a step the collision check still flags is "
                        "halved up to `retries` times, and the longest part it passes is taken; one it never passes is "
                        "held"},
         "units": {"length": "m", "angle": "rad"},

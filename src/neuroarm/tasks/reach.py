@@ -93,7 +93,9 @@ class ReachTask:
     safety filter among fixed obstacles halves a step its collision check flags up to this many
     times and takes the longest part that passes, :func:`~neuroarm.tasks.safety.filtered`; 0: it
     holds the pose), ``filter_slide`` (0: off; else >= 1, the most a step the barrier cuts has its part
-    along the surface scaled back up, :func:`~neuroarm.tasks.safety.slid`), ``approach`` (None, or the
+    along the surface scaled back up, :func:`~neuroarm.tasks.safety.slid`), ``filter_links`` (0: off; else
+    the sweeps with which the filter then keeps the barrier condition for every link at once among fixed
+    obstacles in a scene, :func:`~neuroarm.tasks.safety.link_barrier`), ``approach`` (None, or the
     unit direction, base frame, the straight-clear base turns the tool's approach axis toward in its
     null space, :func:`~neuroarm.tasks.actions.approach_motion`; a scene's ``target.approach``). In a task with a scene
     a move that collides with anything is not taken: the episode ends at the pose before it.
@@ -133,6 +135,7 @@ class ReachTask:
     filter_retries: int = 0
     filter_slide: float = 0.0
     approach: tuple[float, ...] | None = None
+    filter_links: int = 0
 
     def __post_init__(self) -> None:
         if self.mode not in ACTIONS:
@@ -163,6 +166,10 @@ class ReachTask:
         if self.filter_retries < 0 or (self.filter_retries and (not self.safety_margin or self.moving_obstacles)):
             raise ValueError(f"filter_retries must be >= 0 and needs the safety filter (safety_margin > 0) among "
                              f"fixed obstacles, got {self.filter_retries}")
+        if self.filter_links < 0 or (self.filter_links and (not self.safety_margin or self.moving_obstacles
+                                                            or not scene_core.active(self))):
+            raise ValueError(f"filter_links must be >= 0 and needs the safety filter (safety_margin > 0) in a scene "
+                             f"among fixed obstacles, got {self.filter_links}")
         if self.approach is not None and (len(self.approach) != 3 or not abs(math.hypot(*self.approach) - 1.0) <= 1e-6
                                           or self.residual_base != "straight-clear" or not self.residual):
             raise ValueError(f"approach must be a unit 3-vector and needs the residual straight-clear base (it turns "

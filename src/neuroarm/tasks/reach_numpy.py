@@ -26,12 +26,13 @@ from neuroarm.arms.numpy_fk import chain_points, tool_position
 from neuroarm.arms.numpy_jacobian import chain_point_duals, tangents
 from neuroarm.tasks.scene_numpy import active as has_scene
 from neuroarm.tasks.scene_numpy import barrier as scene_barrier
-from neuroarm.tasks.scene_numpy import has_surfaces, hit_kind, move_hit, nearest_surface, scene_arrays
+from neuroarm.tasks.scene_numpy import has_surfaces, hit_kind, link_barrier_rows, move_hit, nearest_surface, scene_arrays
 from neuroarm.tasks.scene_numpy import sensor_readings as scene_sensor_readings
 from neuroarm.tasks.actions_numpy import deltas, f32, norm, scaled_to_limit
 from neuroarm.tasks.spheres_numpy import clearance, collides, sensor_readings
 
 SAFETY_RATE = 0.5  # neuroarm.tasks.safety.SAFETY_RATE: one step closes at most this share of the gap
+ROW_GRADIENT_FLOOR = 1e-8  # neuroarm.tasks.safety.ROW_GRADIENT_FLOOR
 
 
 @dataclasses.dataclass
@@ -173,6 +174,29 @@ def command(task, state: State, action: np.ndarray, bar=None) -> np.ndarray:
         if cap:
             out = slid(delta, out, g, cap)
         delta = scaled_to_limit(out, task.max_delta)
+        sweeps = getattr(task, "filter_links", 0)  # a kit exported before filter_links has none
+        if sweeps:
+            delta = scaled_to_limit(link_barrier(task, state, delta, sweeps), task.max_delta)
+    return delta
+
+
+def link_barrier(task, state: State, delta: np.ndarray, sweeps: int) -> np.ndarray:
+    """``delta`` (..., n_active) moved least so that every link's barrier condition holds to first order
+    (safety.link_barrier): Hildreth's method, ``sweeps`` sweeps (safety.hildreth)."""
+    c, g = link_barrier_rows(task, state.q, state.spheres, state.scene)
+    g = g * state.free[..., None, list(task.arm.active_indices)]
+    b = -SAFETY_RATE * (c - np.float32(task.safety_margin))  # (..., M)
+    floor = np.float32(ROW_GRADIENT_FLOOR)
+    gg = (g * g).sum(axis=-1)
+    on = gg >= floor
+    gg = np.maximum(gg, floor)
+    dual = [np.zeros(c.shape[:-1], np.float32) for _ in range(c.shape[-1])]
+    for _ in range(sweeps):
+        for m in range(c.shape[-1]):
+            new = np.where(on[..., m], np.maximum(dual[m] + (b[..., m] - (g[..., m, :] * delta).sum(axis=-1)) / gg[..., m],
+                                                  np.float32(0.0)), np.float32(0.0))
+            delta = delta + g[..., m, :] * (new - dual[m])[..., None]
+            dual[m] = new
     return delta
 
 

@@ -19,7 +19,9 @@ With ``filter_retries`` = n > 0 (fixed obstacles) a flagged step is first halved
 the longest part the check passes is taken: the barrier is linear and a full step near a corner
 or an edge can overshoot it, and a held step is asked for again from the same pose, so a
 controller that is a function of the state would hold there for good. With ``filter_slide`` > 0
-a step the barrier cuts keeps its pace along the surface (:func:`slid`).
+a step the barrier cuts keeps its pace along the surface (:func:`slid`). With ``filter_links`` > 0 the
+step is then also moved toward the condition for every link at once (:func:`link_barrier`), not only the
+nearest.
 
 In a task with a scene (:mod:`neuroarm.tasks.scene`: primitives, a floor, self-collision) c is the
 smallest clearance to anything, so the barrier covers every kind, and the check records which kind
@@ -38,6 +40,7 @@ from neuroarm.tasks import scene as scene_core
 from neuroarm.tasks.params import TaskParams
 
 SAFETY_RATE = 0.5  # one step may close at most this share of the gap above the margin
+ROW_GRADIENT_FLOOR = 1e-8  # (m/rad)^2: a link row whose |g|^2 is below this takes no part (link_barrier)
 
 
 def barrier(task, params: TaskParams, seen) -> tuple[jax.Array, jax.Array, jax.Array]:
@@ -67,7 +70,44 @@ def safe_delta(task, params: TaskParams, seen, delta: jax.Array, bar=None) -> ja
     out = delta + g * (jnp.maximum(short, 0.0) / jnp.maximum((g * g).sum(axis=0), 1e-12))
     if task.filter_slide:
         out = slid(delta, out, g, task.filter_slide)
-    return scaled_to_limit(out, params.max_delta)
+    out = scaled_to_limit(out, params.max_delta)
+    if task.filter_links:
+        out = scaled_to_limit(link_barrier(task, params, seen, out), params.max_delta)
+    return out
+
+
+def link_barrier(task, params: TaskParams, seen, delta: jax.Array) -> jax.Array:
+    """``delta`` (n_active, ...) changed as little as possible (least squares) so that the barrier
+    condition holds, to first order and as far as ``filter_links`` sweeps get (:func:`hildreth`; the
+    filter then scales the step to ``max_delta``), for every link at once (fixed obstacles): one
+    constraint per row of :func:`neuroarm.tasks.scene.link_rows` (each link's least clearance, the floor,
+    self-collision), g_m . delta >= -SAFETY_RATE (c_m - safety_margin); a row whose gradient is below
+    :data:`ROW_GRADIENT_FLOOR` takes no part. The least clearance's barrier constrains only the nearest link:
+    a 5-degree step could drive another link, a few cm off, into a box, and the collision check then
+    halved the step. Locked joints take no part."""
+    idx = task.arm.active_indices
+    rows = lambda x: scene_core.link_rows(task, params, x, seen.obstacles, seen.scene)  # noqa: E731
+    c = rows(seen.q)  # (M, ...)
+    g = jnp.stack(jacobian_columns(rows, seen.q, idx)) * seen.free[jnp.asarray(idx)][:, None]  # (n_active, M, ...)
+    return hildreth(delta, g, -SAFETY_RATE * (c - params.safety_margin), task.filter_links, ROW_GRADIENT_FLOOR)
+
+
+def hildreth(x: jax.Array, g: jax.Array, b: jax.Array, sweeps: int, floor: float = 1e-12) -> jax.Array:
+    """The point nearest ``x`` (n, ...) in {y: g_m . y >= b_m for every m} (g (n, M, ...), b (M, ...)),
+    approached by ``sweeps`` cyclic sweeps of Hildreth's method (each constraint in turn moves y along
+    g_m by its dual variable's change, the dual kept >= 0): exact for one constraint, converging to
+    the quadratic programme's solution for several (Hildreth 1957). A constraint with |g_m|^2 < ``floor``
+    takes no part (a near-zero gradient would turn rounding noise into a full step)."""
+    gg = (g * g).sum(axis=0)  # (M, ...)
+    on = gg >= floor
+    gg = jnp.maximum(gg, floor)
+    dual = [jnp.zeros_like(b[0]) for _ in range(b.shape[0])]
+    for _ in range(sweeps):
+        for m in range(b.shape[0]):
+            new = jnp.where(on[m], jnp.maximum(dual[m] + (b[m] - (g[:, m] * x).sum(axis=0)) / gg[m], 0.0), 0.0)
+            x = x + g[:, m] * (new - dual[m])
+            dual[m] = new
+    return x
 
 
 def slid(delta: jax.Array, out: jax.Array, g: jax.Array, cap: float) -> jax.Array:

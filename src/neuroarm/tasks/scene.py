@@ -171,6 +171,37 @@ def clearances(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> d
     return {k: jnp.broadcast_to(v, batch) for k, v in out.items()}
 
 
+ROW_FAR = 10.0  # m: link_rows' cap where a link has nothing to hit (its constraint never binds)
+
+
+def link_rows(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> jax.Array:
+    """The safety filter's constraints per link (``filter_links``, :func:`neuroarm.tasks.safety.link_barrier`):
+    (M, ...) m, each link's least signed distance to every sphere and primitive slot (L rows, links
+    with nothing to hit at :data:`ROW_FAR`), then the floor's and the self-collision's least clearance
+    (one row each, where the task has them). Their least is :func:`clearance` wherever that is below
+    ROW_FAR."""
+    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, L, ...), (3, L, ...), (L,)
+    batch = p0s.ndim - 2
+    per_link = None
+    if task.n_obstacles:
+        balls = {"centre": jnp.moveaxis(spheres[:, :3], 0, 1)[:, None], "radius": spheres[None, :, 3]}
+        per_link = jnp.min(geometry.capsule_sphere(p0s[:, :, None], p1s[:, :, None], _per_link(radii, q),
+                                                   balls["centre"], balls["radius"]).distance, axis=1)
+    for kind, _ in task.scene_slots:
+        o = scene[kind]
+        g = {n: _feature_first(a, n, batch) for n, a in o.items() if n != "mask"}
+        d = kind_distance(kind, p0s[:, :, None], p1s[:, :, None], jnp.reshape(radii, (-1, 1) + (1,) * batch), g,
+                          exact_depth=False)
+        per_link = _min(per_link, jnp.min(jnp.where(o["mask"][None], d, jnp.inf), axis=1))  # (L, ...)
+    rows = [] if per_link is None else [per_link]
+    if task.floor_z is not None:
+        rows.append(_floor(task, params, q)[None])
+    if task.self_collision:
+        rows.append(self_clearance(task.arm, q, params.link_radius)[None])
+    rows = [jnp.broadcast_to(r, (r.shape[0],) + q.shape[1:]) for r in rows]
+    return jnp.minimum(jnp.concatenate(rows, axis=0), ROW_FAR)
+
+
 def _per_link(radii: jax.Array, q: jax.Array) -> jax.Array:
     return jnp.reshape(radii, (-1, 1) + (1,) * (q.ndim - 1))
 

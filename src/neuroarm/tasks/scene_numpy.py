@@ -208,6 +208,46 @@ def clearances(task, caps, spheres: np.ndarray, scene: dict) -> dict:
     return out
 
 
+ROW_FAR = 10.0  # neuroarm.tasks.scene.ROW_FAR
+
+
+def link_rows(task, caps, spheres: np.ndarray, scene: dict) -> list:
+    """The filter's per-link constraints (:func:`neuroarm.tasks.scene.link_rows`): each link's least
+    signed distance to every sphere and primitive slot, then the floor's and self-collision's least
+    clearance, each (...) m (values or Duals), capped at :data:`ROW_FAR`."""
+    p0s, p1s, radii = caps
+    per_link = [None] * len(p0s)
+    if task.n_obstacles:
+        centre, rad = tuple(spheres[..., i] for i in range(3)), spheres[..., 3]  # (..., K)
+        for i, (a, b, r) in enumerate(zip(p0s, p1s, radii)):
+            d = capsule_sphere(tuple(_widen(x) for x in a), tuple(_widen(x) for x in b), r, centre, rad)[0]
+            per_link[i] = least(_slots(d, spheres.shape[-2]))
+    for kind, n in task.scene_slots:
+        o = scene[kind]
+        g = _slot_params(o, slice(None))
+        for i, (a, b, r) in enumerate(zip(p0s, p1s, radii)):
+            d = where(o["mask"], kind_distance(kind, tuple(_widen(x) for x in a), tuple(_widen(x) for x in b), r, g), np.inf)
+            per_link[i] = _min(per_link[i], least(_slots(d, n)))
+    rows = [r for r in per_link if r is not None]
+    if getattr(task, "floor_z", None) is not None:
+        rows.append(_floor(task, p0s, p1s))
+    if getattr(task, "self_collision", False):
+        pairs = _checked_pairs(task.arm)
+        rows.append(least([capsule_capsule(p0s[i], p1s[i], radii[i], p0s[j], p1s[j], radii[j])[0] for i, j in pairs])
+                    if pairs else np.full(spheres.shape[:-2], np.inf, np.float32))
+    return [minimum(r, np.float32(ROW_FAR)) for r in rows]
+
+
+def link_barrier_rows(task, q, spheres, scene):
+    """``(c, g)``: :func:`link_rows` of pose ``q`` (..., J), c (..., M), and their gradients g (..., M,
+    n_active) (what :func:`neuroarm.tasks.safety.link_barrier` takes by JVPs)."""
+    c = [np.broadcast_to(np.asarray(value(r), np.float32), q.shape[:-1])
+         for r in link_rows(task, capsules_of(task, q), spheres, scene)]
+    duals = link_rows(task, capsules_of(task, q, duals=True), spheres, scene)
+    g = [tangents(d, c[m], task.arm.n_active) for m, d in enumerate(duals)]
+    return np.stack(c, -1), np.stack(g, -2).astype(np.float32)
+
+
 def _floor(task, p0s, p1s):
     """neuroarm.tasks.scene._floor on the capsule ends (chain points where there are no extensions or
     offsets: the same numbers)."""
