@@ -10,9 +10,9 @@ joint (Chebyshev distance). A scenario whose every collision-free pose at the ta
 that is out of reach for any controller that runs the episode, whatever its path.
 
 For each scenario this searches for the collision-free IK pose nearest the start on the largest joint:
-damped least squares on the tool position (:func:`neuroarm.baselines.ik.ik_restarts`) from the start
-pose, the scenario's stored ``ik_pose_rad``, 15 poses near the start (normal, 0.3 rad), 16 farther
-(0.8 rad) and 16 either uniform in the joint limits or, with RUN, the final poses of RUN's successful
+damped least squares on the tool position (:func:`neuroarm.baselines.ik.ik_restarts`) from 48 starts: the
+start pose, the scenario's stored ``ik_pose_rad``, 13 poses near the start (normal, 0.3 rad; 14 without RUN),
+16 farther (0.8 rad) and 16 either uniform in the joint limits or, with RUN, the final poses of RUN's successful
 test episodes (any scenario's: poses a controller found, as seeds for the search; with RUN, restart 2 is
 where RUN's network ended in this scenario, a pose an episode reached). Each solution is
 then pulled toward the start in the null space of the tool's position Jacobian (gradient of the
