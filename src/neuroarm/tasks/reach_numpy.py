@@ -185,19 +185,23 @@ def link_barrier(task, state: State, delta: np.ndarray, sweeps: int) -> np.ndarr
     (safety.link_barrier): Hildreth's method, ``sweeps`` sweeps (safety.hildreth)."""
     c, g = link_barrier_rows(task, state.q, state.spheres, state.scene)
     g = g * state.free[..., None, list(task.arm.active_indices)]
-    b = -SAFETY_RATE * (c - np.float32(task.safety_margin))  # (..., M)
-    floor = np.float32(ROW_GRADIENT_FLOOR)
+    return hildreth(delta, g, -SAFETY_RATE * (c - np.float32(task.safety_margin)), sweeps, ROW_GRADIENT_FLOOR)
+
+
+def hildreth(x: np.ndarray, g: np.ndarray, b: np.ndarray, sweeps: int, floor: float) -> np.ndarray:
+    """safety.hildreth on joint-last arrays: x (..., n), g (..., M, n), b (..., M)."""
+    floor = np.float32(floor)
     gg = (g * g).sum(axis=-1)
     on = gg >= floor
     gg = np.maximum(gg, floor)
-    dual = [np.zeros(c.shape[:-1], np.float32) for _ in range(c.shape[-1])]
+    dual = [np.zeros(b.shape[:-1], np.float32) for _ in range(b.shape[-1])]
     for _ in range(sweeps):
-        for m in range(c.shape[-1]):
-            new = np.where(on[..., m], np.maximum(dual[m] + (b[..., m] - (g[..., m, :] * delta).sum(axis=-1)) / gg[..., m],
+        for m in range(b.shape[-1]):
+            new = np.where(on[..., m], np.maximum(dual[m] + (b[..., m] - (g[..., m, :] * x).sum(axis=-1)) / gg[..., m],
                                                   np.float32(0.0)), np.float32(0.0))
-            delta = delta + g[..., m, :] * (new - dual[m])[..., None]
+            x = x + g[..., m, :] * (new - dual[m])[..., None]
             dual[m] = new
-    return delta
+    return x
 
 
 def slid(delta: np.ndarray, out: np.ndarray, g: np.ndarray, cap: float) -> np.ndarray:

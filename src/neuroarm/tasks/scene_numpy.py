@@ -202,10 +202,16 @@ def clearances(task, caps, spheres: np.ndarray, scene: dict) -> dict:
     if getattr(task, "floor_z", None) is not None:
         out["floor"] = _floor(task, p0s, p1s)
     if getattr(task, "self_collision", False):
-        pairs = _checked_pairs(task.arm)
-        out["self"] = least([capsule_capsule(p0s[i], p1s[i], radii[i], p0s[j], p1s[j], radii[j])[0]
-                             for i, j in pairs]) if pairs else np.full(spheres.shape[:-2], np.inf, np.float32)
+        out["self"] = _self(task, caps, spheres)
     return out
+
+
+def _self(task, caps, spheres: np.ndarray):
+    """The least clearance (...) m between the arm's checked link pairs (+inf where it has none)."""
+    p0s, p1s, radii = caps
+    pairs = _checked_pairs(task.arm)
+    return least([capsule_capsule(p0s[i], p1s[i], radii[i], p0s[j], p1s[j], radii[j])[0] for i, j in pairs]) \
+        if pairs else np.full(spheres.shape[:-2], np.inf, np.float32)
 
 
 ROW_FAR = 10.0  # neuroarm.tasks.scene.ROW_FAR
@@ -232,9 +238,7 @@ def link_rows(task, caps, spheres: np.ndarray, scene: dict) -> list:
     if getattr(task, "floor_z", None) is not None:
         rows.append(_floor(task, p0s, p1s))
     if getattr(task, "self_collision", False):
-        pairs = _checked_pairs(task.arm)
-        rows.append(least([capsule_capsule(p0s[i], p1s[i], radii[i], p0s[j], p1s[j], radii[j])[0] for i, j in pairs])
-                    if pairs else np.full(spheres.shape[:-2], np.inf, np.float32))
+        rows.append(_self(task, caps, spheres))
     return [minimum(r, np.float32(ROW_FAR)) for r in rows]
 
 
