@@ -1,6 +1,6 @@
 """The export's NumPy scene (tasks/scene_numpy.py, geometry/numpy_primitives.py) against the simulator's
 JAX scene (tasks/scene.py, scene_sensing.py, safety.py): every primitive kind, self-collision, link
-extensions and offsets, the nearest surface point, the barrier, and whole task steps."""
+extensions and offsets, extra capsules, the nearest surface point, the barrier, and whole task steps."""
 
 from __future__ import annotations
 
@@ -36,9 +36,19 @@ def _scene(rng) -> list[dict]:
     return out[:3] + out[4:] if rng.uniform() < 0.3 else out  # some episodes leave box slots empty
 
 
+def _arm(name: str):
+    """A preset, or "thesis6-hand": thesis6 with two extra capsules (a hand across the tool frame, one
+    beside link 2), with the pairs that touch in every pose excluded (neuroarm.arms.links.find_exclusions)."""
+    if name != "thesis6-hand":
+        return get_arm(name)
+    extras = ((6, (0.0, -0.08, 0.03), (0.0, 0.08, 0.03), 0.03), (3, (0.05, 0.0, -0.1), (0.05, 0.0, 0.05), 0.04))
+    arm = get_arm("thesis6")
+    return dataclasses.replace(arm, extra_capsules=extras, self_exclude=arm.self_exclude + ((1, 8), (3, 8)))
+
+
 def _setup(arm_name: str, seed: int = 0, slots=SLOTS, **task_fields):
     rng = np.random.default_rng(seed)
-    arm = get_arm(arm_name)
+    arm = _arm(arm_name)
     kinds = dict(slots)
     scenes = [[o for o in _scene(rng) if o["kind"] in kinds] for _ in range(E)]
     task = ReachTask(arm=arm, scene_slots=slots, self_collision=True, link_radius=0.04, **task_fields)
@@ -50,7 +60,7 @@ def _setup(arm_name: str, seed: int = 0, slots=SLOTS, **task_fields):
 
 
 # ur5: per-link radii, extensions and offsets; its JAX scene compiles slowly (30 s, loaded machine)
-@pytest.fixture(scope="module", params=["thesis6", pytest.param("ur5", marks=pytest.mark.slow)])
+@pytest.fixture(scope="module", params=["thesis6-hand", pytest.param("ur5", marks=pytest.mark.slow)])
 def setup(request):
     return _setup(request.param)
 
@@ -300,3 +310,25 @@ def test_field_point_distances_are_zero_length_capsules_in_the_simulator_and_the
     twin = scene_numpy.link_point_gaps(task, scene_numpy.capsules_of(task, q), none, scene_numpy.scene_arrays(task, scenes))
     twin = np.sort(np.stack([np.broadcast_to(np.asarray(g), (E,)) for g in twin]), axis=0)  # its own order of balls
     np.testing.assert_allclose(twin, np.sort(closed[0], axis=0), rtol=0, atol=1e-6)
+
+
+def test_the_twin_on_an_exported_kit_arm_with_extra_capsules_and_a_floor():
+    """thesis6-hand above a floor: the clearances of every kind (primitives, floor, self) by the twin on the
+    export kit's own classes (io.json's arm_model and task, as an exported controller reads them) equal the
+    simulator's, and an extra capsule decides the floor clearance in some poses."""
+    from neuroarm.experiments.controller_io import arm_dict
+    from neuroarm.export import kit_spec
+    from neuroarm.tasks.serialize import task_to_dict
+
+    task, scenes, _, jax_scene, q = _setup("thesis6-hand", seed=9, slots=SLOTS[:2], floor_z=-0.3)
+    kit = kit_spec.Task(kit_spec.Arm(json.loads(json.dumps(arm_dict(task.arm)))), json.loads(json.dumps(task_to_dict(task))))
+    spheres, none = jnp.zeros((0, 4, E)), np.zeros((E, 0, 4), np.float32)
+    want = jax.jit(lambda x: scene_core.clearances(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
+    got = scene_numpy.clearances(kit, scene_numpy.capsules_of(kit, q), none, scene_numpy.scene_arrays(kit, scenes))
+    assert set(got) == set(want) == {"obstacle", "floor", "self"}
+    for k in want:
+        np.testing.assert_allclose(got[k], np.asarray(want[k]), rtol=0, atol=1e-6)
+    links = dataclasses.replace(task, arm=dataclasses.replace(task.arm, extra_capsules=(),
+                                                              self_exclude=get_arm("thesis6").self_exclude))
+    floor = scene_numpy.clearances(links, scene_numpy.capsules_of(links, q), none, scene_numpy.scene_arrays(links, scenes))
+    assert (got["floor"] < floor["floor"] - 1e-3).sum() >= 3

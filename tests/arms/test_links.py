@@ -1,7 +1,7 @@
 """Link capsules and self-clearance (neuroarm.arms.links) against an independent reference: the
 plain NumPy DH chain of tests/dh_reference.py, the capsules built from it here, and coal's
-capsule-capsule distance (float64), over random poses of arms with per-link radii, extensions and
-excluded pairs."""
+capsule-capsule distance (float64), over random poses of arms with per-link radii, extensions,
+extra capsules and excluded pairs."""
 
 import dataclasses
 import json
@@ -44,7 +44,20 @@ def ref_capsules(arm, q, default):
         length = np.linalg.norm(b - a)
         u = (b - a) / length if length > 1e-9 else np.zeros(3)
         out.append((a - e0 * u, b + e1 * u, arm.link_radii[k] if arm.link_radii else default))
+    for f, a, b, r in arm.extra_capsules:  # in the coordinates of frame f
+        rot, origin = frames[f][:3, :3], frames[f][:3, 3]
+        out.append((origin + rot @ np.asarray(a), origin + rot @ np.asarray(b), r))
     return out
+
+
+def ref_pairs(arm, exclude):
+    """Links: every non-adjacent pair (adjacent links share a joint); an extra capsule: every other
+    capsule not rigid in the same frame (frame k+1 for link k, the tool frame for the last link)."""
+    n = arm.n_links
+    frame = [min(k + 1, arm.tool_frame) for k in range(n)] + [c[0] for c in arm.extra_capsules]
+    pairs = [(i, j) for i in range(n) for j in range(i + 2, n)]
+    pairs += [(i, j) for j in range(n, len(frame)) for i in range(j) if frame[i] != frame[j]]
+    return [p for p in pairs if p not in exclude]
 
 
 def coal_capsule(a, b, r):
@@ -61,11 +74,9 @@ def coal_pair_distances(arm, q, default, exclude):
     """{(i, j): signed distance} of every non-adjacent pair not in ``exclude``, by coal."""
     caps = ref_capsules(arm, q, default)
     out = {}
-    for i in range(len(caps)):
-        for j in range(i + 2, len(caps)):  # adjacent links share a joint: never checked
-            if (i, j) not in exclude:
-                (sa, ta), (sb, tb) = coal_capsule(*caps[i]), coal_capsule(*caps[j])
-                out[i, j] = coal.distance(sa, ta, sb, tb, coal.DistanceRequest(), coal.DistanceResult())
+    for i, j in ref_pairs(arm, exclude):
+        (sa, ta), (sb, tb) = coal_capsule(*caps[i]), coal_capsule(*caps[j])
+        out[i, j] = coal.distance(sa, ta, sb, tb, coal.DistanceRequest(), coal.DistanceResult())
     return out
 
 
@@ -73,18 +84,23 @@ def coal_self_clearance(arm, q, default, exclude):
     return min(coal_pair_distances(arm, q, default, exclude).values(), default=np.inf)
 
 
-def dressed(arm, rng, exclude, offsets=True):
+def dressed(arm, rng, exclude, offsets=True, extras=False):
     n = arm.n_links
+    # extras: a "hand" across the tool frame and a capsule beside a middle link, each rigid in its frame
+    extra = tuple((f, tuple(rng.uniform(-0.1, 0.1, 3)), tuple(rng.uniform(-0.1, 0.1, 3)), float(rng.uniform(0.02, 0.05)))
+                  for f in (arm.tool_frame, max(1, arm.tool_frame // 2))) if extras else ()
     return dataclasses.replace(arm, link_radii=tuple(rng.uniform(0.02, 0.08, n)),
                                link_extensions=tuple(map(tuple, rng.uniform(-0.02, 0.05, (n, 2)))),  # < 0: shorter
                                self_exclude=exclude,
-                               link_offsets=tuple(map(tuple, rng.uniform(-0.05, 0.05, (n, 3)))) if offsets else None)
+                               link_offsets=tuple(map(tuple, rng.uniform(-0.05, 0.05, (n, 3)))) if offsets else None,
+                               extra_capsules=extra)
 
 
-@pytest.mark.parametrize("name, exclude", [("ur5", ((0, 2), (1, 4))), ("thesis6", ()), ("puma560", ((2, 5),))])
-def test_pair_distances_and_self_clearance_match_coal(name, exclude):
+@pytest.mark.parametrize("name, exclude, extras", [("ur5", ((0, 2), (1, 4)), False), ("thesis6", (), False),
+                                                   ("puma560", ((2, 5),), False), ("ur5", ((0, 2), (0, 7)), True)])
+def test_pair_distances_and_self_clearance_match_coal(name, exclude, extras):
     rng = np.random.default_rng(7)
-    arm = dressed(get_arm(name), rng, exclude)
+    arm = dressed(get_arm(name), rng, exclude, extras=extras)
     q = rng.uniform(arm.lower, arm.upper, (300, arm.n_joints))
     qj = jnp.asarray(q.T, jnp.float32)
     pairs = checked_pairs(arm)
@@ -152,6 +168,9 @@ def test_extensions_reach_into_the_other_link():
     ("self_exclude", ((0, 3), (0, 3)), "listed twice"),
     ("link_offsets", ((0.0, 0.0, 0.0),) * 6, "'link_offsets' has 6 entries, expected 7"),
     ("link_offsets", ((0.0, 0.0, 0.0),) * 6 + ((0.0, float("inf"), 0.0),), r"link 6 offset \[0.0, inf, 0.0\]"),
+    ("extra_capsules", ((0, (0.0,) * 3, (0.0,) * 3, 0.05),), "extra capsule 0 frame 0 must be a DH frame 1..6"),
+    ("extra_capsules", ((6, (0.0,) * 3, (0.0, float("nan"), 0.0), 0.05),), "extra capsule 0 end points"),
+    ("extra_capsules", ((6, (0.0,) * 3, (0.0,) * 3, -0.01),), "extra capsule 0 radius -0.01"),
 ])
 def test_arm_refuses_bad_link_fields(field, value, match):
     with pytest.raises(UserError, match=match):
@@ -162,16 +181,29 @@ def test_collision_fields_survive_the_arm_file_and_controller_json():
     from neuroarm.experiments.controller_io import arm_dict, arm_from_meta
     from neuroarm.experiments.controller_schema import check_arm_keys
 
-    arm = dressed(get_arm("ur5"), np.random.default_rng(1), ((0, 2),))
+    arm = dressed(get_arm("ur5"), np.random.default_rng(1), ((0, 2), (3, 8)), extras=True)
     data = arm_to_dict(arm, exclude_reasons={(0, 2): "always in contact"})
-    assert data["collision"]["self_exclude"] == [{"links": [0, 2], "reason": "always in contact"}]
+    assert data["collision"]["self_exclude"] == [{"links": [0, 2], "reason": "always in contact"}, [3, 8]]
+    assert [c["frame"] for c in data["collision"]["extra_capsules"]] == [6, 3]
     assert arm_from_dict(data) == arm
     meta = json.loads(json.dumps(arm_dict(arm)))
     check_arm_keys(meta, "controller.json")
     assert arm_from_meta(meta) == arm
     old = json.loads(json.dumps(arm_dict(get_arm("planar2"))))  # an arm without them writes none of the keys
-    assert not {"link_radii", "link_extensions", "self_exclude", "link_offsets"} & set(old)
+    assert not {"link_radii", "link_extensions", "self_exclude", "link_offsets", "extra_capsules"} & set(old)
     check_arm_keys(old, "controller.json")
     assert arm_from_meta(old) == get_arm("planar2")
     with pytest.raises(UserError, match="arm.self_exclude"):
         check_arm_keys({**meta, "self_exclude": [[0, "2"]]}, "controller.json")
+    with pytest.raises(UserError, match="arm.extra_capsules"):
+        check_arm_keys({**meta, "extra_capsules": [[6, [0, 0, 0], [0, 0], 0.1]]}, "controller.json")
+
+
+def test_extra_capsules_are_plain_hashable_numbers_and_refused_in_one_line():
+    arm = dataclasses.replace(get_arm("ur5"), extra_capsules=((np.int64(6), [0, 0, 0.02], np.array([0.0, 0.1, 0.02]), 1),))
+    assert arm.extra_capsules == ((6, (0.0, 0.0, 0.02), (0.0, 0.1, 0.02), 1.0),) and hash(arm)  # a jit static argument
+    assert arm.n_capsules == arm.n_links + 1 and arm.capsule_frame(arm.n_links) == 6
+    with pytest.raises(UserError, match=r"extra capsule 0 must be \(frame, \[x, y, z\], \[x, y, z\], radius\)"):
+        dataclasses.replace(get_arm("ur5"), extra_capsules=((6, 0.1, 0.2),))
+    with pytest.raises(UserError, match="extra capsule 0 frame True must be a DH frame 1..6"):
+        dataclasses.replace(get_arm("ur5"), extra_capsules=((True, (0,) * 3, (0,) * 3, 0.1),))

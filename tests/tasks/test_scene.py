@@ -93,6 +93,26 @@ def test_floor_clearance_is_the_lowest_link_point_above_the_floor():
     np.testing.assert_allclose(got_r, want - task.link_radius, atol=2e-6)
 
 
+def test_floor_clearance_covers_the_extra_capsules():
+    """An extra capsule (a "hand" across the tool frame) hangs below the links: the floor clearance is
+    the lowest of the links' points and its ends, each less its radius."""
+    from dh_reference import dh_transforms
+
+    rng = np.random.default_rng(6)
+    hand = (6, (0.0, -0.08, 0.03), (0.0, 0.08, 0.03), 0.025)
+    arm = dataclasses.replace(get_arm("thesis6"), extra_capsules=(hand,))
+    q = rng.uniform(arm.lower, arm.upper, (40, 6))
+    task = ReachTask(arm, floor_z=0.0)
+    got = np.asarray(sc.clearances(task, task.params, jnp.asarray(q.T, jnp.float32), jnp.zeros((0, 4, 40)), {})["floor"])
+    links, ends = [], []
+    for qi in q:
+        t = dh_transforms(arm, qi)[6]
+        links.append(ref_chain(arm, qi)[1:, 2].min() - task.link_radius)
+        ends.append(min((t[:3, :3] @ np.asarray(p) + t[:3, 3])[2] for p in hand[1:3]) - hand[3])
+    np.testing.assert_allclose(got, np.minimum(links, ends), atol=2e-6)
+    assert (np.asarray(ends) < np.asarray(links) - 1e-3).sum() >= 3  # the hand decides in some poses
+
+
 def test_sensors_and_obstacle_relative_see_the_nearest_primitive_or_floor():
     arm = get_arm("thesis6")
     q = jnp.asarray(arm.start_pose, jnp.float32)[:, None]

@@ -6,11 +6,15 @@ point), of radius ``arm.link_radii[k]`` (or the task's single ``link_radius``), 
 ``arm.link_extensions[k]`` metres beyond its start and end point along the segment, and shifted by
 ``arm.link_offsets[k]`` (metres, in the coordinates of the DH frame the link is rigid in,
 :meth:`~neuroarm.arms.spec.Arm.link_frame`). A link of zero length is a ball: its extensions have
-no direction and are dropped.
+no direction and are dropped. After the L link capsules come the arm's ``extra_capsules`` (capsule
+L + e: a segment given in the coordinates of the DH frame it is rigid in), so every function here
+returns ``arm.n_capsules`` capsules; an arm without extras gives the same program as before.
 
 Self-collision is checked between every pair of links (i, j), i < j, that are not adjacent
 (j = i + 1 share a joint and always touch) and not listed in ``arm.self_exclude`` (pairs that
-always touch over the joint range, found by the URDF import as MoveIt's setup assistant does).
+always touch over the joint range, found by the URDF import as MoveIt's setup assistant does);
+an extra capsule against every other capsule, unless both are rigid in the same frame (they never
+move against each other) or the pair is excluded.
 Touching is not a collision: only a negative signed distance is (:func:`neuroarm.geometry.collides`).
 
 All pairs go to :func:`neuroarm.geometry.capsule_capsule` in one call, feature-first
@@ -34,7 +38,8 @@ SHORT = 1e-9  # metres: a link shorter than this is a ball (no direction for its
 
 
 def checked_pairs(arm: Arm) -> tuple[tuple[int, int], ...]:
-    """The link pairs (i, j), i < j, that self-collision checks: not adjacent, not excluded.
+    """The capsule pairs (i, j), i < j, that self-collision checks: links not adjacent, an extra
+    capsule and one not rigid in its frame, neither excluded.
 
     >>> from neuroarm.arms import get_arm
     >>> checked_pairs(get_arm("planar2"))  # 3 links: (0, 2) is the only non-adjacent pair
@@ -42,21 +47,27 @@ def checked_pairs(arm: Arm) -> tuple[tuple[int, int], ...]:
     """
     skip = set(arm.self_exclude)
     n = arm.n_links
-    return tuple((i, j) for i in range(n) for j in range(i + 2, n) if (i, j) not in skip)
+    links = tuple((i, j) for i in range(n) for j in range(i + 2, n) if (i, j) not in skip)
+    return links + tuple((i, j) for j in range(n, arm.n_capsules) for i in range(j)
+                         if (i, j) not in skip and arm.capsule_frame(i) != arm.capsule_frame(j))
 
 
 def radii(arm: Arm, default_radius, dtype=jnp.float32) -> jax.Array:
-    """Each link's capsule radius (L,) metres: ``arm.link_radii``, else ``default_radius`` for all."""
-    if arm.link_radii is None:
-        return jnp.full((arm.n_links,), default_radius, dtype)
-    return jnp.asarray(arm.link_radii, dtype)
+    """Each capsule's radius (C,) metres: ``arm.link_radii`` (else ``default_radius`` for every
+    link), then the extra capsules' own."""
+    r = (jnp.full((arm.n_links,), default_radius, dtype) if arm.link_radii is None
+         else jnp.asarray(arm.link_radii, dtype))
+    if arm.extra_capsules:
+        r = jnp.concatenate([r, jnp.asarray([c[3] for c in arm.extra_capsules], dtype)])
+    return r
 
 
 def link_capsules(arm: Arm, q: jax.Array, default_radius) -> tuple[jax.Array, jax.Array, jax.Array]:
     """The link capsules of joint-first poses ``q`` (J, ...) rad.
 
-    Returns (p0, p1, radius): segment starts and ends (3, L, ...) metres with the extensions
-    applied, and the radii (L,) metres (``default_radius`` where the arm has no ``link_radii``).
+    Returns (p0, p1, radius): segment starts and ends (3, C, ...) metres with the extensions
+    applied, and the radii (C,) metres (``default_radius`` where the arm has no ``link_radii``):
+    the L links' capsules, then the extra ones (C = ``arm.n_capsules``).
 
     >>> from neuroarm.arms import get_arm
     >>> p0, p1, r = link_capsules(get_arm("planar2"), jnp.zeros((2, 4)), 0.05)
@@ -70,15 +81,34 @@ def link_capsules(arm: Arm, q: jax.Array, default_radius) -> tuple[jax.Array, ja
     if arm.link_offsets is not None:
         shift = _offsets(arm, q)  # (3, L, ...)
         p0, p1 = p0 + shift, p1 + shift
-    if arm.link_extensions is None:
-        return p0, p1, r
-    ext = np.asarray(arm.link_extensions, np.float64)  # (L, 2)
-    shape = (arm.n_links,) + (1,) * (q.ndim - 1)
-    e0, e1 = (jnp.asarray(ext[:, k].reshape(shape), q.dtype) for k in range(2))
-    d = p1 - p0
-    length = jnp.sqrt(jnp.maximum(jnp.sum(d * d, axis=0), TINY))
-    u = jnp.where(length > SHORT, d / length, 0.0)  # unit direction; 0 for a ball
-    return p0 - e0 * u, p1 + e1 * u, r
+    if arm.link_extensions is not None:
+        ext = np.asarray(arm.link_extensions, np.float64)  # (L, 2)
+        shape = (arm.n_links,) + (1,) * (q.ndim - 1)
+        e0, e1 = (jnp.asarray(ext[:, k].reshape(shape), q.dtype) for k in range(2))
+        d = p1 - p0
+        length = jnp.sqrt(jnp.maximum(jnp.sum(d * d, axis=0), TINY))
+        u = jnp.where(length > SHORT, d / length, 0.0)  # unit direction; 0 for a ball
+        p0, p1 = p0 - e0 * u, p1 + e1 * u
+    if arm.extra_capsules:
+        x0, x1 = _extras(arm, q, pts)  # (3, E, ...)
+        p0, p1 = jnp.concatenate([p0, x0], axis=1), jnp.concatenate([p1, x1], axis=1)
+    return p0, p1, r
+
+
+def _extras(arm: Arm, q: jax.Array, pts: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """The extra capsules' segment ends in world coordinates, (3, E, ...) each: o_f + R_f p for the
+    origin o_f (chain point f) and rotation R_f of each capsule's frame f."""
+    batch = q.shape[1:]
+    rotations: dict = {}
+    ends: tuple[list, list] = ([], [])
+    for f, a, b, _ in arm.extra_capsules:
+        if f not in rotations:
+            rotations[f] = chain_frames(arm, q, f)[1]  # rows of R_f: r[i][j] = (R_f)_ij
+        rot = rotations[f]
+        for out, p in zip(ends, (a, b)):
+            w = [pts[f, i] + sum((rot[i][j] * p[j] for j in range(3) if p[j] != 0.0), 0.0) for i in range(3)]
+            out.append(jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), batch) for x in w]))
+    return jnp.stack(ends[0], axis=1), jnp.stack(ends[1], axis=1)
 
 
 def _offsets(arm: Arm, q: jax.Array) -> jax.Array:
@@ -137,7 +167,7 @@ def find_exclusions(arm: Arm, default_radius: float, n_poses: int = 1000, seed: 
     drawn uniformly within the limits of the active joints (inactive joints at ``fixed``), and
     pairs in contact in the start pose. Adjacent links are always excluded and not listed;
     ``arm.self_exclude`` is ignored (every non-adjacent pair is tested). Returns
-    {(i, j): reason}, the reason naming the links (``names``, one per link, if given).
+    {(i, j): reason}, the reason naming the capsules (``names``, one per capsule, if given).
     """
     free = dataclasses.replace(arm, self_exclude=())
     pairs = checked_pairs(free)
@@ -149,7 +179,10 @@ def find_exclusions(arm: Arm, default_radius: float, n_poses: int = 1000, seed: 
         q[:, j] = rng.uniform(arm.lower[j], arm.upper[j], n_poses)
     q = np.vstack([np.asarray(arm.start_pose, np.float64)[None], q])  # pose 0: the start pose
     d = np.asarray(_pair_distances_jit(free, jnp.asarray(q.T, jnp.float32), jnp.float32(default_radius)))
-    label = (lambda k: f"link {k} ({names[k]})") if names else (lambda k: f"link {k}")
+    def label(k: int) -> str:
+        what = f"link {k}" if k < arm.n_links else f"capsule {k} (extra {k - arm.n_links})"
+        return f"{what} ({names[k]})" if k < len(names) else what
+
     out = {}
     for p, (i, j) in enumerate(pairs):
         hits = int((d[p, 1:] < 0.0).sum())

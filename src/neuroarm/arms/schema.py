@@ -74,7 +74,7 @@ def _pair(value):
         value = value["links"]
     if (not isinstance(value, (list, tuple)) or len(value) != 2
             or not all(isinstance(i, int) and not isinstance(i, bool) for i in value)):
-        raise ValueError(f"expected 2 link indices [i, j], got {value!r}")
+        raise ValueError(f"expected 2 capsule indices [i, j], got {value!r}")
     return tuple(value)
 
 
@@ -89,6 +89,16 @@ Pair = Annotated[tuple[int, int], BeforeValidator(_pair)]
 Extension = Annotated[tuple[Number, Number], BeforeValidator(_extension)]  # negative: shortened
 
 
+class ExtraCapsule(_Strict):
+    """A capsule rigid in DH frame ``frame``: the segment ``p0``-``p1`` in that frame's coordinates."""
+
+    frame: int = Field(ge=1, strict=True)  # 1 .. tool frame (checked against the arm); not a bool, string or float
+    p0: Triple  # metres
+    p1: Triple  # metres
+    radius: Length  # metres
+    name: str = ""  # a label for the reader (the body it holds): read, not kept in the arm
+
+
 class CollisionSection(_Strict):
     """Link capsules (docs/arms.md "Collision geometry"): link k joins chain points k and k+1."""
 
@@ -96,6 +106,7 @@ class CollisionSection(_Strict):
     link_extensions: Optional[list[Extension]] = None  # metres beyond each link's start and end point (< 0: shorter)
     self_exclude: list[Pair] = []  # link pairs never checked for self-collision (adjacent ones always are not)
     link_offsets: Optional[list[Triple]] = None  # metres, each link's capsule shifted in its own DH frame
+    extra_capsules: list[ExtraCapsule] = []  # capsules beyond one per link, rigid in a DH frame (indices L, L+1, ...)
 
 
 class ArmFile(_Strict):
@@ -111,7 +122,7 @@ class ArmFile(_Strict):
 
 ANGLE_KEYS = ("alpha", "theta_offset", "lower", "upper", "fixed")
 _SECTIONS: dict[str, type[BaseModel]] = {"joints": JointRow, "tool": ToolSection, "base": BaseSection,
-                                         "collision": CollisionSection}
+                                         "collision": CollisionSection, "extra_capsules": ExtraCapsule}
 
 
 def parse_arm_file(data, where: str) -> ArmFile:
@@ -124,7 +135,9 @@ def parse_arm_file(data, where: str) -> ArmFile:
     try:
         spec = ArmFile.model_validate(data)
     except ValidationError as exc:
-        raise UserError(f"{where}: {_one_line(exc.errors()[0])}") from None
+        errors = exc.errors()  # a misspelt key first: it is why a required one is missing
+        raise UserError(f"{where}: {_one_line(next((e for e in errors if e['type'] == 'extra_forbidden'), errors[0]))}") \
+            from None
     if spec.angles is None and (written := first_angle(spec)):
         raise UserError(f"{where}: {written} is an angle but the file gives no unit; add 'angles: degrees' or "
                         f"'angles: radians'")
@@ -157,7 +170,7 @@ def _where(loc: tuple) -> str:
 def _one_line(err: dict) -> str:
     loc = tuple(err["loc"])
     if err["type"] == "extra_forbidden":
-        model = _SECTIONS.get(loc[0], ArmFile) if len(loc) > 1 else ArmFile
+        model = next((_SECTIONS[k] for k in reversed(loc[:-1]) if k in _SECTIONS), ArmFile)  # the innermost section
         known = list(model.model_fields)
         close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.5)
         hint = f"did you mean {close[0]!r}?" if close else f"known keys: {', '.join(known)}"

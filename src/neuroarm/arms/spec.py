@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from pathlib import Path
 
@@ -64,6 +65,11 @@ class Arm:
         link_offsets: per link, a shift of its capsule (metres) in the coordinates of the DH frame
             the link is rigid in (:meth:`link_frame`), so a capsule can lie on a body whose axis is
             beside the DH line (None: no shift).
+        extra_capsules: capsules beyond the one per link, each ``(frame, p0, p1, radius)``: the
+            segment from ``p0`` to ``p1`` (metres, in the coordinates of DH frame ``frame``, 1..
+            ``tool_frame``, the frame it is rigid in) and its radius, for a body that one capsule
+            along its DH link overstates (a hand across the flange axis). Capsule index
+            :attr:`n_links` + e in ``self_exclude`` and everywhere capsules are listed.
     """
 
     name: str
@@ -86,6 +92,7 @@ class Arm:
     link_extensions: tuple[tuple[float, float], ...] | None = None
     self_exclude: tuple[tuple[int, int], ...] = ()
     link_offsets: tuple[tuple[float, float, float], ...] | None = None
+    extra_capsules: tuple[tuple[int, tuple[float, float, float], tuple[float, float, float], float], ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.d)
@@ -142,13 +149,31 @@ class Arm:
             for k, off in enumerate(self.link_offsets):
                 if len(off) != 3 or not all(math.isfinite(v) for v in off):
                     raise UserError(f"arm {self.name!r}: link {k} offset {list(off)} must be 3 finite numbers (metres)")
+        extras = []
+        for e, cap in enumerate(self.extra_capsules):
+            try:
+                f, p0, p1, r = cap
+                p0, p1, r = tuple(float(v) for v in p0), tuple(float(v) for v in p1), float(r)
+            except (TypeError, ValueError):
+                raise UserError(f"arm {self.name!r}: extra capsule {e} must be (frame, [x, y, z], [x, y, z], radius), "
+                                f"got {cap!r}") from None
+            if isinstance(f, bool) or not isinstance(f, numbers.Integral) or not 1 <= f <= self.tool_frame:
+                frames = f"a DH frame 1..{self.tool_frame}" if self.tool_frame else "a DH frame 1..tool_frame (this arm has none)"
+                raise UserError(f"arm {self.name!r}: extra capsule {e} frame {f!r} must be {frames}")
+            if len(p0) != 3 or len(p1) != 3 or not all(math.isfinite(v) for v in (*p0, *p1)):
+                raise UserError(f"arm {self.name!r}: extra capsule {e} end points must be 3 finite numbers each (metres)")
+            if not (math.isfinite(r) and r >= 0.0):
+                raise UserError(f"arm {self.name!r}: extra capsule {e} radius {r} must be a finite number >= 0 (metres)")
+            extras.append((int(f), p0, p1, r))
+        object.__setattr__(self, "extra_capsules", tuple(extras))  # hashable plain numbers: the arm is a jit static
+        n_caps = n_links + len(self.extra_capsules)
         seen = set()
         for pair in self.self_exclude:
             if len(pair) != 2 or not all(isinstance(i, int) and not isinstance(i, bool) for i in pair):
-                raise UserError(f"arm {self.name!r}: self_exclude entry {list(pair)} must be 2 link indices")
+                raise UserError(f"arm {self.name!r}: self_exclude entry {list(pair)} must be 2 capsule indices")
             i, j = pair
-            if not 0 <= i < j < n_links:
-                raise UserError(f"arm {self.name!r}: self_exclude pair {list(pair)} needs 0 <= i < j <= {n_links - 1}")
+            if not 0 <= i < j < n_caps:
+                raise UserError(f"arm {self.name!r}: self_exclude pair {list(pair)} needs 0 <= i < j <= {n_caps - 1}")
             if (i, j) in seen:
                 raise UserError(f"arm {self.name!r}: self_exclude pair {list(pair)} is listed twice")
             seen.add((i, j))
@@ -162,6 +187,16 @@ class Arm:
     def n_links(self) -> int:
         """Number of link segments L (chain points - 1 = ``tool_frame + 1``)."""
         return self.tool_frame + 1
+
+    @property
+    def n_capsules(self) -> int:
+        """Number of collision capsules: one per link, then the ``extra_capsules``."""
+        return self.tool_frame + 1 + len(self.extra_capsules)
+
+    def capsule_frame(self, c: int) -> int:
+        """The DH frame capsule ``c`` is rigid in: :meth:`link_frame` for a link's, the given frame
+        for an extra one."""
+        return self.link_frame(c) if c < self.n_links else self.extra_capsules[c - self.n_links][0]
 
     def link_length(self, k: int) -> float:
         """Length (m) of link ``k``'s segment, the same in every pose: the DH row's hypot(a, d), or
@@ -232,6 +267,7 @@ def arm_from_dict(data: dict, source: str = "") -> Arm:
         link_extensions=None if spec.collision.link_extensions is None else tuple(spec.collision.link_extensions),
         self_exclude=tuple(spec.collision.self_exclude),
         link_offsets=None if spec.collision.link_offsets is None else tuple(spec.collision.link_offsets),
+        extra_capsules=tuple((c.frame, c.p0, c.p1, c.radius) for c in spec.collision.extra_capsules),
     )
     if tool_spread(arm) < 1e-6:
         raise UserError(f"{where}: degenerate arm: the tool point does not move (zero reach: every link length d, a "
@@ -286,6 +322,9 @@ def arm_to_dict(arm: Arm, joint_names: tuple[str, ...] = (), exclude_reasons: di
         collision["link_extensions"] = [list(e) for e in arm.link_extensions]
     if arm.link_offsets is not None:
         collision["link_offsets"] = [list(o) for o in arm.link_offsets]
+    if arm.extra_capsules:
+        collision["extra_capsules"] = [{"frame": f, "p0": list(p0), "p1": list(p1), "radius": r}
+                                       for f, p0, p1, r in arm.extra_capsules]
     if arm.self_exclude:
         reasons = exclude_reasons or {}
         collision["self_exclude"] = [{"links": list(p), "reason": reasons[p]} if p in reasons else list(p)

@@ -69,9 +69,11 @@ def _clearance(arm: Arm, q: jax.Array, radius, obstacles: dict) -> jax.Array:
 
 def uniform_links(arm: Arm) -> Arm:
     """``arm`` with its own link capsules dropped (every ``link_*`` geometry field None: radii,
-    extensions, offsets), so each link is the capsule of a caller's single radius around its DH
-    segment, as :mod:`neuroarm.scenes.generate` admits scenarios; self-collision exclusions stay."""
-    return dataclasses.replace(arm, **{f.name: None for f in dataclasses.fields(arm) if f.name.startswith("link_")})
+    extensions, offsets; no extra capsules), so each link is the capsule of a caller's single radius
+    around its DH segment, as :mod:`neuroarm.scenes.generate` admits scenarios; the self-collision
+    exclusions between links stay."""
+    return dataclasses.replace(arm, **{f.name: None for f in dataclasses.fields(arm) if f.name.startswith("link_")},
+                               extra_capsules=(), self_exclude=tuple(p for p in arm.self_exclude if p[1] < arm.n_links))
 
 
 def scenario_obstacles(obstacles: ObstacleSet, i: int) -> ObstacleSet:

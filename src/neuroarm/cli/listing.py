@@ -52,6 +52,8 @@ def arms(
         active = "".join("1" if a else "0" for a in arm.active)
         grip = " + gripper" if arm.gripper else ""
         radii = "task's" if arm.link_radii is None else f"{min(arm.link_radii):.3f}-{max(arm.link_radii):.3f}"
+        n_extra = len(arm.extra_capsules)
+        radii += f" + {n_extra} extra capsule{'s' if n_extra > 1 else ''}" if n_extra else ""
         table.add_row(arm.name, f"{arm.n_joints}{grip}", active, limits, f"{arm.reach():.2f}",
                       f"frame {arm.tool_frame}", f"{radii}, {len(arm.self_exclude)} pairs excluded", arm.source)
     console.print(table)

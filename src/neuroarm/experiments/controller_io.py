@@ -32,6 +32,8 @@ def arm_from_meta(a: dict) -> Arm:
     for k in ("link_extensions", "self_exclude", "link_offsets"):  # lists of pairs and triples
         if fields.get(k) is not None:
             fields[k] = tuple(tuple(p) for p in fields[k])
+    if fields.get("extra_capsules"):  # [frame, p0, p1, radius] each
+        fields["extra_capsules"] = tuple((int(f), tuple(p0), tuple(p1), r) for f, p0, p1, r in fields["extra_capsules"])
     if fields.get("gripper") is not None:
         fields["gripper"] = Gripper(**fields["gripper"])
     return Arm(**fields)
@@ -67,6 +69,8 @@ def arm_dict(arm: Arm) -> dict:
         links["self_exclude"] = [list(p) for p in arm.self_exclude]
     if arm.link_offsets is not None:
         links["link_offsets"] = [list(o) for o in arm.link_offsets]
+    if arm.extra_capsules:
+        links["extra_capsules"] = [[f, list(p0), list(p1), r] for f, p0, p1, r in arm.extra_capsules]
     return {**{k: getattr(arm, k) for k in keys}, "gripper": gripper, **links}
 
 

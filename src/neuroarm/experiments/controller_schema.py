@@ -23,7 +23,7 @@ from neuroarm.arms import Arm
 from neuroarm.errors import UserError
 
 # added after format 1 files were written; their defaults when absent
-_OPTIONAL_ARM_FIELDS = ("start", "link_radii", "link_extensions", "self_exclude", "link_offsets")
+_OPTIONAL_ARM_FIELDS = ("start", "link_radii", "link_extensions", "self_exclude", "link_offsets", "extra_capsules")
 
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
@@ -123,7 +123,9 @@ def check_arm_keys(arm: dict, source: str) -> None:
              "tuple[float, ...] | None": "numbers or null", "int": "an integer", "str": "a string",
              "tuple[tuple[float, float], ...] | None": "number pairs or null",
              "tuple[tuple[int, int], ...]": "integer pairs",
-             "tuple[tuple[float, float, float], ...] | None": "number triples or null"}
+             "tuple[tuple[float, float, float], ...] | None": "number triples or null",
+             "tuple[tuple[int, tuple[float, float, float], tuple[float, float, float], float], ...]":
+                 "[frame, [x, y, z], [x, y, z], radius] lists"}
     fields = {f.name: f for f in dataclasses.fields(Arm)}
     for name in sorted(set(arm) - set(fields)):
         raise UserError(f"{source}: key 'arm.{name}': not a field of an arm")
@@ -144,6 +146,10 @@ def check_arm_keys(arm: dict, source: str) -> None:
               "integer pairs": lambda: isinstance(v, list) and all(
                   isinstance(p, list) and len(p) == 2 and all(isinstance(x, int) and not isinstance(x, bool)
                                                               for x in p) for p in v),
+              "[frame, [x, y, z], [x, y, z], radius] lists": lambda: isinstance(v, list) and all(
+                  isinstance(c, list) and len(c) == 4 and isinstance(c[0], int) and not isinstance(c[0], bool)
+                  and all(isinstance(p, list) and len(p) == 3 and all(map(number, p)) for p in c[1:3])
+                  and number(c[3]) for c in v),
               "an integer": lambda: isinstance(v, int) and not isinstance(v, bool),
               "a string": lambda: isinstance(v, str)}.get(kind, lambda: True)()
         if not ok:

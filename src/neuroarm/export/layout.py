@@ -211,7 +211,8 @@ def scene_layout(task: ReachTask) -> dict | None:
                       "count of each kind",
             "parameters": {k: list(PARAMETERS[k]) for k in slots},
             "collision_kinds": {"1": "obstacle (a sphere or primitive)", "2": "floor", "3": "self (two links)"},
-            "links": "capsules: link_radii, link_extensions, link_offsets and self_exclude of arm_model, else link_radius"}
+            "links": "capsules: link_radii, link_extensions, link_offsets, extra_capsules and self_exclude of arm_model, "
+                     "else link_radius"}
 
 
 def us_per_call(fn, *args, seconds: float = 0.2, repeats: int = 5) -> float:

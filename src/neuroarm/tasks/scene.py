@@ -209,17 +209,19 @@ def _per_link(radii: jax.Array, q: jax.Array) -> jax.Array:
 def _floor(task, params, q: jax.Array) -> jax.Array:
     """Floor clearance (...) of every link but the first (it stands on the floor): the lower end
     point's height above ``floor_z`` less the link's radius, unrolled on the chain's coordinates
-    (an arm with link extensions or offsets takes its capsules' end points)."""
+    (an arm with link extensions, offsets or extra capsules takes its capsules' end points; every
+    extra capsule is checked)."""
     arm = task.arm
-    if arm.link_extensions is None and arm.link_offsets is None:
+    if arm.link_extensions is None and arm.link_offsets is None and not arm.extra_capsules:
         pts = _point_coordinates(arm, q)
         ends = [(pts[i][2], pts[i + 1][2]) for i in range(arm.n_links)]
     else:
         p0s, p1s, _ = link_capsules(arm, q, params.link_radius)
-        ends = [(p0s[2, i], p1s[2, i]) for i in range(arm.n_links)]
+        ends = [(p0s[2, i], p1s[2, i]) for i in range(arm.n_capsules)]
     floor = None
     for i, (z0, z1) in enumerate(ends[1:], start=1):
         r = task.floor_link_radius if task.floor_link_radius is not None else \
+            arm.extra_capsules[i - arm.n_links][3] if i >= arm.n_links else \
             arm.link_radii[i] if arm.link_radii is not None else params.link_radius
         floor = _min(floor, jnp.minimum(z0, z1) - task.floor_z - r)
     return floor

@@ -123,17 +123,17 @@ def _slots(x, n: int) -> list:
 
 
 def link_capsules(task, points, rotations_of):
-    """(ends0, ends1, radii) of the links: L end point triples each, the radii (L,) float32
-    (:func:`neuroarm.arms.links.link_capsules`). ``points``: the chain points (triples, values or
-    Duals); ``rotations_of(f)``: the rows of frame f's rotation."""
+    """(ends0, ends1, radii) of the capsules: C end point triples each, the radii (C,) float32
+    (:func:`neuroarm.arms.links.link_capsules`: the L links', then the extra ones). ``points``: the
+    chain points (triples, values or Duals); ``rotations_of(f)``: the rows of frame f's rotation."""
     arm = task.arm
     n = len(points) - 1
     radii = getattr(arm, "link_radii", None)
     r = np.full((n,), task.link_radius, np.float32) if radii is None else np.asarray(radii, np.float32)
     p0, p1 = list(points[:-1]), list(points[1:])
     offsets = getattr(arm, "link_offsets", None)
+    rotations: dict = {}
     if offsets is not None:
-        rotations = {}
         for k, o in enumerate(offsets):
             f = min(k + 1, arm.tool_frame)
             if f not in rotations and any(o):
@@ -144,9 +144,7 @@ def link_capsules(task, points, rotations_of):
             p0[k] = tuple(p0[k][i] + w[i] for i in range(3))
             p1[k] = tuple(p1[k][i] + w[i] for i in range(3))
     ext = getattr(arm, "link_extensions", None)
-    if ext is None:
-        return p0, p1, r
-    for k in range(n):
+    for k in range(n if ext is not None else 0):
         e0, e1 = np.float32(ext[k][0]), np.float32(ext[k][1])
         d = [p1[k][i] - p0[k][i] for i in range(3)]
         length = sqrt(maximum(d[0] * d[0] + d[1] * d[1] + d[2] * d[2], TINY))
@@ -154,6 +152,16 @@ def link_capsules(task, points, rotations_of):
         u = [where(big, di / length, 0.0) for di in d]
         p0[k] = tuple(p0[k][i] - e0 * u[i] for i in range(3))
         p1[k] = tuple(p1[k][i] + e1 * u[i] for i in range(3))
+    extras = getattr(arm, "extra_capsules", None) or ()
+    for f, a, b, _ in extras:  # o_f + R_f p, as neuroarm.arms.links._extras
+        if f not in rotations:
+            rotations[f] = rotations_of(f)
+        rot = rotations[f]
+        for out, end in ((p0, a), (p1, b)):
+            out.append(tuple(points[f][i] + sum((rot[i][j] * np.float32(end[j]) for j in range(3) if end[j] != 0.0),
+                                                0.0) for i in range(3)))
+    if extras:
+        r = np.concatenate([r, np.asarray([c[3] for c in extras], np.float32)])
     return p0, p1, r
 
 
@@ -172,9 +180,13 @@ def capsules_of(task, q: np.ndarray, duals: bool = False):
 
 
 def _checked_pairs(arm) -> list[tuple[int, int]]:
+    """neuroarm.arms.links.checked_pairs (on an arm or an exported kit's arm)."""
     skip = {tuple(p) for p in (getattr(arm, "self_exclude", None) or ())}
     n = arm.tool_frame + 1
-    return [(i, j) for i in range(n) for j in range(i + 2, n) if (i, j) not in skip]
+    extras = getattr(arm, "extra_capsules", None) or ()
+    frame = [min(k + 1, arm.tool_frame) for k in range(n)] + [c[0] for c in extras]
+    return [(i, j) for i in range(n) for j in range(i + 2, n) if (i, j) not in skip] + \
+        [(i, j) for j in range(n, n + len(extras)) for i in range(j) if (i, j) not in skip and frame[i] != frame[j]]
 
 
 def _min(a, b):
@@ -257,9 +269,10 @@ def _floor(task, p0s, p1s):
     offsets: the same numbers)."""
     arm, floor = task.arm, None
     radii = getattr(arm, "link_radii", None)
+    extras, n = getattr(arm, "extra_capsules", None) or (), arm.tool_frame + 1
     for i in range(1, len(p0s)):
         r = task.floor_link_radius if task.floor_link_radius is not None else \
-            radii[i] if radii is not None else task.link_radius
+            extras[i - n][3] if i >= n else radii[i] if radii is not None else task.link_radius
         floor = _min(floor, minimum(p0s[i][2], p1s[i][2]) - task.floor_z - r)
     return floor
 
