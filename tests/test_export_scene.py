@@ -46,6 +46,15 @@ def _arm(name: str):
     return dataclasses.replace(arm, extra_capsules=extras, self_exclude=arm.self_exclude + ((1, 8), (3, 8)))
 
 
+def _kit_task(task):
+    """``task`` on the export kit's own classes (neuroarm_kit/spec.py), from its io.json fields."""
+    from neuroarm.experiments.controller_io import arm_dict
+    from neuroarm.export import kit_spec
+    from neuroarm.tasks.serialize import task_to_dict
+
+    return kit_spec.Task(kit_spec.Arm(json.loads(json.dumps(arm_dict(task.arm)))), json.loads(json.dumps(task_to_dict(task))))
+
+
 def _setup(arm_name: str, seed: int = 0, slots=SLOTS, **task_fields):
     rng = np.random.default_rng(seed)
     arm = _arm(arm_name)
@@ -81,9 +90,12 @@ def test_clearances_hit_kinds_and_nearest_surface_equal_the_simulator(setup):
     none = np.zeros((E, 0, 4), np.float32)
     want = jax.jit(lambda x: scene_core.clearances(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
     got = scene_numpy.clearances(task, scene_numpy.capsules_of(task, q), none, ours_scene)
-    assert set(got) == set(want) == {"obstacle", "self"}
+    kit = _kit_task(task)  # the export kit's own classes, as an exported controller reads io.json
+    on_kit = scene_numpy.clearances(kit, scene_numpy.capsules_of(kit, q), none, scene_numpy.scene_arrays(kit, scenes))
+    assert set(got) == set(want) == set(on_kit) == {"obstacle", "self"}
     for k in want:
         np.testing.assert_allclose(got[k], np.asarray(want[k]), rtol=0, atol=1e-6)
+        np.testing.assert_array_equal(on_kit[k], got[k])
     kinds = jax.jit(lambda x: scene_core.hit_kind(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
     ours = scene_numpy.hit_kind(task, q, none, ours_scene)
     assert np.array_equal(ours, np.asarray(kinds))
@@ -311,24 +323,3 @@ def test_field_point_distances_are_zero_length_capsules_in_the_simulator_and_the
     twin = np.sort(np.stack([np.broadcast_to(np.asarray(g), (E,)) for g in twin]), axis=0)  # its own order of balls
     np.testing.assert_allclose(twin, np.sort(closed[0], axis=0), rtol=0, atol=1e-6)
 
-
-def test_the_twin_on_an_exported_kit_arm_with_extra_capsules_and_a_floor():
-    """thesis6-hand above a floor: the clearances of every kind (primitives, floor, self) by the twin on the
-    export kit's own classes (io.json's arm_model and task, as an exported controller reads them) equal the
-    simulator's, and an extra capsule decides the floor clearance in some poses."""
-    from neuroarm.experiments.controller_io import arm_dict
-    from neuroarm.export import kit_spec
-    from neuroarm.tasks.serialize import task_to_dict
-
-    task, scenes, _, jax_scene, q = _setup("thesis6-hand", seed=9, slots=SLOTS[:2], floor_z=-0.3)
-    kit = kit_spec.Task(kit_spec.Arm(json.loads(json.dumps(arm_dict(task.arm)))), json.loads(json.dumps(task_to_dict(task))))
-    spheres, none = jnp.zeros((0, 4, E)), np.zeros((E, 0, 4), np.float32)
-    want = jax.jit(lambda x: scene_core.clearances(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
-    got = scene_numpy.clearances(kit, scene_numpy.capsules_of(kit, q), none, scene_numpy.scene_arrays(kit, scenes))
-    assert set(got) == set(want) == {"obstacle", "floor", "self"}
-    for k in want:
-        np.testing.assert_allclose(got[k], np.asarray(want[k]), rtol=0, atol=1e-6)
-    links = dataclasses.replace(task, arm=dataclasses.replace(task.arm, extra_capsules=(),
-                                                              self_exclude=get_arm("thesis6").self_exclude))
-    floor = scene_numpy.clearances(links, scene_numpy.capsules_of(links, q), none, scene_numpy.scene_arrays(links, scenes))
-    assert (got["floor"] < floor["floor"] - 1e-3).sum() >= 3

@@ -95,8 +95,10 @@ def test_floor_clearance_is_the_lowest_link_point_above_the_floor():
 
 def test_floor_clearance_covers_the_extra_capsules():
     """An extra capsule (a "hand" across the tool frame) hangs below the links: the floor clearance is
-    the lowest of the links' points and its ends, each less its radius."""
+    the lowest of the links' points and its ends, each less its radius; the export's NumPy twin gives the same."""
     from dh_reference import dh_transforms
+
+    from neuroarm.tasks import scene_numpy
 
     rng = np.random.default_rng(6)
     hand = (6, (0.0, -0.08, 0.03), (0.0, 0.08, 0.03), 0.025)
@@ -111,6 +113,8 @@ def test_floor_clearance_covers_the_extra_capsules():
         ends.append(min((t[:3, :3] @ np.asarray(p) + t[:3, 3])[2] for p in hand[1:3]) - hand[3])
     np.testing.assert_allclose(got, np.minimum(links, ends), atol=2e-6)
     assert (np.asarray(ends) < np.asarray(links) - 1e-3).sum() >= 3  # the hand decides in some poses
+    twin = scene_numpy.clearances(task, scene_numpy.capsules_of(task, q.astype(np.float32)), np.zeros((40, 0, 4)), {})
+    np.testing.assert_allclose(twin["floor"], got, rtol=0, atol=1e-6)
 
 
 def test_sensors_and_obstacle_relative_see_the_nearest_primitive_or_floor():
