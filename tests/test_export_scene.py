@@ -214,7 +214,8 @@ SMALL_SCENE = {  # oscar6-wrist on a floor with one box between start and target
 
 
 def test_check_passes_for_a_small_scene_reach_run(tmp_path):
-    """``export --check`` on a scene-reach run in make test (issue 18): oscar6-wrist in a floor-and-box scene
+    """``export --check`` on a scene-reach run in make test (issue 18): oscar6-wrist with an extra capsule (a
+    "hand" across its tool frame: the kit's capsules, barrier and clearance field carry it) in a floor-and-box scene
     (its scene rollout compiles in about 18 s, thesis6's in 28 s),
     12 test scenarios, ONNX (the NumPy format shares the kit; its network is checked by the other
     families). The UR5 in table-boxes, both formats, is the slow test above."""
@@ -226,7 +227,8 @@ def test_check_passes_for_a_small_scene_reach_run(tmp_path):
     from neuroarm.scenes.schema import parse_scene
 
     scene = parse_scene(SMALL_SCENE, "small scene")
-    task = random_run_dir(tmp_path / "run", "scene-reach", get_arm("oscar6-wrist"), scene)
+    arm = dataclasses.replace(get_arm("oscar6-wrist"), extra_capsules=((4, (0.0, -0.04, 0.02), (0.0, 0.04, 0.02), 0.02),))
+    task = random_run_dir(tmp_path / "run", "scene-reach", arm, scene)
     assert dict(task.scene_slots) == {"halfspace": 1, "box": 1} and task.self_collision
     # the kit runs the turn's code path (oscar6-wrist has no null space, so little of the turn survives the
     # projection); its numbers are checked on the Panda in tests/tasks/test_approach.py

@@ -96,8 +96,8 @@ def dressed(arm, rng, exclude, offsets=True, extras=False):
                                extra_capsules=extra)
 
 
-@pytest.mark.parametrize("name, exclude, extras", [("ur5", ((0, 2), (1, 4)), False), ("thesis6", (), False),
-                                                   ("puma560", ((2, 5),), False), ("ur5", ((0, 2), (0, 7)), True)])
+@pytest.mark.parametrize("name, exclude, extras", [("ur5", ((0, 2), (1, 4), (0, 7)), True), ("thesis6", (), False),
+                                                   ("puma560", ((2, 5),), False)])
 def test_pair_distances_and_self_clearance_match_coal(name, exclude, extras):
     rng = np.random.default_rng(7)
     arm = dressed(get_arm(name), rng, exclude, extras=extras)

@@ -347,8 +347,7 @@ def test_hildreth_is_the_projection_onto_the_half_spaces():
 
 
 def test_every_links_barrier_holds_and_the_twin_follows():
-    """``filter_links``: thesis6 with two extra capsules (test_export_scene's "thesis6-hand") in random scenes (a
-    half-space, spheres, self-collision), each asked step 15 degrees
+    """``filter_links``: thesis6 in random scenes (a half-space, spheres, self-collision), each asked step 15 degrees
     toward its nearest obstacle. The rows' least is the least clearance; the twin's rows and their
     gradients are the simulator's (``scene.link_rows`` and its JVPs); the exported twin's
     ``reach_numpy.link_barrier`` equals the simulator's ``safety.link_barrier``; with enough sweeps every
@@ -360,8 +359,8 @@ def test_every_links_barrier_holds_and_the_twin_follows():
     from neuroarm.tasks import scene as scene_core
 
     # sphere primitives, not boxes: the same per-link rows, compiled in a fraction of the time (make test)
-    task, scenes, _, jax_scene, q = _setup("thesis6-hand", seed=5, slots=(("halfspace", 1), ("sphere", 2)),
-                                           safety_margin=0.01, filter_links=3)
+    task, scenes, _, jax_scene, q = _setup("thesis6", seed=5, slots=(("halfspace", 1), ("sphere", 2)), safety_margin=0.01,
+                                           filter_links=3)
     e = q.shape[0]
     ours = reach_numpy.reset(task, q, np.zeros((e, 3), np.float32), scene=scenes)
     c, g = scene_numpy.link_barrier_rows(task, q, ours.spheres, ours.scene)  # (E, M), (E, M, n)
