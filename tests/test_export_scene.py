@@ -96,6 +96,12 @@ def test_clearances_hit_kinds_and_nearest_surface_equal_the_simulator(setup):
     for k in want:
         np.testing.assert_allclose(got[k], np.asarray(want[k]), rtol=0, atol=1e-6)
         np.testing.assert_array_equal(on_kit[k], got[k])
+    if task.arm.extra_capsules:  # the extra capsules decide some of the clearances
+        bare = dataclasses.replace(task, arm=dataclasses.replace(task.arm, extra_capsules=(),
+                                                                 self_exclude=get_arm("thesis6").self_exclude))
+        links = scene_numpy.clearances(bare, scene_numpy.capsules_of(bare, q), none, ours_scene)
+        decided = {k: int((got[k] < links[k] - 1e-3).sum()) for k in got}  # measured: 15 obstacle, 2 self of 48
+        assert decided["obstacle"] >= 3 and decided["self"] >= 1, decided
     kinds = jax.jit(lambda x: scene_core.hit_kind(task, task.params, x, spheres, jax_scene))(jnp.asarray(q.T))
     ours = scene_numpy.hit_kind(task, q, none, ours_scene)
     assert np.array_equal(ours, np.asarray(kinds))

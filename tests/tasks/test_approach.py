@@ -127,6 +127,7 @@ def test_a_scene_without_approach_keeps_its_digest():
     assert scene_digest(turned) != scene_digest(tb)
 
 
+@pytest.mark.slow  # 54 s in make test (2026-12-18); the kit's turn runs in make test's export --check of a scene-reach run
 def test_the_cartesian_step_with_the_turn_equals_its_twin_and_keeps_the_tools_step():
     """The whole residual Cartesian step (damped least squares, the clearance field of a sphere near
     the links, the turn, its null-space projection, the scaling to max_delta) in the simulator and the

@@ -346,6 +346,7 @@ def test_hildreth_is_the_projection_onto_the_half_spaces():
     assert np.all(np.einsum("nmt,nt->mt", g, got) >= b - 1e-4)  # every half-space holds
 
 
+@pytest.mark.slow  # 38 s in make test (2026-12-18); filter_links is off in every protocol, Hildreth's sweeps stay tested
 def test_every_links_barrier_holds_and_the_twin_follows():
     """``filter_links``: thesis6 in random scenes (a half-space, spheres, self-collision), each asked step 15 degrees
     toward its nearest obstacle. The rows' least is the least clearance; the twin's rows and their

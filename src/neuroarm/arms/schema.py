@@ -104,7 +104,7 @@ class CollisionSection(_Strict):
 
     link_radii: Optional[list[Length]] = None  # metres, one per link (tool frame + 1 links)
     link_extensions: Optional[list[Extension]] = None  # metres beyond each link's start and end point (< 0: shorter)
-    self_exclude: list[Pair] = []  # link pairs never checked for self-collision (adjacent ones always are not)
+    self_exclude: list[Pair] = []  # capsule pairs never checked for self-collision (adjacent links always are not)
     link_offsets: Optional[list[Triple]] = None  # metres, each link's capsule shifted in its own DH frame
     extra_capsules: list[ExtraCapsule] = []  # capsules beyond one per link, rigid in a DH frame (indices L, L+1, ...)
 

@@ -60,8 +60,9 @@ class Arm:
         link_extensions: per link, how far (metres) its capsule reaches beyond the segment's start
             and end point along the segment; negative shortens it, down to a ball, never past
             the other end (None: 0 at both ends; ignored for a zero-length link).
-        self_exclude: link pairs (i, j), i < j, never checked for self-collision (pairs that always
-            touch); adjacent links (j = i + 1) are always excluded and need not be listed.
+        self_exclude: capsule pairs (i, j), i < j (the links, then the extra capsules), never checked
+            for self-collision (pairs that always touch); adjacent links (j = i + 1) are always
+            excluded and need not be listed.
         link_offsets: per link, a shift of its capsule (metres) in the coordinates of the DH frame
             the link is rigid in (:meth:`link_frame`), so a capsule can lie on a body whose axis is
             beside the DH line (None: no shift).

@@ -63,7 +63,7 @@ def _clearance(arm: Arm, q: jax.Array, radius, obstacles: dict) -> jax.Array:
     and extensions, else ``radius``) to any obstacle of one scenario (``obstacles``:
     ``device_obstacles`` of a one-episode set, broadcast over N) or to another link of the arm
     (self-collision, :func:`neuroarm.arms.links.self_clearance`)."""
-    per_kind = link_clearance_arrays(arm, q, radius, obstacles)  # kind -> (L, N), self -> (1, N): the generator's check
+    per_kind = link_clearance_arrays(arm, q, radius, obstacles)  # kind -> (C, N) per capsule, self -> (1, N): the generator's check
     return jnp.min(jnp.stack([d.min(axis=0) for d in per_kind.values()]), axis=0)
 
 

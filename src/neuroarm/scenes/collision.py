@@ -45,7 +45,7 @@ def device_obstacles(obstacles: ObstacleSet, dtype=jnp.float32) -> dict:
 
 
 def segment_clearances(p0: jax.Array, p1: jax.Array, radius, obstacles: dict) -> dict[str, jax.Array]:
-    """Per kind, the smallest signed distance (L, E) m of capsules ``p0``-``p1`` (3, L, E) of
+    """Per kind, the smallest signed distance (C, E) m of capsules ``p0``-``p1`` (3, C, E) of
     ``radius`` to that kind's obstacles (``device_obstacles``); +inf where a kind has none."""
     a, b = p0[..., None], p1[..., None]
     out = {}
@@ -68,8 +68,8 @@ def link_clearance_arrays(arm: Arm, q: jax.Array, link_radius, obstacles: dict) 
 
 
 def link_clearances(arm: Arm, q, obstacles: ObstacleSet, link_radius: float) -> dict[str, np.ndarray]:
-    """Per kind, each link's smallest signed distance (L, E) m to the obstacles of its episode,
-    for poses ``q`` (E, J) rad (L = chain points - 1; +inf where the kind has none), and under
+    """Per kind, each capsule's smallest signed distance (C, E) m to the obstacles of its episode,
+    for poses ``q`` (E, J) rad (C = chain points - 1 links, then the arm's extra capsules; +inf where the kind has none), and under
     ``self`` the pose's self-clearance (1, E) m (+inf for an arm without checked pairs).
     ``link_radius``: the links' radius where the arm has no capsules of its own."""
     q = jnp.asarray(np.asarray(q).T, jnp.float32)

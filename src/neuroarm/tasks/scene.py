@@ -120,12 +120,12 @@ def slots_of(scene: dict) -> tuple[tuple[str, int], ...]:
 
 
 def _kind_distance(kind: str, o: dict, p0, p1, radius) -> jax.Array:
-    """Smallest signed distance (...) of the links p0-p1 (3, L, ...) of radii ``radius`` (L,) to the
+    """Smallest signed distance (...) of the links p0-p1 (3, C, ...) of radii ``radius`` (C,) to the
     slots of ``kind`` (``o``: (K, feature..., ...)): one geometry call on (L, K, ...) arrays,
     coordinates unpacked inside (no (..., 3) axis is ever materialised; padding slots +inf)."""
     batch = p0.ndim - 2
     g = {n: _feature_first(a, n, batch) for n, a in o.items() if n != "mask"}
-    p0, p1 = p0[:, :, None], p1[:, :, None]  # (3, L, 1, ...)
+    p0, p1 = p0[:, :, None], p1[:, :, None]  # (3, C, 1, ...)
     radius = jnp.reshape(radius, (-1, 1) + (1,) * batch)
     # the cylinder without its penetration-depth search (a tenth of the cost; same verdict)
     return _masked_min(kind_distance(kind, p0, p1, radius, g, exact_depth=False), o["mask"])
@@ -152,7 +152,7 @@ def clearances(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> d
     ``q`` (J, ...) to that kind: ``spheres`` (K, 4, ...) and the primitives of ``scene`` for
     ``obstacle``, the floor, the arm's other links; differentiable in ``q`` almost everywhere."""
     out = {}
-    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, L, ...), (3, L, ...), (L,)
+    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, C, ...), (3, C, ...), (C,): C capsules
     obstacle = None
     if task.n_obstacles:  # the spheres as a primitive kind, every slot real
         balls = {"centre": jnp.moveaxis(spheres[:, :3], 0, 1)[:, None], "radius": spheres[None, :, 3]}
@@ -176,11 +176,11 @@ ROW_FAR = 10.0  # m: link_rows' cap where a link has nothing to hit (its constra
 
 def link_rows(task, params, q: jax.Array, spheres: jax.Array, scene: dict) -> jax.Array:
     """The safety filter's constraints per link (``filter_links``, :func:`neuroarm.tasks.safety.link_barrier`):
-    (M, ...) m, each link's least signed distance to every sphere and primitive slot (L rows, links
+    (M, ...) m, each link's least signed distance to every sphere and primitive slot (C rows: the links, then any extra capsules; links
     with nothing to hit at :data:`ROW_FAR`), then the floor's and the self-collision's least clearance
     (one row each, where the task has them). Their least is :func:`clearance` wherever that is below
     ROW_FAR."""
-    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, L, ...), (3, L, ...), (L,)
+    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, C, ...), (3, C, ...), (C,)
     batch = p0s.ndim - 2
     per_link = None
     if task.n_obstacles:
@@ -244,7 +244,7 @@ def link_point_gaps(task, params, q: jax.Array, spheres: jax.Array, scene: dict)
     first); ``None`` with nothing to hit. Each is smooth in ``q`` while the ball is outside (a convex
     body's distance is C1 outside it), unlike the least clearance, whose gradient jumps where two
     links, two slots or a capsule's two ends tie (a link parallel to a table top)."""
-    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, L, ...), (L,)
+    p0s, p1s, radii = link_capsules(task.arm, q, params.link_radius)  # (3, C, ...), (C,)
     pts = jnp.concatenate([p0s + t * (p1s - p0s) for t in FIELD_POINTS], axis=1)  # (3, S L, ...)
     rad = jnp.tile(radii, len(FIELD_POINTS))
     batch = q.shape[1:]
