@@ -78,8 +78,9 @@ def link_capsules(arm: Arm, q: jax.Array, default_radius) -> tuple[jax.Array, ja
     pts = chain_points_jf(arm, q)  # (L+1, 3, ...)
     p0, p1 = jnp.moveaxis(pts[:-1], 1, 0), jnp.moveaxis(pts[1:], 1, 0)  # (3, L, ...)
     r = radii(arm, default_radius, q.dtype)
+    rotations: dict = {}  # frame -> rows of its rotation, computed once for the offsets and the extras
     if arm.link_offsets is not None:
-        shift = _offsets(arm, q)  # (3, L, ...)
+        shift = _offsets(arm, q, rotations)  # (3, L, ...)
         p0, p1 = p0 + shift, p1 + shift
     if arm.link_extensions is not None:
         ext = np.asarray(arm.link_extensions, np.float64)  # (L, 2)
@@ -90,42 +91,44 @@ def link_capsules(arm: Arm, q: jax.Array, default_radius) -> tuple[jax.Array, ja
         u = jnp.where(length > SHORT, d / length, 0.0)  # unit direction; 0 for a ball
         p0, p1 = p0 - e0 * u, p1 + e1 * u
     if arm.extra_capsules:
-        x0, x1 = _extras(arm, q, pts)  # (3, E, ...)
+        x0, x1 = _extras(arm, q, pts, rotations)  # (3, E, ...)
         p0, p1 = jnp.concatenate([p0, x0], axis=1), jnp.concatenate([p1, x1], axis=1)
     return p0, p1, r
 
 
-def _extras(arm: Arm, q: jax.Array, pts: jax.Array) -> tuple[jax.Array, jax.Array]:
+def _turned(rot, v) -> list:
+    """R v, three components, for the rows ``rot`` of R and a constant ``v``: zero terms fold."""
+    return [sum((rot[i][j] * v[j] for j in range(3) if v[j] != 0.0), 0.0) for i in range(3)]
+
+
+def _column(w, q: jax.Array) -> jax.Array:
+    """Three components (values or constants) as a (3, ...) array of ``q``'s batch and dtype."""
+    return jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), q.shape[1:]) for x in w])
+
+
+def _rotation(arm: Arm, q: jax.Array, f: int, rotations: dict):
+    """The rows of frame ``f``'s rotation, r[i][j] = (R_f)_ij, computed once per ``rotations`` cache."""
+    if f not in rotations:
+        rotations[f] = chain_frames(arm, q, f)[1]
+    return rotations[f]
+
+
+def _extras(arm: Arm, q: jax.Array, pts: jax.Array, rotations: dict) -> tuple[jax.Array, jax.Array]:
     """The extra capsules' segment ends in world coordinates, (3, E, ...) each: o_f + R_f p for the
     origin o_f (chain point f) and rotation R_f of each capsule's frame f."""
-    batch = q.shape[1:]
-    rotations: dict = {}
     ends: tuple[list, list] = ([], [])
     for f, a, b, _ in arm.extra_capsules:
-        if f not in rotations:
-            rotations[f] = chain_frames(arm, q, f)[1]  # rows of R_f: r[i][j] = (R_f)_ij
-        rot = rotations[f]
+        rot = _rotation(arm, q, f, rotations)
         for out, p in zip(ends, (a, b)):
-            w = [pts[f, i] + sum((rot[i][j] * p[j] for j in range(3) if p[j] != 0.0), 0.0) for i in range(3)]
-            out.append(jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), batch) for x in w]))
+            out.append(_column([pts[f, i] + t for i, t in enumerate(_turned(rot, p))], q))
     return jnp.stack(ends[0], axis=1), jnp.stack(ends[1], axis=1)
 
 
-def _offsets(arm: Arm, q: jax.Array) -> jax.Array:
+def _offsets(arm: Arm, q: jax.Array, rotations: dict) -> jax.Array:
     """Each link's offset in world coordinates, (3, L, ...): R_f o for the rotation R_f of the
     link's frame f (``link_frame``); a frame's rotation is computed once, constants fold."""
-    batch = q.shape[1:]
-    rotations = {}
-    cols = []
-    for k, o in enumerate(arm.link_offsets):  # type: ignore[arg-type]
-        f = arm.link_frame(k)
-        if f not in rotations and any(o):
-            rotations[f] = chain_frames(arm, q, f)[1]  # rows of R_f: r[i][j] = (R_f)_ij
-        rot = rotations.get(f)
-        w = [sum((rot[i][j] * o[j] for j in range(3) if o[j] != 0.0), 0.0) if rot is not None else 0.0
-             for i in range(3)]
-        cols.append(jnp.stack([jnp.broadcast_to(jnp.asarray(x, q.dtype), batch) for x in w]))
-    return jnp.stack(cols, axis=1)
+    return jnp.stack([_column(_turned(_rotation(arm, q, arm.link_frame(k), rotations), o) if any(o) else (0.0,) * 3, q)
+                      for k, o in enumerate(arm.link_offsets)], axis=1)  # type: ignore[arg-type]
 
 
 def pair_distances(arm: Arm, q: jax.Array, default_radius) -> jax.Array:

@@ -32,8 +32,7 @@ def arm_from_meta(a: dict) -> Arm:
     for k in ("link_extensions", "self_exclude", "link_offsets"):  # lists of pairs and triples
         if fields.get(k) is not None:
             fields[k] = tuple(tuple(p) for p in fields[k])
-    if fields.get("extra_capsules"):  # [frame, p0, p1, radius] each
-        fields["extra_capsules"] = tuple((int(f), tuple(p0), tuple(p1), r) for f, p0, p1, r in fields["extra_capsules"])
+    # extra_capsules stays lists of [frame, p0, p1, radius]: Arm itself makes them plain tuples
     if fields.get("gripper") is not None:
         fields["gripper"] = Gripper(**fields["gripper"])
     return Arm(**fields)
